@@ -1,0 +1,9 @@
+//! magpipe: the geometrically exact model of a cantilevered hard-magnetic soft pipe conveying
+//! fluid in a uniform magnetic field (Chen, Wang & Peng), as an FMI 2.0 co-simulation FMU.
+//!
+//! Floors, every arrow pointing down: [`fmi2`] (the only unsafe code) uses [`simulation`],
+//! which joins the physics in [`model`] with the integrators in [`solver`].
+
+pub mod model;
+pub mod simulation;
+pub mod solver;

@@ -1,0 +1,294 @@
+//! Mass matrix (Gram form) and generalised forces of the discretised equation of motion
+//! `M(q) q_tt + N(q, p; v, dv/dtau, P, alpha) = 0` (MODEL.md, "Galerkin discretisation";
+//! paper eq. 31-34), for the exact and the cubic-Taylor geometry.
+
+use nalgebra::{linalg::Cholesky, DMatrix, DVector};
+
+use super::{Fidelity, Loads, Model, ModelError};
+
+/// Truncated sine `x - x^3/6` of the cubic model.
+#[inline]
+pub(crate) fn sin3(x: f64) -> f64 {
+    x - x * x * x / 6.0
+}
+
+/// Truncated cosine `1 - x^2/2` of the cubic model.
+#[inline]
+pub(crate) fn cos2(x: f64) -> f64 {
+    1.0 - 0.5 * x * x
+}
+
+impl Model {
+    /// Fill `ws.mass` (if `with_mass`) and `ws.force` at (q, p) under `loads`.
+    pub(crate) fn evaluate(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
+        match self.fidelity {
+            Fidelity::Exact => self.evaluate_exact(q, p, loads, with_mass),
+            Fidelity::Cubic => self.evaluate_cubic(q, p, loads, with_mass),
+        }
+    }
+
+    /// theta_t at the nodes into `ws.w`; returns whether p is identically zero.
+    fn fill_rate(&mut self, p: &[f64]) -> bool {
+        let nq = self.quad.len();
+        let w = &mut self.ws.w;
+        w.iter_mut().for_each(|x| *x = 0.0);
+        let mut at_rest = true;
+        for (i, &pi) in p.iter().enumerate() {
+            if pi != 0.0 {
+                at_rest = false;
+                let row = &self.phi[i * nq..(i + 1) * nq];
+                for k in 0..nq {
+                    w[k] += row[k] * pi;
+                }
+            }
+        }
+        at_rest
+    }
+
+    /// Exact geometry: `M_ij = Int Phi^c_i Phi^c_j + Phi^s_i Phi^s_j` and the seven force terms
+    /// of MODEL.md, each nested integral turned into a single integral of cumulative ones.
+    fn evaluate_exact(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
+        let (n, nq) = (self.disc.modes, self.quad.len());
+        let th1 = self.fill_theta(q);
+        let at_rest = self.fill_rate(p);
+        let (s1, c1) = th1.sin_cos();
+        let ws = &mut self.ws;
+        for k in 0..nq {
+            let (s, c) = ws.th[k].sin_cos();
+            ws.s[k] = s;
+            ws.c[k] = c;
+        }
+        // Phi^c_i -> cum_a, Phi^s_i -> cum_b.
+        for i in 0..n {
+            let row = &self.phi[i * nq..(i + 1) * nq];
+            for k in 0..nq {
+                ws.tmp[k] = row[k] * ws.c[k];
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.cum_a[i * nq..(i + 1) * nq]);
+            for k in 0..nq {
+                ws.tmp[k] = row[k] * ws.s[k];
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.cum_b[i * nq..(i + 1) * nq]);
+        }
+        if !at_rest {
+            for k in 0..nq {
+                ws.tmp[k] = ws.w[k] * ws.w[k] * ws.c[k];
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
+            for k in 0..nq {
+                ws.tmp[k] = ws.w[k] * ws.w[k] * ws.s[k];
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
+        } else {
+            ws.psi_c.iter_mut().for_each(|x| *x = 0.0);
+            ws.psi_s.iter_mut().for_each(|x| *x = 0.0);
+        }
+        let weights = &self.quad.weights;
+        if with_mass {
+            for i in 0..n {
+                let (ai, bi) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq]);
+                for j in 0..=i {
+                    let (aj, bj) = (&ws.cum_a[j * nq..(j + 1) * nq], &ws.cum_b[j * nq..(j + 1) * nq]);
+                    let mut m = 0.0;
+                    for k in 0..nq {
+                        m += weights[k] * (ai[k] * aj[k] + bi[k] * bj[k]);
+                    }
+                    ws.mass[(i, j)] = m;
+                    ws.mass[(j, i)] = m;
+                }
+            }
+        }
+        // Per-node coefficients of Phi^s_i (psi_c), Phi^c_i (psi_s) and phi_i (tmp), times W_k.
+        let sb = self.params.beta.sqrt();
+        let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
+        let (sa, ca) = loads.alpha.sin_cos();
+        let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
+        for k in 0..nq {
+            let (s, c, w, wk) = (ws.s[k], ws.c[k], ws.w[k], weights[k]);
+            let coef_s = ws.psi_c[k] + cor * w * s - jerk * c;
+            let coef_c = -ws.psi_s[k] + cor * w * c + jerk * s;
+            let f = wk * (pl * self.chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * self.gravity_weight[k] * s;
+            ws.psi_c[k] = wk * coef_s;
+            ws.psi_s[k] = wk * coef_c;
+            ws.tmp[k] = f;
+        }
+        let mu = self.params.mu;
+        for i in 0..n {
+            let (ai, bi, ph) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq], &self.phi[i * nq..(i + 1) * nq]);
+            let mut f = self.half_lambda_sq[i] * (q[i] + mu * p[i]);
+            for k in 0..nq {
+                f += bi[k] * ws.psi_c[k] + ai[k] * ws.psi_s[k] + ph[k] * ws.tmp[k];
+            }
+            ws.force[i] = f;
+        }
+    }
+
+    /// Cubic geometry: the exact equation with sin, cos Taylor-expanded and every product
+    /// truncated at third order, written with `A_i = Int phi_i`, `B_i = Int phi_i th^2`,
+    /// `C_i = Int phi_i th`, `D_i = Int phi_i th^3` (docs/cubic-model.md).
+    fn evaluate_cubic(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
+        let (n, nq) = (self.disc.modes, self.quad.len());
+        let th1 = self.fill_theta(q);
+        self.fill_rate(p);
+        let ws = &mut self.ws;
+        let with_jerk = loads.v_rate != 0.0;
+        for i in 0..n {
+            let row = &self.phi[i * nq..(i + 1) * nq];
+            for k in 0..nq {
+                ws.tmp[k] = row[k] * ws.th[k] * ws.th[k];
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.cum_a[i * nq..(i + 1) * nq]);
+            for k in 0..nq {
+                ws.tmp[k] = row[k] * ws.th[k];
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.cum_b[i * nq..(i + 1) * nq]);
+            if with_jerk {
+                for k in 0..nq {
+                    ws.tmp[k] = row[k] * ws.th[k].powi(3);
+                }
+                self.quad.cumulative(&ws.tmp, &mut ws.cum_d[i * nq..(i + 1) * nq]);
+            }
+        }
+        for k in 0..nq {
+            ws.tmp[k] = ws.w[k] * ws.w[k];
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
+        for k in 0..nq {
+            ws.tmp[k] = ws.w[k] * ws.w[k] * ws.th[k];
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
+        let weights = &self.quad.weights;
+        let a = &self.phi_cum;
+        if with_mass {
+            for i in 0..n {
+                for j in 0..=i {
+                    let mut m = 0.0;
+                    for k in 0..nq {
+                        let (ai, aj) = (a[i * nq + k], a[j * nq + k]);
+                        let (bi, bj) = (ws.cum_a[i * nq + k], ws.cum_a[j * nq + k]);
+                        let (ci, cj) = (ws.cum_b[i * nq + k], ws.cum_b[j * nq + k]);
+                        m += weights[k] * (ai * aj - 0.5 * (ai * bj + bi * aj) + ci * cj);
+                    }
+                    ws.mass[(i, j)] = m;
+                    ws.mass[(j, i)] = m;
+                }
+            }
+        }
+        let sb = self.params.beta.sqrt();
+        let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
+        let (sa, ca) = loads.alpha.sin_cos();
+        let (pl, v2, gam, mu) = (loads.p, loads.v * loads.v, self.params.gamma, self.params.mu);
+        for i in 0..n {
+            let mut f = self.half_lambda_sq[i] * (q[i] + mu * p[i]);
+            for k in 0..nq {
+                let (th, w, wk) = (ws.th[k], ws.w[k], weights[k]);
+                let idx = i * nq + k;
+                let coef_c = ws.psi_c[k] + cor * w * th + jerk * (0.5 * th * th - 1.0);
+                let coef_a = -ws.psi_s[k] + cor * w * cos2(th) + jerk * sin3(th);
+                let coef_b = -0.5 * cor * w - 0.5 * jerk * th;
+                let mut g = coef_c * ws.cum_b[idx] + coef_a * a[idx] + coef_b * ws.cum_a[idx];
+                if with_jerk {
+                    g += jerk / 6.0 * ws.cum_d[idx];
+                }
+                let stat = pl * self.chi[k] * (sin3(th) * ca - cos2(th) * sa) + v2 * sin3(th1 - th);
+                f += wk * (g + self.phi[idx] * stat) + gam * self.gravity_weight[k] * self.phi[idx] * sin3(th);
+            }
+            ws.force[i] = f;
+        }
+    }
+
+    /// Solve `M x = b` in place with a Cholesky factorisation of `ws.mass` (never an inverse).
+    fn solve_mass_in_place(&mut self, b: &mut DVector<f64>, q: &[f64]) -> Result<(), ModelError> {
+        let n = self.disc.modes;
+        let m = std::mem::replace(&mut self.ws.mass, DMatrix::zeros(0, 0));
+        match Cholesky::new(m) {
+            Some(ch) => {
+                ch.solve_mut(b);
+                self.ws.mass = ch.unpack_dirty();
+                Ok(())
+            }
+            None => {
+                self.ws.mass = DMatrix::zeros(n, n);
+                Err(ModelError::MassNotPositiveDefinite { max_q: q.iter().fold(0.0, |a: f64, b| a.max(b.abs())) })
+            }
+        }
+    }
+
+    /// Generalised acceleration `q_tt = -M(q)^-1 N(q, p)` (eq. 34); allocation-free.
+    pub fn acceleration(&mut self, q: &[f64], p: &[f64], loads: &Loads, qdd: &mut [f64]) -> Result<(), ModelError> {
+        self.check_len(q)?;
+        self.check_len(p)?;
+        self.check_len(qdd)?;
+        self.evaluate(q, p, loads, true);
+        let mut f = std::mem::replace(&mut self.ws.force, DVector::zeros(0));
+        let r = self.solve_mass_in_place(&mut f, q);
+        for (a, b) in qdd.iter_mut().zip(f.iter()) {
+            *a = -b;
+        }
+        self.ws.force = f;
+        r?;
+        if qdd.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::NonFinite { what: "acceleration" });
+        }
+        Ok(())
+    }
+
+    /// The mass matrix `M(q)` in Gram form (MODEL.md; equals the paper's eq. 32a).
+    pub fn mass_matrix(&mut self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
+        self.check_len(q)?;
+        let zero = vec![0.0; q.len()];
+        self.evaluate(q, &zero, &Loads::default(), true);
+        Ok(self.ws.mass.clone())
+    }
+
+    /// The generalised force vector `N(q, p; loads)` (MODEL.md; paper eq. 32b plus the dv/dtau term).
+    pub fn generalized_forces(&mut self, q: &[f64], p: &[f64], loads: &Loads) -> Result<DVector<f64>, ModelError> {
+        self.check_len(q)?;
+        self.check_len(p)?;
+        self.evaluate(q, p, loads, false);
+        Ok(self.ws.force.clone())
+    }
+
+    /// Momentum change of a jump `dv` of the flow between steps: `M Delta p = -sqrt(beta) dv g(q)`,
+    /// `g_i = Int [Phi^c_i sin th - Phi^s_i cos th]` (MODEL.md, "Unsteady flow"); updates p.
+    pub fn apply_flow_jump(&mut self, q: &[f64], p: &mut [f64], dv: f64) -> Result<(), ModelError> {
+        self.check_len(q)?;
+        self.check_len(p)?;
+        if dv == 0.0 {
+            return Ok(());
+        }
+        // g is the coefficient of sqrt(beta) dv/dtau in N: N(loads with v_rate = 1) - N(v_rate = 0), at p = 0.
+        let zero = vec![0.0; q.len()];
+        let unit = Loads { v_rate: 1.0, ..Loads::default() };
+        self.evaluate(q, &zero, &unit, true);
+        let mut g = self.ws.force.clone();
+        self.evaluate(q, &zero, &Loads::default(), false);
+        g -= &self.ws.force;
+        // g now holds sqrt(beta) * g_i; M Delta p = -dv * that.
+        g *= -dv;
+        self.solve_mass_in_place(&mut g, q)?;
+        for (pi, d) in p.iter_mut().zip(g.iter()) {
+            *pi += d;
+        }
+        Ok(())
+    }
+
+    /// Mechanical energy `1/2 p^T M p + bending + gravity + magnetic` of the exact model
+    /// (conserved when mu = 0 and v = 0), zero for the straight pipe at rest.
+    pub fn energy(&mut self, q: &[f64], p: &[f64], loads: &Loads) -> Result<f64, ModelError> {
+        let m = self.mass_matrix(q)?;
+        let pv = DVector::from_column_slice(p);
+        let kinetic = 0.5 * pv.dot(&(&m * &pv));
+        let bending: f64 = q.iter().zip(&self.half_lambda_sq).map(|(qi, h)| 0.5 * h * qi * qi).sum();
+        self.fill_theta(q);
+        let nq = self.quad.len();
+        let (sa, ca) = loads.alpha.sin_cos();
+        let mut potential = 0.0;
+        for k in 0..nq {
+            let (s, c) = self.ws.th[k].sin_cos();
+            potential += self.params.gamma * self.gravity_weight[k] * (1.0 - c);
+            potential -= loads.p * self.quad.weights[k] * self.chi[k] * ((c * ca + s * sa) - ca);
+        }
+        Ok(kinetic + bending + potential)
+    }
+}

@@ -1,0 +1,85 @@
+//! Kinematics of the centreline (paper eq. 2-3, MODEL.md "Tip outputs"): tip displacements
+//! and the shape `X(xi) = Int_0^xi cos th`, `Y(xi) = Int_0^xi sin th`. Always exact geometry,
+//! whatever the fidelity of the dynamics.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Model, ModelError};
+
+/// Dimensionless tip state: `zeta1 = Int cos th - 1`, `eta1 = Int sin th`, `theta1 = th(1)`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Tip {
+    pub zeta1: f64,
+    pub eta1: f64,
+    pub theta1: f64,
+}
+
+impl Model {
+    /// Tip displacements and rotation for coordinates q.
+    pub fn tip_displacement(&mut self, q: &[f64]) -> Result<Tip, ModelError> {
+        self.check_len(q)?;
+        let theta1 = self.fill_theta(q);
+        let (mut x, mut y) = (0.0, 0.0);
+        for (t, w) in self.ws.th.iter().zip(&self.quad.weights) {
+            let (s, c) = t.sin_cos();
+            x += w * c;
+            y += w * s;
+        }
+        Ok(Tip { zeta1: x - 1.0, eta1: y, theta1 })
+    }
+
+    /// theta(xi) for coordinates q (eq. 23).
+    pub fn rotation_at(&self, q: &[f64], xi: f64) -> f64 {
+        q.iter().enumerate().map(|(i, qi)| qi * super::basis::phi(i + 1, xi)).sum()
+    }
+}
+
+/// Samples the centreline at fixed points with a precomputed integration matrix.
+#[derive(Debug, Clone)]
+pub struct ShapeSampler {
+    points: Vec<f64>,
+    matrix: Vec<f64>,
+}
+
+impl ShapeSampler {
+    /// A sampler at `points` in [0, 1] for the quadrature of `model`.
+    pub fn new(model: &Model, points: &[f64]) -> ShapeSampler {
+        ShapeSampler { points: points.to_vec(), matrix: model.quadrature().integration_matrix(points) }
+    }
+
+    /// `count` equally spaced points from 0 to 1.
+    pub fn uniform(model: &Model, count: usize) -> ShapeSampler {
+        let pts: Vec<f64> = (0..count).map(|k| k as f64 / (count.max(2) - 1) as f64).collect();
+        ShapeSampler::new(model, &pts)
+    }
+
+    /// The sample points.
+    pub fn points(&self) -> &[f64] {
+        &self.points
+    }
+
+    /// `X(xi_m)`, `Y(xi_m)` at the sample points, dimensionless (multiply by L for metres).
+    pub fn sample(&self, model: &mut Model, q: &[f64], x: &mut [f64], y: &mut [f64]) -> Result<(), ModelError> {
+        model.check_len(q)?;
+        model.fill_theta(q);
+        let nq = model.quadrature().len();
+        let th = &model.ws.th;
+        let (c, s) = (&mut model.ws.c, &mut model.ws.s);
+        for k in 0..nq {
+            let (sk, ck) = th[k].sin_cos();
+            s[k] = sk;
+            c[k] = ck;
+        }
+        for (m, (xm, ym)) in x.iter_mut().zip(y.iter_mut()).enumerate().take(self.points.len()) {
+            let row = &self.matrix[m * nq..(m + 1) * nq];
+            let (mut a, mut b) = (0.0, 0.0);
+            for k in 0..nq {
+                a += row[k] * c[k];
+                b += row[k] * s[k];
+            }
+            *xm = a;
+            *ym = b;
+        }
+        Ok(())
+    }
+}

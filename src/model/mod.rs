@@ -1,0 +1,222 @@
+//! The physics of the HMS pipe conveying fluid (MODEL.md), plain safe Rust with no FMI in it.
+//!
+//! [`Model`] holds a Galerkin discretisation (basis tables on a quadrature rule) and a reusable
+//! workspace; the equations live in [`dynamics`] (mass matrix, forces), [`statics`],
+//! [`stability`] and [`kinematics`].
+
+pub mod basis;
+pub mod dynamics;
+pub mod kinematics;
+pub mod params;
+pub mod quadrature;
+pub mod stability;
+pub mod statics;
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+pub use params::{Loads, ParamError, Params, PhysicalPipe};
+use quadrature::Quadrature;
+
+/// Which form of the geometric nonlinearity to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Fidelity {
+    /// The geometrically exact model (MODEL.md, eq. 21).
+    #[default]
+    Exact,
+    /// The equation of motion with sin and cos Taylor-expanded and every term truncated
+    /// consistently at third order in (theta, theta_t, theta_tt), as in Paidoussis & Semler.
+    Cubic,
+}
+
+/// Size of the Galerkin discretisation and of the quadrature (MODEL.md, "Quadrature").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Discretisation {
+    /// Number of Galerkin modes N (eq. 23).
+    pub modes: usize,
+    /// Gauss-Legendre nodes per panel.
+    pub nodes_per_panel: usize,
+    /// Panels in each of the S magnetisation segments.
+    pub panels_per_segment: usize,
+}
+
+impl Discretisation {
+    /// The default rule for N modes: see `docs/quadrature.md` for the measurements behind it.
+    pub fn for_modes(modes: usize) -> Discretisation {
+        Discretisation { modes, nodes_per_panel: default_nodes_per_panel(modes), panels_per_segment: 1 }
+    }
+}
+
+/// Default Gauss nodes per panel for N modes, from the convergence study in
+/// `tests/quadrature_convergence.rs` (relative error of M and N below 1e-10 at tip angles
+/// up to 3 rad).
+pub fn default_nodes_per_panel(modes: usize) -> usize {
+    (2 * modes + 10).min(quadrature::MAX_NODES_PER_PANEL)
+}
+
+/// Errors of the physics core.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The mass matrix lost positive definiteness (only the truncated cubic model can).
+    #[error("the mass matrix is not positive definite at this state (max |q| = {max_q:.3e})")]
+    MassNotPositiveDefinite { max_q: f64 },
+    /// A state or load produced a non-finite value.
+    #[error("non-finite value in {what}")]
+    NonFinite { what: &'static str },
+    /// The state vector has the wrong length.
+    #[error("state has {got} generalised coordinates, the model has {expected}")]
+    WrongLength { expected: usize, got: usize },
+}
+
+/// A discretised pipe: basis values at the quadrature nodes plus a reusable workspace, so the
+/// right-hand side allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Model {
+    params: Params,
+    disc: Discretisation,
+    fidelity: Fidelity,
+    quad: Quadrature,
+    /// phi_i(xi_k), row-major N x Q.
+    phi: Vec<f64>,
+    /// Int_0^{xi_k} phi_i, row-major N x Q (used by the cubic model).
+    phi_cum: Vec<f64>,
+    /// phi_i(1).
+    phi_tip: Vec<f64>,
+    /// lambda_i^2 / 2.
+    half_lambda_sq: Vec<f64>,
+    /// chi(xi_k).
+    chi: Vec<f64>,
+    /// (1 - xi_k) * W_k.
+    gravity_weight: Vec<f64>,
+    ws: Workspace,
+}
+
+/// Scratch arrays of one evaluation.
+#[derive(Debug, Clone)]
+pub(crate) struct Workspace {
+    pub th: Vec<f64>,
+    pub w: Vec<f64>,
+    pub s: Vec<f64>,
+    pub c: Vec<f64>,
+    pub tmp: Vec<f64>,
+    /// Phi^c_i (exact) or B_i = Int phi_i th^2 (cubic), N x Q.
+    pub cum_a: Vec<f64>,
+    /// Phi^s_i (exact) or C_i = Int phi_i th (cubic), N x Q.
+    pub cum_b: Vec<f64>,
+    /// D_i = Int phi_i th^3 (cubic only), N x Q.
+    pub cum_d: Vec<f64>,
+    pub psi_c: Vec<f64>,
+    pub psi_s: Vec<f64>,
+    pub mass: DMatrix<f64>,
+    pub force: DVector<f64>,
+}
+
+impl Model {
+    /// Build the discretisation; every parameter is validated first.
+    pub fn new(params: Params, disc: Discretisation, fidelity: Fidelity) -> Result<Model, ModelError> {
+        params.validate()?;
+        if disc.modes == 0 || disc.modes > basis::MAX_MODES {
+            return Err(ParamError::OutOfRange { name: "N", value: disc.modes as f64, range: "[1, 32]" }.into());
+        }
+        let quad = Quadrature::new(params.segments, disc.panels_per_segment, disc.nodes_per_panel)?;
+        let (n, q) = (disc.modes, quad.len());
+        let mut phi = vec![0.0; n * q];
+        for i in 0..n {
+            for k in 0..q {
+                phi[i * q + k] = basis::phi(i + 1, quad.nodes[k]);
+            }
+        }
+        let mut phi_cum = vec![0.0; n * q];
+        for i in 0..n {
+            quad.cumulative(&phi[i * q..(i + 1) * q], &mut phi_cum[i * q..(i + 1) * q]);
+        }
+        let chi = quad.nodes.iter().map(|&x| params.chi(x)).collect();
+        let gravity_weight = quad.nodes.iter().zip(&quad.weights).map(|(x, w)| (1.0 - x) * w).collect();
+        let ws = Workspace {
+            th: vec![0.0; q],
+            w: vec![0.0; q],
+            s: vec![0.0; q],
+            c: vec![0.0; q],
+            tmp: vec![0.0; q],
+            cum_a: vec![0.0; n * q],
+            cum_b: vec![0.0; n * q],
+            cum_d: vec![0.0; n * q],
+            psi_c: vec![0.0; q],
+            psi_s: vec![0.0; q],
+            mass: DMatrix::zeros(n, n),
+            force: DVector::zeros(n),
+        };
+        Ok(Model {
+            params,
+            disc,
+            fidelity,
+            quad,
+            phi,
+            phi_cum,
+            phi_tip: (1..=n).map(basis::phi_at_tip).collect(),
+            half_lambda_sq: (1..=n).map(|r| 0.5 * basis::lambda(r).powi(2)).collect(),
+            chi,
+            gravity_weight,
+            ws,
+        })
+    }
+
+    /// The paper's model: paper groups, N = 3, exact geometry, default quadrature.
+    pub fn paper() -> Model {
+        Model::new(Params::PAPER, Discretisation::for_modes(3), Fidelity::Exact).expect("paper parameters are valid")
+    }
+
+    /// Number of Galerkin modes N.
+    pub fn modes(&self) -> usize {
+        self.disc.modes
+    }
+
+    /// The structural groups.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The discretisation.
+    pub fn discretisation(&self) -> &Discretisation {
+        &self.disc
+    }
+
+    /// Exact or cubic-Taylor geometry.
+    pub fn fidelity(&self) -> Fidelity {
+        self.fidelity
+    }
+
+    /// The quadrature rule.
+    pub fn quadrature(&self) -> &Quadrature {
+        &self.quad
+    }
+
+    /// `lambda_i^2 / 2`, the diagonal bending stiffness (MODEL.md, Galerkin discretisation).
+    pub fn half_lambda_sq(&self) -> &[f64] {
+        &self.half_lambda_sq
+    }
+
+    fn check_len(&self, q: &[f64]) -> Result<(), ModelError> {
+        if q.len() != self.disc.modes {
+            return Err(ModelError::WrongLength { expected: self.disc.modes, got: q.len() });
+        }
+        Ok(())
+    }
+
+    /// theta at the nodes (stored in the workspace) and theta(1) for coordinates q (eq. 23).
+    fn fill_theta(&mut self, q: &[f64]) -> f64 {
+        let nq = self.quad.len();
+        let th = &mut self.ws.th;
+        th.iter_mut().for_each(|t| *t = 0.0);
+        for (i, &qi) in q.iter().enumerate() {
+            let row = &self.phi[i * nq..(i + 1) * nq];
+            for k in 0..nq {
+                th[k] += row[k] * qi;
+            }
+        }
+        q.iter().zip(&self.phi_tip).map(|(a, b)| a * b).sum()
+    }
+}

@@ -1,0 +1,270 @@
+//! Composite Gauss-Legendre quadrature on panels whose ends include every segment boundary
+//! r/S (where chi jumps), with exact per-panel integration matrices for the cumulative
+//! integrals `Int_0^xi f` that the Gram form of MODEL.md needs.
+
+use super::params::ParamError;
+
+/// Largest number of Gauss nodes per panel and of panels per segment accepted.
+pub const MAX_NODES_PER_PANEL: usize = 64;
+pub const MAX_PANELS_PER_SEGMENT: usize = 64;
+/// Largest total number of nodes accepted (bounds the work of one right-hand side).
+pub const MAX_TOTAL_NODES: usize = 4096;
+
+/// Gauss-Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
+pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut x = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    for i in 0..n.div_ceil(2) {
+        // Tricomi's initial guess, then Newton.
+        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 1.0;
+        for _ in 0..100 {
+            let (p, d) = legendre_and_derivative(n, z);
+            dp = d;
+            let dz = p / d;
+            z -= dz;
+            if dz.abs() < 1e-16 {
+                break;
+            }
+        }
+        let (_, d) = legendre_and_derivative(n, z);
+        dp = if d != 0.0 { d } else { dp };
+        x[i] = -z;
+        x[n - 1 - i] = z;
+        let wi = 2.0 / ((1.0 - z * z) * dp * dp);
+        w[i] = wi;
+        w[n - 1 - i] = wi;
+    }
+    (x, w)
+}
+
+/// Legendre polynomial P_n(z) and its derivative.
+fn legendre_and_derivative(n: usize, z: f64) -> (f64, f64) {
+    let (mut p0, mut p1) = (1.0, z);
+    if n == 0 {
+        return (1.0, 0.0);
+    }
+    for k in 2..=n {
+        let p2 = ((2 * k - 1) as f64 * z * p1 - (k - 1) as f64 * p0) / k as f64;
+        p0 = p1;
+        p1 = p2;
+    }
+    let d = n as f64 * (z * p1 - p0) / (z * z - 1.0);
+    (p1, d)
+}
+
+/// P_0..P_n at z.
+fn legendre_all(n: usize, z: f64) -> Vec<f64> {
+    let mut p = vec![0.0; n + 1];
+    p[0] = 1.0;
+    if n >= 1 {
+        p[1] = z;
+    }
+    for k in 2..=n {
+        p[k] = ((2 * k - 1) as f64 * z * p[k - 1] - (k - 1) as f64 * p[k - 2]) / k as f64;
+    }
+    p
+}
+
+/// Row r(x) with `Int_{-1}^x f ~ sum_j r_j(x) f(x_j)`, exact for polynomials of degree < n.
+/// Uses `l_j = w_j sum_m (2m+1)/2 P_m(x_j) P_m` and `Int_{-1}^x P_m = (P_{m+1} - P_{m-1})/(2m+1)`.
+fn partial_integration_row(x_nodes: &[f64], w_nodes: &[f64], x: f64) -> Vec<f64> {
+    let n = x_nodes.len();
+    let px = legendre_all(n, x);
+    let mut integral = vec![0.0; n];
+    integral[0] = x + 1.0;
+    for m in 1..n {
+        integral[m] = (px[m + 1] - px[m - 1]) / (2 * m + 1) as f64;
+    }
+    (0..n)
+        .map(|j| {
+            let pj = legendre_all(n, x_nodes[j]);
+            w_nodes[j] * (0..n).map(|m| (2 * m + 1) as f64 / 2.0 * pj[m] * integral[m]).sum::<f64>()
+        })
+        .collect()
+}
+
+/// The composite rule on [0, 1]: `panels` panels of `n` Gauss nodes each.
+#[derive(Debug, Clone)]
+pub struct Quadrature {
+    /// Nodes xi_k in (0, 1), panel by panel.
+    pub nodes: Vec<f64>,
+    /// Weights W_k with `Int_0^1 f ~ sum_k W_k f(xi_k)`.
+    pub weights: Vec<f64>,
+    /// Nodes per panel.
+    pub per_panel: usize,
+    /// Panel end points, `edges[0] = 0`, `edges[last] = 1`.
+    pub edges: Vec<f64>,
+    /// Reference cumulative matrix on [-1, 1], row-major `n x n`: `Int_{-1}^{x_k} l_j`.
+    reference_cumulative: Vec<f64>,
+    /// Gauss nodes and weights on [-1, 1].
+    ref_nodes: Vec<f64>,
+    ref_weights: Vec<f64>,
+}
+
+impl Quadrature {
+    /// `panels_per_segment` equal panels in each of the `segments` magnetisation segments,
+    /// `per_panel` Gauss nodes in each; every r/S is a panel end.
+    pub fn new(segments: u32, panels_per_segment: usize, per_panel: usize) -> Result<Quadrature, ParamError> {
+        if per_panel == 0 || per_panel > MAX_NODES_PER_PANEL {
+            return Err(ParamError::OutOfRange { name: "nodes per panel", value: per_panel as f64, range: "[1, 64]" });
+        }
+        if panels_per_segment == 0 || panels_per_segment > MAX_PANELS_PER_SEGMENT {
+            return Err(ParamError::OutOfRange { name: "panels per segment", value: panels_per_segment as f64, range: "[1, 64]" });
+        }
+        let panels = segments as usize * panels_per_segment;
+        if panels * per_panel > MAX_TOTAL_NODES || segments == 0 {
+            return Err(ParamError::OutOfRange { name: "total quadrature nodes", value: (panels * per_panel) as f64, range: "[1, 4096]" });
+        }
+        let (xr, wr) = gauss_legendre(per_panel);
+        let edges: Vec<f64> = (0..=panels).map(|k| k as f64 / panels as f64).collect();
+        let mut nodes = Vec::with_capacity(panels * per_panel);
+        let mut weights = Vec::with_capacity(panels * per_panel);
+        for p in 0..panels {
+            let (a, b) = (edges[p], edges[p + 1]);
+            let h = 0.5 * (b - a);
+            for j in 0..per_panel {
+                nodes.push(a + h * (xr[j] + 1.0));
+                weights.push(h * wr[j]);
+            }
+        }
+        let mut reference_cumulative = Vec::with_capacity(per_panel * per_panel);
+        for k in 0..per_panel {
+            reference_cumulative.extend(partial_integration_row(&xr, &wr, xr[k]));
+        }
+        Ok(Quadrature { nodes, weights, per_panel, edges, reference_cumulative, ref_nodes: xr, ref_weights: wr })
+    }
+
+    /// Total number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the rule has no nodes (never, for a rule built by `new`).
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// `Int_0^1 f` from the values of f at the nodes.
+    pub fn integrate(&self, f: &[f64]) -> f64 {
+        self.weights.iter().zip(f).map(|(w, v)| w * v).sum()
+    }
+
+    /// `out[k] = Int_0^{xi_k} f` from the values of f at the nodes (exact per panel for
+    /// polynomials of degree < nodes per panel).
+    pub fn cumulative(&self, f: &[f64], out: &mut [f64]) {
+        let n = self.per_panel;
+        let mut base = 0.0;
+        for (p, (fp, op)) in f.chunks_exact(n).zip(out.chunks_exact_mut(n)).enumerate() {
+            let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
+            for (k, o) in op.iter_mut().enumerate() {
+                let row = &self.reference_cumulative[k * n..(k + 1) * n];
+                let mut acc = 0.0;
+                for j in 0..n {
+                    acc += row[j] * fp[j];
+                }
+                *o = base + h * acc;
+            }
+            let mut total = 0.0;
+            for j in 0..n {
+                total += self.ref_weights[j] * fp[j];
+            }
+            base += h * total;
+        }
+    }
+
+    /// Dense matrix R (rows = `points`, columns = nodes, row-major) with
+    /// `Int_0^{x} f ~ sum_k R[x][k] f(xi_k)` for arbitrary points x in [0, 1].
+    pub fn integration_matrix(&self, points: &[f64]) -> Vec<f64> {
+        let q = self.len();
+        let n = self.per_panel;
+        let panels = self.edges.len() - 1;
+        let mut r = vec![0.0; points.len() * q];
+        for (i, &x) in points.iter().enumerate() {
+            let x = x.clamp(0.0, 1.0);
+            let row = &mut r[i * q..(i + 1) * q];
+            for p in 0..panels {
+                let (a, b) = (self.edges[p], self.edges[p + 1]);
+                let h = 0.5 * (b - a);
+                if x >= b {
+                    for j in 0..n {
+                        row[p * n + j] = h * self.ref_weights[j];
+                    }
+                } else if x > a {
+                    let t = (x - a) / h - 1.0;
+                    let part = partial_integration_row(&self.ref_nodes, &self.ref_weights, t);
+                    for j in 0..n {
+                        row[p * n + j] = h * part[j];
+                    }
+                }
+            }
+        }
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_weights_sum_and_exactness() {
+        for n in 1..=40 {
+            let (x, w) = gauss_legendre(n);
+            let s: f64 = w.iter().sum();
+            assert!((s - 2.0).abs() < 1e-13, "n = {n}: {s}");
+            // exact for x^(2n-2)
+            let d = 2 * n - 2;
+            let exact = if d % 2 == 0 { 2.0 / (d as f64 + 1.0) } else { 0.0 };
+            let approx: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(d as i32)).sum();
+            assert!((approx - exact).abs() < 1e-13, "n = {n}");
+        }
+    }
+
+    #[test]
+    fn cumulative_is_exact_for_polynomials_and_converges_for_smooth() {
+        let q = Quadrature::new(3, 2, 6).unwrap();
+        let f: Vec<f64> = q.nodes.iter().map(|x| 3.0 * x * x - 2.0 * x.powi(5)).collect();
+        let mut out = vec![0.0; q.len()];
+        q.cumulative(&f, &mut out);
+        for (x, o) in q.nodes.iter().zip(&out) {
+            let exact = x.powi(3) - x.powi(6) / 3.0;
+            assert!((o - exact).abs() < 1e-14, "{x}: {o} vs {exact}");
+        }
+        let q = Quadrature::new(1, 1, 16).unwrap();
+        let f: Vec<f64> = q.nodes.iter().map(|x| (7.0 * x).cos()).collect();
+        q.cumulative(&f, &mut out[..0]);
+        let mut out = vec![0.0; q.len()];
+        q.cumulative(&f, &mut out);
+        for (x, o) in q.nodes.iter().zip(&out) {
+            assert!((o - (7.0 * x).sin() / 7.0).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn panels_align_with_segments() {
+        let q = Quadrature::new(3, 2, 4).unwrap();
+        for r in 0..=3 {
+            let b = r as f64 / 3.0;
+            assert!(q.edges.iter().any(|e| (e - b).abs() < 1e-15), "edge {b} missing");
+        }
+    }
+
+    #[test]
+    fn integration_matrix_at_points() {
+        let q = Quadrature::new(2, 1, 10).unwrap();
+        let pts: Vec<f64> = (0..=20).map(|k| k as f64 / 20.0).collect();
+        let r = q.integration_matrix(&pts);
+        let f: Vec<f64> = q.nodes.iter().map(|x| (3.0 * x).exp()).collect();
+        for (i, x) in pts.iter().enumerate() {
+            let v: f64 = (0..q.len()).map(|k| r[i * q.len() + k] * f[k]).sum();
+            assert!((v - ((3.0 * x).exp() - 1.0) / 3.0).abs() < 1e-11, "{x}");
+        }
+    }
+
+    #[test]
+    fn rejects_unbounded_sizes() {
+        assert!(Quadrature::new(1, 1, 0).is_err());
+        assert!(Quadrature::new(64, 64, 64).is_err());
+    }
+}

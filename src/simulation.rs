@@ -1,0 +1,230 @@
+//! A time simulation of the pipe: the model's equation of motion in first-order form
+//! (eq. 34) advanced by an integrator, with held inputs, flow ramps and flow jumps
+//! (MODEL.md, "Unsteady flow at communication points"). No FMI here: the FMU wraps this.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::statics::StaticsError;
+use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
+use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats};
+
+/// Everything that fixes a simulation before it starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    pub params: Params,
+    pub disc: Discretisation,
+    pub fidelity: Fidelity,
+    pub method: Method,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig { params: Params::PAPER, disc: Discretisation::for_modes(3), fidelity: Fidelity::Exact, method: DEFAULT_METHOD }
+    }
+}
+
+/// The default integrator (see docs/integrators.md for the measurements behind it).
+pub const DEFAULT_METHOD: Method = Method::Dopri5 { rtol: 1e-6, atol: 1e-8 };
+
+/// Why a simulation step failed.
+#[derive(Debug, Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Statics(#[from] StaticsError),
+    #[error(transparent)]
+    Solver(#[from] SolverError),
+    #[error("invalid state: {0}")]
+    InvalidState(String),
+}
+
+/// The evolving state: plain data, serialisable, restored bit-identically.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimState {
+    /// Dimensionless time tau.
+    pub tau: f64,
+    /// Generalised coordinates q and velocities p, stacked: y = [q; p].
+    pub y: Vec<f64>,
+    /// Loads held over the next step (v, dv/dtau, P, alpha).
+    pub loads: Loads,
+    /// Integrator state (next step size, counters).
+    pub integrator: IntegratorState,
+}
+
+/// The right-hand side `y' = [p; -M^-1 N]` with v ramping at `loads.v_rate` from `tau0`.
+struct PipeOde<'a> {
+    model: &'a mut Model,
+    loads: Loads,
+    tau0: f64,
+}
+
+impl OdeSystem for PipeOde<'_> {
+    fn dim(&self) -> usize {
+        2 * self.model.modes()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        let n = self.model.modes();
+        let mut loads = self.loads;
+        if loads.v_rate != 0.0 {
+            loads.v += loads.v_rate * (t - self.tau0);
+        }
+        let (q, p) = y.split_at(n);
+        let (dq, dp) = dy.split_at_mut(n);
+        dq.copy_from_slice(p);
+        self.model.acceleration(q, p, &loads, dp)?;
+        Ok(())
+    }
+}
+
+/// A simulation: model, integrator and state.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    config: SimConfig,
+    model: Model,
+    integrator: Integrator,
+    state: SimState,
+}
+
+impl Simulation {
+    /// A straight pipe at rest at tau = 0 with zero loads.
+    pub fn new(config: SimConfig) -> Result<Simulation, SimError> {
+        let model = Model::new(config.params, config.disc, config.fidelity)?;
+        let n = model.modes();
+        let integrator = Integrator::new(config.method, 2 * n)?;
+        Ok(Simulation {
+            config,
+            model,
+            integrator,
+            state: SimState { tau: 0.0, y: vec![0.0; 2 * n], loads: Loads::default(), integrator: IntegratorState::default() },
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The model (for analyses at the current state).
+    pub fn model(&mut self) -> &mut Model {
+        &mut self.model
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &SimState {
+        &self.state
+    }
+
+    /// Number of Galerkin modes.
+    pub fn modes(&self) -> usize {
+        self.model.modes()
+    }
+
+    /// q (first N entries of y).
+    pub fn q(&self) -> &[f64] {
+        &self.state.y[..self.modes()]
+    }
+
+    /// p = dq/dtau.
+    pub fn p(&self) -> &[f64] {
+        &self.state.y[self.modes()..]
+    }
+
+    /// Replace the state after checking its size and that every number is finite.
+    pub fn restore(&mut self, state: SimState) -> Result<(), SimError> {
+        if state.y.len() != 2 * self.modes() {
+            return Err(SimError::InvalidState(format!("{} state entries, expected {}", state.y.len(), 2 * self.modes())));
+        }
+        if !state.tau.is_finite()
+            || state.y.iter().any(|v| !v.is_finite())
+            || !state.integrator.h_next.is_finite()
+            || state.integrator.h_next < 0.0
+        {
+            return Err(SimError::InvalidState("non-finite values".into()));
+        }
+        state.loads.validate().map_err(|e| SimError::InvalidState(e.to_string()))?;
+        self.state = state;
+        self.integrator.state = self.state.integrator;
+        Ok(())
+    }
+
+    /// Set q and p directly (tau and loads unchanged).
+    pub fn set_coordinates(&mut self, q: &[f64], p: &[f64]) -> Result<(), SimError> {
+        let n = self.modes();
+        if q.len() != n || p.len() != n || q.iter().chain(p).any(|v| !v.is_finite()) {
+            return Err(SimError::InvalidState("q, p must have N finite entries".into()));
+        }
+        self.state.y[..n].copy_from_slice(q);
+        self.state.y[n..].copy_from_slice(p);
+        self.state.integrator.h_next = 0.0;
+        Ok(())
+    }
+
+    /// Start at rest in the static equilibrium of the current loads (continuation from straight).
+    pub fn start_at_equilibrium(&mut self) -> Result<(), SimError> {
+        let sol = self.model.static_equilibrium(&self.state.loads, None)?;
+        let zero = vec![0.0; self.modes()];
+        self.set_coordinates(&sol.q, &zero)
+    }
+
+    /// Set the held loads. A jump of v applies the impulse `M dp = -sqrt(beta) dv g(q)` when
+    /// `flow_impulse` is true (the exact response to a step of v); P and alpha jump freely.
+    pub fn set_loads(&mut self, v: f64, p: f64, alpha: f64, flow_impulse: bool) -> Result<(), SimError> {
+        let new = Loads { v, p, alpha, v_rate: self.state.loads.v_rate };
+        new.validate().map_err(ModelError::from)?;
+        let dv = v - self.state.loads.v;
+        if flow_impulse && dv != 0.0 {
+            let n = self.modes();
+            let (q, p) = self.state.y.split_at_mut(n);
+            self.model.apply_flow_jump(q, p, dv)?;
+            self.state.integrator.h_next = 0.0;
+        }
+        self.state.loads = new;
+        Ok(())
+    }
+
+    /// Set dv/dtau for the next step (v ramps linearly inside it; its rate enters the force).
+    pub fn set_flow_rate(&mut self, v_rate: f64) -> Result<(), SimError> {
+        let new = Loads { v_rate, ..self.state.loads };
+        new.validate().map_err(ModelError::from)?;
+        self.state.loads = new;
+        Ok(())
+    }
+
+    /// Advance by `dtau`; on success v has moved along its ramp. On error the state is left
+    /// as it was before the call.
+    pub fn advance(&mut self, dtau: f64) -> Result<Stats, SimError> {
+        if !(dtau.is_finite() && dtau >= 0.0) {
+            return Err(SimError::InvalidState(format!("step {dtau} must be finite and >= 0")));
+        }
+        let mut y = self.state.y.clone();
+        let mut tau = self.state.tau;
+        let t_end = tau + dtau;
+        self.integrator.state = self.state.integrator;
+        let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau };
+        let stats = self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?;
+        self.state.y = y;
+        self.state.tau = t_end;
+        self.state.integrator = self.integrator.state;
+        if self.state.loads.v_rate != 0.0 {
+            self.state.loads.v += self.state.loads.v_rate * dtau;
+        }
+        Ok(stats)
+    }
+
+    /// Tip displacements of the current state.
+    pub fn tip(&mut self) -> Result<Tip, SimError> {
+        let n = self.modes();
+        let q = self.state.y[..n].to_vec();
+        Ok(self.model.tip_displacement(&q)?)
+    }
+
+    /// Centreline at the sampler's points.
+    pub fn shape(&mut self, sampler: &ShapeSampler, x: &mut [f64], y: &mut [f64]) -> Result<(), SimError> {
+        let n = self.modes();
+        let q = self.state.y[..n].to_vec();
+        Ok(sampler.sample(&mut self.model, &q, x, y)?)
+    }
+}

@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("xtask: not yet");
+    std::process::exit(1)
+}
