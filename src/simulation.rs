@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::stability::{CriticalOptions, StabilityError};
 use crate::model::statics::StaticsError;
 use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
 use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats};
@@ -37,6 +38,8 @@ pub enum SimError {
     Statics(#[from] StaticsError),
     #[error(transparent)]
     Solver(#[from] SolverError),
+    #[error(transparent)]
+    Stability(#[from] StabilityError),
     #[error("invalid state: {0}")]
     InvalidState(String),
 }
@@ -52,6 +55,33 @@ pub struct SimState {
     pub loads: Loads,
     /// Integrator state (next step size, counters).
     pub integrator: IntegratorState,
+    /// Cached analyses (part of the state so that a restored run continues bit-identically).
+    pub analysis: AnalysisCache,
+}
+
+/// Cached results of the stability analyses, keyed by the loads they were computed for.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AnalysisCache {
+    /// (P, alpha) of `critical_velocity`.
+    pub critical_key: Option<(f64, f64)>,
+    pub critical_velocity: f64,
+    pub stable_to_v_max: bool,
+    /// (v, P, alpha) of `stability_margin` and `static_q`.
+    pub margin_key: Option<(f64, f64, f64)>,
+    pub stability_margin: f64,
+    /// Static equilibrium of the margin's loads (warm start of the next one).
+    pub static_q: Vec<f64>,
+}
+
+/// The stability outputs for the current loads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Analysis {
+    /// v_cr at the current P and alpha (`v_max` of the scan if none was found).
+    pub critical_velocity: f64,
+    /// True when no loss of stability was found up to `v_max`.
+    pub stable_to_v_max: bool,
+    /// Largest real part of the eigenvalues at the static equilibrium of the current loads.
+    pub stability_margin: f64,
 }
 
 /// The right-hand side `y' = [p; -M^-1 N]` with v ramping at `loads.v_rate` from `tau0`.
@@ -98,7 +128,13 @@ impl Simulation {
             config,
             model,
             integrator,
-            state: SimState { tau: 0.0, y: vec![0.0; 2 * n], loads: Loads::default(), integrator: IntegratorState::default() },
+            state: SimState {
+                tau: 0.0,
+                y: vec![0.0; 2 * n],
+                loads: Loads::default(),
+                integrator: IntegratorState::default(),
+                analysis: AnalysisCache::default(),
+            },
         })
     }
 
@@ -212,6 +248,32 @@ impl Simulation {
             self.state.loads.v += self.state.loads.v_rate * dtau;
         }
         Ok(stats)
+    }
+
+    /// v_cr and the stability margin for the current loads, recomputed only when P, alpha
+    /// (or v, for the margin) changed since the last call.
+    pub fn analysis(&mut self) -> Result<Analysis, SimError> {
+        let l = self.state.loads;
+        let cache = &mut self.state.analysis;
+        if cache.critical_key != Some((l.p, l.alpha)) {
+            let opts = CriticalOptions::default();
+            let c = self.model.critical_velocity(l.p, l.alpha, opts)?;
+            cache.critical_velocity = c.v_cr.unwrap_or(opts.v_max);
+            cache.stable_to_v_max = c.v_cr.is_none();
+            cache.critical_key = Some((l.p, l.alpha));
+        }
+        if cache.margin_key != Some((l.v, l.p, l.alpha)) {
+            let warm = if cache.static_q.len() == self.model.modes() { Some(cache.static_q.clone()) } else { None };
+            let (margin, q) = self.model.stability_margin(&Loads { v_rate: 0.0, ..l }, warm.as_deref())?;
+            cache.stability_margin = margin;
+            cache.static_q = q;
+            cache.margin_key = Some((l.v, l.p, l.alpha));
+        }
+        Ok(Analysis {
+            critical_velocity: cache.critical_velocity,
+            stable_to_v_max: cache.stable_to_v_max,
+            stability_margin: cache.stability_margin,
+        })
     }
 
     /// Tip displacements of the current state.

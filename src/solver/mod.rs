@@ -44,6 +44,21 @@ pub enum Method {
     Dopri5 { rtol: f64, atol: f64 },
 }
 
+impl Method {
+    /// The method selected by the FMU's `solver` parameter: 0 = auto (the measured default,
+    /// see docs/integrators.md), 1 = RK4 with `fixed_step`, 2 = DOPRI5 with rtol = `tolerance`
+    /// and atol = `tolerance` / 100.
+    pub fn from_settings(solver: i32, tolerance: f64, fixed_step: f64) -> Result<Method, SolverError> {
+        let m = match solver {
+            0 | 2 => Method::Dopri5 { rtol: tolerance, atol: tolerance * 1e-2 },
+            1 => Method::Rk4 { step: fixed_step },
+            _ => return Err(SolverError::InvalidSetting("solver must be 0 (auto), 1 (rk4) or 2 (dopri5)")),
+        };
+        Integrator::new(m, 1)?;
+        Ok(m)
+    }
+}
+
 /// Counters of the work done.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
