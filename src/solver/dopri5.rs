@@ -1,7 +1,8 @@
-//! Dormand-Prince 5(4) embedded pair with FSAL and a PI step-size controller
-//! (Hairer, Norsett & Wanner, Solving ODEs I, II.4-5).
+//! Dormand-Prince 5(4) embedded pair with FSAL, a PI step-size controller and Hairer's
+//! stiffness detection (Hairer, Norsett & Wanner, Solving ODEs I, II.4-5 and IV.2 / the
+//! DOPRI5 code).
 
-use super::{eval, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+use super::{at_end, clip_step, error_norm, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
 const A: [[f64; 6]; 7] = [
@@ -16,7 +17,27 @@ const A: [[f64; 6]; 7] = [
 /// Fifth-order solution minus fourth-order embedded solution.
 const E: [f64; 7] = [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
 
+/// `h |lambda|` above which a step counts as limited by stability (the boundary of the
+/// DOPRI5 stability region is at about 3.3 on the negative real axis).
+pub const STIFF_H_LAMBDA: f64 = 3.25;
+/// Consecutive positive stiffness tests that declare the problem stiff (Hairer: 15).
+pub const STIFF_HITS: u32 = 15;
+/// Consecutive negative tests that clear the positive count (Hairer: 6).
+pub const NONSTIFF_HITS: u32 = 6;
+
+/// How a call ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// `t_end` reached.
+    Done,
+    /// Stiffness detected at the returned `t` (only when detection is on); `t < t_end`.
+    Stiff,
+}
+
 /// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol` (mixed, RMS norm).
+/// With `detect_stiffness`, return [`Outcome::Stiff`] as soon as Hairer's test has found
+/// `h |lambda| > 3.25` on 15 consecutive accepted steps (`lambda` estimated from the last two
+/// stages, which are both at t + h).
 #[allow(clippy::too_many_arguments)]
 pub fn advance(
     sys: &mut dyn OdeSystem,
@@ -25,40 +46,38 @@ pub fn advance(
     t_end: f64,
     rtol: f64,
     atol: f64,
+    detect_stiffness: bool,
     buf: &mut [Vec<f64>],
     state: &mut IntegratorState,
-) -> Result<(), SolverError> {
+) -> Result<Outcome, SolverError> {
     let n = y.len();
     if t_end <= *t {
-        return Ok(());
+        return Ok(Outcome::Done);
     }
     let (k, rest) = buf.split_at_mut(7);
     let (tmp, rest) = rest.split_first_mut().unwrap();
-    let ynew = &mut rest[0];
+    let (ynew, rest) = rest.split_first_mut().unwrap();
+    let (y6, rest) = rest.split_first_mut().unwrap();
+    let (err_v, rest) = rest.split_first_mut().unwrap();
     eval(sys, *t, y, &mut k[0], state)?;
     let mut h = state.h_next;
     if !(h > 0.0 && h.is_finite()) {
-        h = initial_step(y, &k[0], rtol, atol);
+        h = initial_step(sys, *t, y, &k[0], 4.0, rtol, atol, rest, state)?;
     }
-    let mut err_prev: f64 = 1e-4;
+    let mut err_prev: f64 = if state.err_prev > 0.0 { state.err_prev } else { 1e-4 };
     let mut steps = 0u64;
     let mut last_rejected = false;
     loop {
         let remaining = t_end - *t;
-        if remaining <= 1e-14 * t_end.abs().max(1.0) {
+        if at_end(remaining, t_end) {
             *t = t_end;
-            return Ok(());
+            return Ok(Outcome::Done);
         }
         steps += 1;
         if steps > MAX_STEPS_PER_CALL {
             return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
         }
-        // Do not end a step just short of t_end.
-        let mut h_step = h.min(remaining);
-        let hit_end = h_step >= remaining * (1.0 - 1e-12) || remaining - h_step < 1e-3 * h_step;
-        if hit_end {
-            h_step = remaining;
-        }
+        let (h_step, hit_end) = clip_step(h, remaining);
         if h_step <= 1e-14 * t.abs().max(1.0) {
             return Err(SolverError::StepUnderflow { t: *t, h: h_step });
         }
@@ -70,25 +89,25 @@ pub fn advance(
                 }
                 tmp[i] = y[i] + h_step * acc;
             }
-            let (done, todo) = k.split_at_mut(s);
-            let _ = done;
+            let (_, todo) = k.split_at_mut(s);
             eval(sys, *t + C[s] * h_step, tmp, &mut todo[0], state)?;
+            if s == 5 {
+                y6.copy_from_slice(tmp);
+            }
             if s == 6 {
                 ynew.copy_from_slice(tmp);
             }
         }
-        let mut err = 0.0;
         for i in 0..n {
             let mut e = 0.0;
             for s in 0..7 {
                 e += E[s] * k[s][i];
             }
-            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
-            err += (h_step * e / sc).powi(2);
+            err_v[i] = h_step * e;
         }
-        let err = (err / n as f64).sqrt();
+        let err = error_norm(err_v, y, ynew, rtol, atol);
         if !err.is_finite() {
-            // Treat as a hard rejection: shrink strongly.
+            // A hard rejection: shrink strongly.
             state.stats.rejected += 1;
             h = h_step * 0.1;
             last_rejected = true;
@@ -96,6 +115,8 @@ pub fn advance(
         }
         if err <= 1.0 {
             state.stats.accepted += 1;
+            // Stiffness test on the accepted step: |k7 - k6| / |y7 - y6| estimates |lambda|.
+            let stiff = if detect_stiffness { stiffness_test(h_step, &k[6], &k[5], ynew, y6, state) } else { false };
             *t = if hit_end { t_end } else { *t + h_step };
             y.copy_from_slice(ynew);
             let (first, rest) = k.split_at_mut(1);
@@ -107,11 +128,15 @@ pub fn advance(
                 fac = fac.min(1.0);
             }
             err_prev = err.max(1e-4);
+            let h_new = h_step * fac;
             // Keep the natural step for the next call if this one was cut to hit t_end.
-            let h_nat = if hit_end { h.max(h_step) } else { h_step };
-            h = h_nat * fac;
+            h = if hit_end && h_step < h && fac >= 1.0 { h.max(h_new) } else { h_new };
             last_rejected = false;
             state.h_next = h;
+            state.err_prev = err_prev;
+            if stiff && !at_end(t_end - *t, t_end) {
+                return Ok(Outcome::Stiff);
+            }
         } else {
             state.stats.rejected += 1;
             h = h_step * (0.9 * err.powf(-0.2)).max(0.2);
@@ -120,16 +145,29 @@ pub fn advance(
     }
 }
 
-/// Hairer's starting-step heuristic from the size of y and y'.
-fn initial_step(y: &[f64], f: &[f64], rtol: f64, atol: f64) -> f64 {
-    let n = y.len() as f64;
-    let (mut d0, mut d1) = (0.0, 0.0);
-    for i in 0..y.len() {
-        let sc = atol + rtol * y[i].abs();
-        d0 += (y[i] / sc).powi(2);
-        d1 += (f[i] / sc).powi(2);
+/// Hairer's test: `h |k7 - k6| / |y7 - y6| > 3.25` counts as a hit; returns true at the
+/// 15th consecutive hit (six negative tests in a row clear the count).
+fn stiffness_test(h: f64, k7: &[f64], k6: &[f64], y7: &[f64], y6: &[f64], state: &mut IntegratorState) -> bool {
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..k7.len() {
+        num += (k7[i] - k6[i]).powi(2);
+        den += (y7[i] - y6[i]).powi(2);
     }
-    let (d0, d1) = ((d0 / n).sqrt(), (d1 / n).sqrt());
-    let h = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
-    h.clamp(1e-6, 0.1)
+    if den <= 0.0 {
+        return false;
+    }
+    let h_lambda = h * (num / den).sqrt();
+    if h_lambda > STIFF_H_LAMBDA {
+        state.nonstiff_hits = 0;
+        state.stiff_hits += 1;
+        if state.stiff_hits >= STIFF_HITS {
+            return true;
+        }
+    } else {
+        state.nonstiff_hits += 1;
+        if state.nonstiff_hits >= NONSTIFF_HITS {
+            state.stiff_hits = 0;
+        }
+    }
+    false
 }

@@ -1,18 +1,42 @@
 //! Time integrators over a small [`OdeSystem`] trait; their state is plain, serializable data
 //! so that an FMU state restores bit-identically. The solvers know nothing of the pipe.
+//!
+//! Methods (one file each, docs/integrators.md has the measurements behind the choices):
+//! - [`rk4`]: classical fixed-step Runge-Kutta 4 (the paper's method), with a stability check;
+//! - [`dopri5`]: Dormand-Prince 5(4), PI step control, Hairer's stiffness detection;
+//! - [`dop853`]: Dormand-Prince 8(5,3) for tight tolerances;
+//! - [`radau5`]: Radau IIA order 5 (implicit, L-stable) with simplified Newton iterations on
+//!   an analytic or finite-difference Jacobian, LU reused across steps;
+//! - `Auto`: DOPRI5 until its stiffness detection fires, then Radau IIA for the rest of the run.
+//!
+//! Everything an integrator remembers from one `advance` call to the next is in
+//! [`IntegratorState`] (plain `Copy` data). Scratch memory (stage vectors, Jacobian, LU
+//! factors) is rebuilt at the start of every call, so a restored state continues exactly like
+//! the original run.
 
+pub mod dop853;
 pub mod dopri5;
+pub mod radau5;
 pub mod rk4;
 
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+/// Boxed error of a right-hand side.
+pub type SystemError = Box<dyn std::error::Error + Send + Sync>;
 
 /// A first-order system `y' = f(t, y)`.
 pub trait OdeSystem {
     /// Dimension of y.
     fn dim(&self) -> usize;
     /// Evaluate `dy = f(t, y)`; an error stops the integration.
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>>;
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError>;
+    /// The Jacobian `df/dy` at (t, y) into `jac` (dim x dim). Return `Ok(false)` when the
+    /// system does not provide one: the implicit solver then uses forward differences.
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut DMatrix<f64>) -> Result<bool, SystemError> {
+        Ok(false)
+    }
 }
 
 /// Why an integration stopped early.
@@ -20,7 +44,7 @@ pub trait OdeSystem {
 pub enum SolverError {
     /// The right-hand side failed (its message is kept).
     #[error("right-hand side failed at t = {t}: {source}")]
-    System { t: f64, source: Box<dyn std::error::Error + Send + Sync> },
+    System { t: f64, source: SystemError },
     /// The adaptive step fell below the resolution of t.
     #[error("step size underflow at t = {t} (h = {h:.3e}): the problem is too stiff or singular for this method")]
     StepUnderflow { t: f64, h: f64 },
@@ -30,6 +54,17 @@ pub enum SolverError {
     /// The solution became NaN or infinite.
     #[error("the solution became non-finite at t = {t}")]
     NonFinite { t: f64 },
+    /// A fixed-step explicit method is past its stability limit (h times the estimated
+    /// spectral radius of the Jacobian exceeds the method's stability interval).
+    #[error("fixed step h = {h:.3e} is past the stability limit at t = {t} (h * rho(J) ~ {h_rho:.3e} > {limit}): use a step below {h_max:.3e} or an implicit method (solver = 3)")]
+    Unstable { t: f64, h: f64, h_rho: f64, limit: f64, h_max: f64 },
+    /// The Newton iteration of the implicit method failed repeatedly, even with a fresh
+    /// Jacobian and a step halved many times.
+    #[error("Newton iteration of the implicit method did not converge at t = {t} (last h = {h:.3e})")]
+    NewtonFailure { t: f64, h: f64 },
+    /// The iteration matrix of the implicit method is singular.
+    #[error("singular iteration matrix in the implicit method at t = {t} (h = {h:.3e})")]
+    SingularMatrix { t: f64, h: f64 },
     /// A tolerance or step outside what the method can honour.
     #[error("invalid solver setting: {0}")]
     InvalidSetting(&'static str),
@@ -42,37 +77,114 @@ pub enum Method {
     Rk4 { step: f64 },
     /// Dormand-Prince 5(4) with error control.
     Dopri5 { rtol: f64, atol: f64 },
+    /// Dormand-Prince 8(5,3) with error control (high order, for tight tolerances).
+    Dop853 { rtol: f64, atol: f64 },
+    /// Radau IIA of order 5 (implicit, for stiff problems).
+    Radau5 { rtol: f64, atol: f64 },
+    /// DOPRI5 until it detects stiffness (its step limited by stability, Hairer's test),
+    /// then Radau IIA 5 for the rest of the run (the switch is kept in the state).
+    Auto { rtol: f64, atol: f64 },
 }
 
+/// Smallest relative tolerance accepted (tighter cannot be honoured in double precision).
+pub const MIN_RTOL: f64 = 1e-14;
+
 impl Method {
-    /// The method selected by the FMU's `solver` parameter: 0 = auto (the measured default,
-    /// see docs/integrators.md), 1 = RK4 with `fixed_step`, 2 = DOPRI5 with rtol = `tolerance`
-    /// and atol = `tolerance` / 100.
+    /// The method selected by the FMU's `solver` parameter:
+    /// - 0 = auto (the measured default, docs/integrators.md): DOPRI5, switching to Radau IIA 5
+    ///   when stiffness is detected;
+    /// - 1 = RK4 with the fixed step `fixed_step`;
+    /// - 2 = DOPRI5;
+    /// - 3 = Radau IIA 5 (implicit; for stiff scenes, large N);
+    /// - 4 = DOP853 (tight tolerances).
+    ///
+    /// The adaptive methods use rtol = `tolerance` and atol = `tolerance` / 100.
     pub fn from_settings(solver: i32, tolerance: f64, fixed_step: f64) -> Result<Method, SolverError> {
+        let (rtol, atol) = (tolerance, tolerance * 1e-2);
         let m = match solver {
-            0 | 2 => Method::Dopri5 { rtol: tolerance, atol: tolerance * 1e-2 },
+            0 => Method::Auto { rtol, atol },
             1 => Method::Rk4 { step: fixed_step },
-            _ => return Err(SolverError::InvalidSetting("solver must be 0 (auto), 1 (rk4) or 2 (dopri5)")),
+            2 => Method::Dopri5 { rtol, atol },
+            3 => Method::Radau5 { rtol, atol },
+            4 => Method::Dop853 { rtol, atol },
+            _ => return Err(SolverError::InvalidSetting("solver must be 0 (auto), 1 (rk4), 2 (dopri5), 3 (radau5) or 4 (dop853)")),
         };
-        Integrator::new(m, 1)?;
+        m.validate()?;
         Ok(m)
+    }
+
+    /// Check the settings.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        match *self {
+            Method::Rk4 { step } => {
+                if !(step.is_finite() && step > 0.0) {
+                    return Err(SolverError::InvalidSetting("RK4 step must be finite and > 0"));
+                }
+            }
+            Method::Dopri5 { rtol, atol } | Method::Dop853 { rtol, atol } | Method::Radau5 { rtol, atol } | Method::Auto { rtol, atol } => {
+                if !(rtol.is_finite() && atol.is_finite() && (MIN_RTOL..=1.0).contains(&rtol) && atol > 0.0) {
+                    return Err(SolverError::InvalidSetting(
+                        "rtol must lie in [1e-14, 1] (tighter than double precision can honour) and atol must be finite and > 0",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A short name for tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Rk4 { .. } => "rk4",
+            Method::Dopri5 { .. } => "dopri5",
+            Method::Dop853 { .. } => "dop853",
+            Method::Radau5 { .. } => "radau5",
+            Method::Auto { .. } => "auto",
+        }
     }
 }
 
 /// Counters of the work done.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
+    /// Right-hand-side evaluations (including those of finite-difference Jacobians).
     pub rhs_calls: u64,
     pub accepted: u64,
     pub rejected: u64,
+    /// Jacobian evaluations (analytic or finite-difference).
+    pub jacobians: u64,
+    /// LU factorisations (a real and a complex one count as one).
+    pub factorizations: u64,
 }
 
-/// The integrator's state between calls (next step size, counters): plain data.
+impl Stats {
+    fn since(&self, before: &Stats) -> Stats {
+        Stats {
+            rhs_calls: self.rhs_calls - before.rhs_calls,
+            accepted: self.accepted - before.accepted,
+            rejected: self.rejected - before.rejected,
+            jacobians: self.jacobians - before.jacobians,
+            factorizations: self.factorizations - before.factorizations,
+        }
+    }
+}
+
+/// The integrator's state between calls: plain data, so a saved state restores bit-identically.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct IntegratorState {
     /// Step size proposed for the next step (0 = choose one).
     pub h_next: f64,
     pub stats: Stats,
+    /// Error norm of the last accepted step (step-size controller memory; 0 = none).
+    pub err_prev: f64,
+    /// Size of the last accepted step (Radau's predictive controller; 0 = none).
+    pub h_prev: f64,
+    /// Consecutive positive stiffness tests (DOPRI5) or stability-limit hits (RK4).
+    pub stiff_hits: u32,
+    /// Consecutive negative stiffness tests since the last positive one (DOPRI5).
+    pub nonstiff_hits: u32,
+    /// `Auto` has switched to the implicit method.
+    pub stiff: bool,
 }
 
 /// Largest number of steps one `advance` call may take (bounds the time of one FMI call).
@@ -84,44 +196,54 @@ pub struct Integrator {
     pub method: Method,
     pub state: IntegratorState,
     buf: Vec<Vec<f64>>,
+    radau: Option<radau5::Workspace>,
 }
 
 impl Integrator {
     /// An integrator for systems of dimension `dim`, validating the settings.
     pub fn new(method: Method, dim: usize) -> Result<Integrator, SolverError> {
-        match method {
-            Method::Rk4 { step } if !(step.is_finite() && step > 0.0) => {
-                return Err(SolverError::InvalidSetting("RK4 step must be finite and > 0"))
-            }
-            Method::Dopri5 { rtol, atol }
-                if !(rtol.is_finite() && atol.is_finite() && rtol >= 1e-14 && atol.is_finite() && rtol <= 1.0 && atol > 0.0) =>
-            {
-                return Err(SolverError::InvalidSetting(
-                    "rtol must lie in [1e-14, 1] (tighter than double precision can honour) and atol must be > 0",
-                ))
-            }
-            _ => {}
-        }
-        Ok(Integrator { method, state: IntegratorState::default(), buf: vec![vec![0.0; dim]; 10] })
+        method.validate()?;
+        let radau = match method {
+            Method::Radau5 { .. } | Method::Auto { .. } => Some(radau5::Workspace::new(dim)),
+            _ => None,
+        };
+        Ok(Integrator { method, state: IntegratorState::default(), buf: vec![vec![0.0; dim]; 16], radau })
     }
 
     /// Advance `y` from `t` to `t_end` (updates both); returns the work done in this call.
     pub fn advance(&mut self, sys: &mut dyn OdeSystem, t: &mut f64, y: &mut [f64], t_end: f64) -> Result<Stats, SolverError> {
         let before = self.state.stats;
-        let r = match self.method {
-            Method::Rk4 { step } => rk4::advance(sys, t, y, t_end, step, &mut self.buf, &mut self.state),
-            Method::Dopri5 { rtol, atol } => dopri5::advance(sys, t, y, t_end, rtol, atol, &mut self.buf, &mut self.state),
-        };
-        r?;
+        if self.buf[0].len() != y.len() {
+            self.buf = vec![vec![0.0; y.len()]; 16];
+            if self.radau.is_some() {
+                self.radau = Some(radau5::Workspace::new(y.len()));
+            }
+        }
+        match self.method {
+            Method::Rk4 { step } => rk4::advance(sys, t, y, t_end, step, &mut self.buf, &mut self.state)?,
+            Method::Dopri5 { rtol, atol } => {
+                dopri5::advance(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
+            }
+            Method::Dop853 { rtol, atol } => dop853::advance(sys, t, y, t_end, rtol, atol, &mut self.buf, &mut self.state)?,
+            Method::Radau5 { rtol, atol } => {
+                radau5::advance(sys, t, y, t_end, rtol, atol, self.radau.as_mut().expect("workspace"), &mut self.state)?
+            }
+            Method::Auto { rtol, atol } => {
+                if !self.state.stiff {
+                    let outcome = dopri5::advance(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?;
+                    if outcome == dopri5::Outcome::Stiff {
+                        self.state.stiff = true;
+                    }
+                }
+                if self.state.stiff && *t < t_end {
+                    radau5::advance(sys, t, y, t_end, rtol, atol, self.radau.as_mut().expect("workspace"), &mut self.state)?;
+                }
+            }
+        }
         if y.iter().any(|v| !v.is_finite()) {
             return Err(SolverError::NonFinite { t: *t });
         }
-        let s = self.state.stats;
-        Ok(Stats {
-            rhs_calls: s.rhs_calls - before.rhs_calls,
-            accepted: s.accepted - before.accepted,
-            rejected: s.rejected - before.rejected,
-        })
+        Ok(self.state.stats.since(&before))
     }
 }
 
@@ -129,4 +251,73 @@ impl Integrator {
 pub(crate) fn eval(sys: &mut dyn OdeSystem, t: f64, y: &[f64], dy: &mut [f64], state: &mut IntegratorState) -> Result<(), SolverError> {
     state.stats.rhs_calls += 1;
     sys.rhs(t, y, dy).map_err(|source| SolverError::System { t, source })
+}
+
+/// Hairer's starting-step heuristic (Solving ODEs I, II.4) for a method of error order
+/// `order`: `h0 = 0.01 |y| / |f|`, refined with one explicit Euler step and a second
+/// derivative estimate; one extra right-hand-side call, into `scratch` (two vectors).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn initial_step(
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    y: &[f64],
+    f: &[f64],
+    order: f64,
+    rtol: f64,
+    atol: f64,
+    scratch: &mut [Vec<f64>],
+    state: &mut IntegratorState,
+) -> Result<f64, SolverError> {
+    let n = y.len() as f64;
+    let (mut d0, mut d1) = (0.0, 0.0);
+    for i in 0..y.len() {
+        let sc = atol + rtol * y[i].abs();
+        d0 += (y[i] / sc).powi(2);
+        d1 += (f[i] / sc).powi(2);
+    }
+    let (d0, d1) = ((d0 / n).sqrt(), (d1 / n).sqrt());
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+    let (y1, f1) = scratch.split_at_mut(1);
+    for i in 0..y.len() {
+        y1[0][i] = y[i] + h0 * f[i];
+    }
+    eval(sys, t + h0, &y1[0], &mut f1[0], state)?;
+    let mut d2 = 0.0;
+    for i in 0..y.len() {
+        let sc = atol + rtol * y[i].abs();
+        d2 += ((f1[0][i] - f[i]) / sc).powi(2);
+    }
+    let d2 = (d2 / n).sqrt() / h0;
+    let h1 = if d1.max(d2) <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / d1.max(d2)).powf(1.0 / (order + 1.0)) };
+    Ok((100.0 * h0).min(h1))
+}
+
+/// RMS norm of `e / (atol + rtol max(|y|, |y_new|))`.
+#[inline]
+pub(crate) fn error_norm(e: &[f64], y: &[f64], y_new: &[f64], rtol: f64, atol: f64) -> f64 {
+    let mut s = 0.0;
+    for i in 0..e.len() {
+        let sc = atol + rtol * y[i].abs().max(y_new[i].abs());
+        s += (e[i] / sc).powi(2);
+    }
+    (s / e.len() as f64).sqrt()
+}
+
+/// Where the step that ends a call at `t_end` must be cut: returns (h, hits_end). A step
+/// that would end just short of `t_end` is stretched to it; one that would end a little
+/// past is split into two equal halves so that the last step is not tiny.
+pub(crate) fn clip_step(h: f64, remaining: f64) -> (f64, bool) {
+    if h >= remaining * (1.0 - 1e-12) || remaining - h < 1e-3 * h {
+        (remaining, true)
+    } else if h < remaining && remaining < 1.5 * h {
+        (0.5 * remaining, false)
+    } else {
+        (h, false)
+    }
+}
+
+/// True when `remaining` is negligible against `t_end`.
+#[inline]
+pub(crate) fn at_end(remaining: f64, t_end: f64) -> bool {
+    remaining <= 1e-14 * t_end.abs().max(1.0)
 }

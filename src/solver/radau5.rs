@@ -1,0 +1,420 @@
+//! Radau IIA of order 5 (3 stages, stiffly accurate, L-stable), after Hairer & Wanner,
+//! Solving ODEs II, IV.8 (the RADAU5 code) and SciPy's `Radau`: the collocation system is
+//! solved by simplified Newton iterations in the eigenbasis of the Butcher matrix (one real
+//! and one complex n x n LU per step size), with the Jacobian from [`OdeSystem::jacobian`] or
+//! forward differences, reused across steps while Newton converges fast; the error is
+//! estimated with Hairer's embedded third-order formula filtered through the real LU, and
+//! the step follows Gustafsson's predictive controller.
+//!
+//! Between calls only the scalars of [`IntegratorState`] persist: each call starts with a
+//! fresh Jacobian at its initial point and a zero Newton start, so a restored state
+//! continues bit-identically.
+
+use nalgebra::{linalg::LU, Complex, DMatrix, DVector, Dyn};
+
+use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+
+const S6: f64 = 2.449_489_742_783_178;
+const C: [f64; 3] = [(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0];
+const E: [f64; 3] = [(-13.0 - 7.0 * S6) / 3.0, (-13.0 + 7.0 * S6) / 3.0, -1.0 / 3.0];
+/// Transformation `A^-1 = T diag(mu_real, mu_complex pair) T^-1` of the Butcher matrix.
+const T: [[f64; 3]; 3] = [
+    [0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
+    [0.25021312296533332, 0.20412935229379994, -0.38294211275726192],
+    [1.0, 1.0, 0.0],
+];
+const TI: [[f64; 3]; 3] = [
+    [4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
+    [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
+    [0.50287263494578682, -2.57192694985560522, 0.59603920482822492],
+];
+/// Coefficients of the collocation polynomial (dense output, used to predict Newton starts).
+const P: [[f64; 3]; 3] = [
+    [13.0 / 3.0 + 7.0 * S6 / 3.0, -23.0 / 3.0 - 22.0 * S6 / 3.0, 10.0 / 3.0 + 5.0 * S6],
+    [13.0 / 3.0 - 7.0 * S6 / 3.0, -23.0 / 3.0 + 22.0 * S6 / 3.0, 10.0 / 3.0 - 5.0 * S6],
+    [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0],
+];
+
+/// Largest number of simplified Newton iterations per step.
+pub const NEWTON_MAXITER: usize = 6;
+/// Consecutive Newton failures (each halving the step) before giving up.
+pub const MAX_NEWTON_FAILURES: u32 = 40;
+
+fn mu_real() -> f64 {
+    3.0 + 3f64.powf(2.0 / 3.0) - 3f64.powf(1.0 / 3.0)
+}
+
+fn mu_complex() -> Complex<f64> {
+    Complex::new(3.0 + 0.5 * (3f64.powf(1.0 / 3.0) - 3f64.powf(2.0 / 3.0)), -0.5 * (3f64.powf(5.0 / 6.0) + 3f64.powf(7.0 / 6.0)))
+}
+
+/// Scratch memory of one call (rebuilt state-free at the start of every call).
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    jac: DMatrix<f64>,
+    lu_real: Option<LU<f64, Dyn, Dyn>>,
+    lu_complex: Option<LU<Complex<f64>, Dyn, Dyn>>,
+    /// Step size the LU factors were made for.
+    lu_h: f64,
+    f0: Vec<f64>,
+    z: [Vec<f64>; 3],
+    w: [Vec<f64>; 3],
+    fz: [Vec<f64>; 3],
+    ytmp: Vec<f64>,
+    ftmp: Vec<f64>,
+    ynew: Vec<f64>,
+    /// Collocation polynomial of the last accepted step (n x 3) and its y and h.
+    q_poly: [Vec<f64>; 3],
+    y_old: Vec<f64>,
+    rv: DVector<f64>,
+    cv: DVector<Complex<f64>>,
+}
+
+impl Workspace {
+    pub fn new(n: usize) -> Workspace {
+        let v = || vec![0.0; n];
+        Workspace {
+            jac: DMatrix::zeros(n, n),
+            lu_real: None,
+            lu_complex: None,
+            lu_h: 0.0,
+            f0: v(),
+            z: [v(), v(), v()],
+            w: [v(), v(), v()],
+            fz: [v(), v(), v()],
+            ytmp: v(),
+            ftmp: v(),
+            ynew: v(),
+            q_poly: [v(), v(), v()],
+            y_old: v(),
+            rv: DVector::zeros(n),
+            cv: DVector::zeros(n),
+        }
+    }
+}
+
+/// The Jacobian at (t, y) into `ws.jac`: analytic when the system provides it, else forward
+/// differences with Hairer's increments `sqrt(eps max(1e-5, |y_j|))` (n calls).
+fn jacobian(sys: &mut dyn OdeSystem, t: f64, y: &[f64], ws: &mut Workspace, state: &mut IntegratorState) -> Result<(), SolverError> {
+    state.stats.jacobians += 1;
+    let provided = sys.jacobian(t, y, &mut ws.jac).map_err(|source| SolverError::System { t, source })?;
+    if provided {
+        return Ok(());
+    }
+    let n = y.len();
+    ws.ytmp.copy_from_slice(y);
+    for j in 0..n {
+        let d = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
+        ws.ytmp[j] = y[j] + d;
+        let d = ws.ytmp[j] - y[j];
+        eval(sys, t, &ws.ytmp, &mut ws.ftmp, state)?;
+        ws.ytmp[j] = y[j];
+        for i in 0..n {
+            ws.jac[(i, j)] = (ws.ftmp[i] - ws.f0[i]) / d;
+        }
+    }
+    Ok(())
+}
+
+/// Factor `mu_real/h I - J` and `mu_complex/h I - J`.
+fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Result<(), SolverError> {
+    state.stats.factorizations += 1;
+    let n = ws.jac.nrows();
+    let mut mr = -ws.jac.clone();
+    let mut mc = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(-ws.jac[(i, j)], 0.0));
+    let (gr, gc) = (mu_real() / h, mu_complex() / h);
+    for i in 0..n {
+        mr[(i, i)] += gr;
+        mc[(i, i)] += gc;
+    }
+    let (lr, lc) = (LU::new(mr), LU::new(mc));
+    if !lr.is_invertible() || !lc.is_invertible() {
+        return Err(SolverError::SingularMatrix { t, h });
+    }
+    ws.lu_real = Some(lr);
+    ws.lu_complex = Some(lc);
+    ws.lu_h = h;
+    Ok(())
+}
+
+/// RMS norm over the three stage vectors of `v / scale`.
+fn norm3(v: &[Vec<f64>; 3], scale: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for vi in v {
+        for (a, sc) in vi.iter().zip(scale) {
+            s += (a / sc).powi(2);
+        }
+    }
+    (s / (3 * scale.len()) as f64).sqrt()
+}
+
+/// Simplified Newton iterations for the stage increments Z (start in `ws.z`); returns
+/// (converged, iterations, rate).
+fn solve_collocation(
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    y: &[f64],
+    h: f64,
+    scale: &[f64],
+    tol: f64,
+    ws: &mut Workspace,
+    state: &mut IntegratorState,
+) -> Result<(bool, usize, f64), SolverError> {
+    let n = y.len();
+    let (gr, gc) = (mu_real() / h, mu_complex() / h);
+    for i in 0..n {
+        for r in 0..3 {
+            ws.w[r][i] = TI[r][0] * ws.z[0][i] + TI[r][1] * ws.z[1][i] + TI[r][2] * ws.z[2][i];
+        }
+    }
+    let mut dw: [Vec<f64>; 3] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let mut dw_norm_old: Option<f64> = None;
+    let mut rate = f64::NAN;
+    for k in 0..NEWTON_MAXITER {
+        for s in 0..3 {
+            for i in 0..n {
+                ws.ytmp[i] = y[i] + ws.z[s][i];
+            }
+            eval(sys, t + C[s] * h, &ws.ytmp, &mut ws.fz[s], state)?;
+        }
+        if ws.fz.iter().any(|f| f.iter().any(|v| !v.is_finite())) {
+            return Ok((false, k + 1, rate));
+        }
+        for i in 0..n {
+            let (f0, f1, f2) = (ws.fz[0][i], ws.fz[1][i], ws.fz[2][i]);
+            ws.rv[i] = TI[0][0] * f0 + TI[0][1] * f1 + TI[0][2] * f2 - gr * ws.w[0][i];
+            let re = TI[1][0] * f0 + TI[1][1] * f1 + TI[1][2] * f2;
+            let im = TI[2][0] * f0 + TI[2][1] * f1 + TI[2][2] * f2;
+            ws.cv[i] = Complex::new(re, im) - gc * Complex::new(ws.w[1][i], ws.w[2][i]);
+        }
+        ws.lu_real.as_ref().expect("factored").solve_mut(&mut ws.rv);
+        ws.lu_complex.as_ref().expect("factored").solve_mut(&mut ws.cv);
+        for i in 0..n {
+            dw[0][i] = ws.rv[i];
+            dw[1][i] = ws.cv[i].re;
+            dw[2][i] = ws.cv[i].im;
+        }
+        let dw_norm = norm3(&dw, scale);
+        if !dw_norm.is_finite() {
+            return Ok((false, k + 1, rate));
+        }
+        if let Some(old) = dw_norm_old {
+            rate = dw_norm / old;
+            if rate >= 1.0 || rate.powi((NEWTON_MAXITER - k) as i32) / (1.0 - rate) * dw_norm > tol {
+                return Ok((false, k + 1, rate));
+            }
+        }
+        for r in 0..3 {
+            for i in 0..n {
+                ws.w[r][i] += dw[r][i];
+            }
+        }
+        for i in 0..n {
+            for r in 0..3 {
+                ws.z[r][i] = T[r][0] * ws.w[0][i] + T[r][1] * ws.w[1][i] + T[r][2] * ws.w[2][i];
+            }
+        }
+        if dw_norm == 0.0 || (rate.is_finite() && rate / (1.0 - rate) * dw_norm < tol) {
+            return Ok((true, k + 1, rate));
+        }
+        dw_norm_old = Some(dw_norm);
+    }
+    Ok((false, NEWTON_MAXITER, rate))
+}
+
+/// Gustafsson's predictive step-size factor (Hairer & Wanner IV.8, eq. 8.25).
+fn predict_factor(h: f64, h_old: f64, err: f64, err_old: f64) -> f64 {
+    let mult = if err_old > 0.0 && h_old > 0.0 && err > 0.0 { h / h_old * (err_old / err).powf(0.25) } else { 1.0 };
+    if err == 0.0 {
+        return f64::INFINITY;
+    }
+    mult.min(1.0) * err.powf(-0.25)
+}
+
+/// Advance from `t` to `t_end` exactly with error control `rtol`, `atol`.
+#[allow(clippy::too_many_arguments)]
+pub fn advance(
+    sys: &mut dyn OdeSystem,
+    t: &mut f64,
+    y: &mut [f64],
+    t_end: f64,
+    rtol: f64,
+    atol: f64,
+    ws: &mut Workspace,
+    state: &mut IntegratorState,
+) -> Result<(), SolverError> {
+    let n = y.len();
+    if t_end <= *t {
+        return Ok(());
+    }
+    let newton_tol = (10.0 * f64::EPSILON / rtol).max(rtol.sqrt().min(0.03));
+    eval(sys, *t, y, &mut ws.f0, state)?;
+    let mut h = state.h_next;
+    if !(h > 0.0 && h.is_finite()) {
+        let mut scratch = [vec![0.0; n], vec![0.0; n]];
+        h = initial_step(sys, *t, y, &ws.f0.clone(), 3.0, rtol, atol, &mut scratch, state)?;
+    }
+    jacobian(sys, *t, y, ws, state)?;
+    let mut current_jac = true;
+    ws.lu_real = None;
+    ws.lu_complex = None;
+    let mut have_poly = false;
+    let mut h_poly = 0.0;
+    let mut scale = vec![0.0; n];
+    let mut err_v = vec![0.0; n];
+    let mut steps = 0u64;
+    let mut first = true;
+    loop {
+        let remaining = t_end - *t;
+        if at_end(remaining, t_end) {
+            *t = t_end;
+            return Ok(());
+        }
+        steps += 1;
+        if steps > MAX_STEPS_PER_CALL {
+            return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
+        }
+        let mut rejected = false;
+        let mut newton_failures = 0u32;
+        // Attempt the step until it is accepted.
+        let (h_acc, hit_end, err, n_iter, rate) = loop {
+            let (h_step, hit_end) = clip_step(h, remaining);
+            if h_step <= 1e-14 * t.abs().max(1.0) {
+                return Err(if newton_failures > 0 {
+                    SolverError::NewtonFailure { t: *t, h: h_step }
+                } else {
+                    SolverError::StepUnderflow { t: *t, h: h_step }
+                });
+            }
+            // Newton start: extrapolated collocation polynomial of the last step, or zero.
+            for s in 0..3 {
+                if have_poly {
+                    let x = 1.0 + h_step * C[s] / h_poly;
+                    for i in 0..n {
+                        let v = ws.q_poly[0][i] * x + ws.q_poly[1][i] * x * x + ws.q_poly[2][i] * x * x * x;
+                        ws.z[s][i] = ws.y_old[i] + v - y[i];
+                    }
+                } else {
+                    ws.z[s].iter_mut().for_each(|v| *v = 0.0);
+                }
+            }
+            for i in 0..n {
+                scale[i] = atol + rtol * y[i].abs();
+            }
+            let (converged, n_iter, rate) = loop {
+                if ws.lu_real.is_none() || ws.lu_h != h_step {
+                    factor(ws, h_step, *t, state)?;
+                }
+                let r = solve_collocation(sys, *t, y, h_step, &scale, newton_tol, ws, state)?;
+                if r.0 || current_jac {
+                    break r;
+                }
+                jacobian(sys, *t, y, ws, state)?;
+                current_jac = true;
+                ws.lu_real = None;
+                // Restart Newton from the same prediction.
+                for s in 0..3 {
+                    ws.z[s].iter_mut().for_each(|v| *v = 0.0);
+                }
+            };
+            if !converged {
+                newton_failures += 1;
+                state.stats.rejected += 1;
+                if newton_failures > MAX_NEWTON_FAILURES {
+                    return Err(SolverError::NewtonFailure { t: *t, h: h_step });
+                }
+                h = 0.5 * h_step;
+                ws.lu_real = None;
+                have_poly = false;
+                continue;
+            }
+            // Error estimate: (mu_real/h I - J)^-1 (f0 + sum_i e_i Z_i / h).
+            for i in 0..n {
+                ws.ynew[i] = y[i] + ws.z[2][i];
+                let ze = (E[0] * ws.z[0][i] + E[1] * ws.z[1][i] + E[2] * ws.z[2][i]) / h_step;
+                err_v[i] = ze;
+                ws.rv[i] = ws.f0[i] + ze;
+            }
+            let lu = ws.lu_real.as_ref().expect("factored");
+            lu.solve_mut(&mut ws.rv);
+            for i in 0..n {
+                scale[i] = atol + rtol * y[i].abs().max(ws.ynew[i].abs());
+            }
+            let mut err = rms(ws.rv.as_slice(), &scale);
+            if (rejected || first) && err > 1.0 {
+                // Stabilised estimate (Hairer & Wanner IV.8, p. 123).
+                for i in 0..n {
+                    ws.ytmp[i] = y[i] + ws.rv[i];
+                }
+                eval(sys, *t, &ws.ytmp, &mut ws.ftmp, state)?;
+                for i in 0..n {
+                    ws.rv[i] = ws.ftmp[i] + err_v[i];
+                }
+                ws.lu_real.as_ref().expect("factored").solve_mut(&mut ws.rv);
+                err = rms(ws.rv.as_slice(), &scale);
+            }
+            if !err.is_finite() {
+                state.stats.rejected += 1;
+                h = 0.1 * h_step;
+                rejected = true;
+                continue;
+            }
+            let safety = 0.9 * (2 * NEWTON_MAXITER + 1) as f64 / (2 * NEWTON_MAXITER + n_iter) as f64;
+            if err > 1.0 {
+                state.stats.rejected += 1;
+                let f = predict_factor(h_step, state.h_prev, err, state.err_prev);
+                h = h_step * (safety * f).max(0.2);
+                rejected = true;
+                continue;
+            }
+            break (h_step, hit_end, err, n_iter, rate);
+        };
+        first = false;
+        // Accepted.
+        state.stats.accepted += 1;
+        let recompute_jac = n_iter > 2 && rate > 1e-3;
+        let mut fac = (safety_of(n_iter) * predict_factor(h_acc, state.h_prev, err, state.err_prev)).min(10.0);
+        if rejected {
+            fac = fac.min(1.0);
+        }
+        if !recompute_jac && (1.0..1.2).contains(&fac) {
+            fac = 1.0;
+        }
+        // Collocation polynomial for the next Newton start.
+        for j in 0..3 {
+            for i in 0..n {
+                ws.q_poly[j][i] = ws.z[0][i] * P[0][j] + ws.z[1][i] * P[1][j] + ws.z[2][i] * P[2][j];
+            }
+        }
+        ws.y_old.copy_from_slice(y);
+        have_poly = true;
+        h_poly = h_acc;
+        *t = if hit_end { t_end } else { *t + h_acc };
+        y.copy_from_slice(&ws.ynew);
+        state.h_prev = h_acc;
+        state.err_prev = err.max(1e-2);
+        let h_new = h_acc * fac;
+        h = if hit_end && h_acc < h && fac >= 1.0 { h.max(h_new) } else { h_new };
+        state.h_next = h;
+        if at_end(t_end - *t, t_end) {
+            *t = t_end;
+            return Ok(());
+        }
+        eval(sys, *t, y, &mut ws.f0, state)?;
+        if recompute_jac {
+            jacobian(sys, *t, y, ws, state)?;
+            current_jac = true;
+            ws.lu_real = None;
+        } else {
+            current_jac = false;
+        }
+    }
+}
+
+fn safety_of(n_iter: usize) -> f64 {
+    0.9 * (2 * NEWTON_MAXITER + 1) as f64 / (2 * NEWTON_MAXITER + n_iter) as f64
+}
+
+fn rms(v: &[f64], scale: &[f64]) -> f64 {
+    (v.iter().zip(scale).map(|(a, s)| (a / s).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+}
