@@ -35,24 +35,38 @@ pub enum Fidelity {
 pub struct Discretisation {
     /// Number of Galerkin modes N (eq. 23).
     pub modes: usize,
-    /// Gauss-Legendre nodes per panel.
+    /// Gauss-Legendre nodes per panel (0 = the default for N).
     pub nodes_per_panel: usize,
-    /// Panels in each of the S magnetisation segments.
+    /// Panels in each of the S magnetisation segments (0 = the default for N and S).
     pub panels_per_segment: usize,
 }
 
 impl Discretisation {
-    /// The default rule for N modes: see `docs/quadrature.md` for the measurements behind it.
+    /// The default quadrature for N modes (resolved against S when the model is built).
     pub fn for_modes(modes: usize) -> Discretisation {
-        Discretisation { modes, nodes_per_panel: default_nodes_per_panel(modes), panels_per_segment: 1 }
+        Discretisation { modes, nodes_per_panel: 0, panels_per_segment: 0 }
+    }
+
+    /// Replace the zeros ("default") by the measured defaults for S segments.
+    pub fn resolved(&self, segments: u32) -> Discretisation {
+        let panels = default_panels(self.modes);
+        let per_segment =
+            if self.panels_per_segment == 0 { panels.div_ceil(segments.max(1) as usize).max(1) } else { self.panels_per_segment };
+        let nodes = if self.nodes_per_panel == 0 { default_nodes_per_panel(self.modes) } else { self.nodes_per_panel };
+        Discretisation { modes: self.modes, nodes_per_panel: nodes, panels_per_segment: per_segment }
     }
 }
 
-/// Default Gauss nodes per panel for N modes, from the convergence study in
-/// `tests/quadrature_convergence.rs` (relative error of M and N below 1e-10 at tip angles
-/// up to 3 rad).
+/// Default number of panels on [0, 1] for N modes: `2 ceil(N / 6)` (docs/quadrature.md).
+pub fn default_panels(modes: usize) -> usize {
+    2 * modes.max(1).div_ceil(6)
+}
+
+/// Default Gauss nodes per panel for N modes: `ceil((5N + 5) / panels)`, the cheapest rule
+/// measured to keep the relative error of the acceleration below 1e-8 at tip angles of
+/// 3.4-3.9 rad with large rates (`tests/quadrature_convergence.rs`, docs/quadrature.md).
 pub fn default_nodes_per_panel(modes: usize) -> usize {
-    (2 * modes + 10).min(quadrature::MAX_NODES_PER_PANEL)
+    (5 * modes + 5).div_ceil(default_panels(modes)).min(quadrature::MAX_NODES_PER_PANEL)
 }
 
 /// Errors of the physics core.
@@ -118,6 +132,7 @@ impl Model {
     /// Build the discretisation; every parameter is validated first.
     pub fn new(params: Params, disc: Discretisation, fidelity: Fidelity) -> Result<Model, ModelError> {
         params.validate()?;
+        let disc = disc.resolved(params.segments);
         if disc.modes == 0 || disc.modes > basis::MAX_MODES {
             return Err(ParamError::OutOfRange { name: "N", value: disc.modes as f64, range: "[1, 32]" }.into());
         }
