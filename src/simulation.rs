@@ -2,6 +2,7 @@
 //! (eq. 34) advanced by an integrator, with held inputs, flow ramps and flow jumps
 //! (MODEL.md, "Unsteady flow at communication points"). No FMI here: the FMU wraps this.
 
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -11,6 +12,20 @@ use crate::model::statics::StaticsError;
 use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
 use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats};
 
+/// The rung of the model ladder: how much of the dynamics a scene pays for (issue 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Reduction {
+    /// The full nonlinear dynamics (exact or cubic, per `SimConfig::fidelity`).
+    #[default]
+    Full,
+    /// Linearised about the static equilibrium of the current loads (MODEL.md "Stability"):
+    /// `y' = A (y - y_s)`; exact kinematics of the outputs. A and y_s follow the loads.
+    Linear,
+    /// The static equilibrium of the loads at each communication point, warm-started from the
+    /// last one (p = 0). Valid below v_cr for inputs slow against the first natural period.
+    Quasistatic,
+}
+
 /// Everything that fixes a simulation before it starts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SimConfig {
@@ -18,11 +33,18 @@ pub struct SimConfig {
     pub disc: Discretisation,
     pub fidelity: Fidelity,
     pub method: Method,
+    pub reduction: Reduction,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { params: Params::PAPER, disc: Discretisation::for_modes(3), fidelity: Fidelity::Exact, method: DEFAULT_METHOD }
+        SimConfig {
+            params: Params::PAPER,
+            disc: Discretisation::for_modes(3),
+            fidelity: Fidelity::Exact,
+            method: DEFAULT_METHOD,
+            reduction: Reduction::Full,
+        }
     }
 }
 
@@ -109,6 +131,42 @@ impl OdeSystem for PipeOde<'_> {
     }
 }
 
+/// The linearised system `y' = A (y - y_s)` about a static equilibrium.
+struct LinearOde<'a> {
+    a: &'a DMatrix<f64>,
+    y_s: &'a [f64],
+}
+
+impl OdeSystem for LinearOde<'_> {
+    fn dim(&self) -> usize {
+        self.y_s.len()
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        let n = self.y_s.len();
+        for i in 0..n {
+            let mut acc = 0.0;
+            for j in 0..n {
+                acc += self.a[(i, j)] * (y[j] - self.y_s[j]);
+            }
+            dy[i] = acc;
+        }
+        Ok(())
+    }
+    fn jacobian(&mut self, _t: f64, _y: &[f64], jac: &mut DMatrix<f64>) -> Result<bool, Box<dyn std::error::Error + Send + Sync>> {
+        jac.copy_from(self.a);
+        Ok(true)
+    }
+}
+
+/// State matrix and equilibrium of the linear rung, derived from the loads (not state: it is
+/// recomputed deterministically from `loads` and the cached static equilibrium).
+#[derive(Debug, Clone)]
+struct LinearCache {
+    loads: Loads,
+    a: DMatrix<f64>,
+    y_s: Vec<f64>,
+}
+
 /// A simulation: model, integrator and state.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -116,6 +174,7 @@ pub struct Simulation {
     model: Model,
     integrator: Integrator,
     state: SimState,
+    linear: Option<LinearCache>,
 }
 
 impl Simulation {
@@ -135,6 +194,7 @@ impl Simulation {
                 integrator: IntegratorState::default(),
                 analysis: AnalysisCache::default(),
             },
+            linear: None,
         })
     }
 
@@ -183,6 +243,7 @@ impl Simulation {
         state.loads.validate().map_err(|e| SimError::InvalidState(e.to_string()))?;
         self.state = state;
         self.integrator.state = self.state.integrator;
+        self.linear = None;
         Ok(())
     }
 
@@ -239,8 +300,27 @@ impl Simulation {
         let mut tau = self.state.tau;
         let t_end = tau + dtau;
         self.integrator.state = self.state.integrator;
-        let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau };
-        let stats = self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?;
+        let stats = match self.config.reduction {
+            Reduction::Full => {
+                let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau };
+                self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?
+            }
+            Reduction::Linear => {
+                self.update_linearisation()?;
+                let lin = self.linear.as_ref().expect("update_linearisation fills the cache");
+                let mut ode = LinearOde { a: &lin.a, y_s: &lin.y_s };
+                self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?
+            }
+            Reduction::Quasistatic => {
+                let n = self.modes();
+                let mut loads = self.state.loads;
+                loads.v += loads.v_rate * dtau;
+                let sol = self.model.static_equilibrium(&loads, Some(&y[..n]))?;
+                y[..n].copy_from_slice(&sol.q);
+                y[n..].iter_mut().for_each(|p| *p = 0.0);
+                Stats { rhs_calls: sol.iterations as u64, accepted: 1, ..Stats::default() }
+            }
+        };
         self.state.y = y;
         self.state.tau = t_end;
         self.state.integrator = self.integrator.state;
@@ -248,6 +328,36 @@ impl Simulation {
             self.state.loads.v += self.state.loads.v_rate * dtau;
         }
         Ok(stats)
+    }
+
+    /// The static equilibrium of the current (steady) loads, cached in the state and
+    /// warm-started from the previous one.
+    pub fn equilibrium(&mut self) -> Result<Vec<f64>, SimError> {
+        let l = self.state.loads;
+        let key = Some((l.v, l.p, l.alpha));
+        let cache = &mut self.state.analysis;
+        if cache.margin_key != key || cache.static_q.len() != self.model.modes() {
+            let warm = if cache.static_q.len() == self.model.modes() { Some(cache.static_q.clone()) } else { None };
+            let (margin, q) = self.model.stability_margin(&Loads { v_rate: 0.0, ..l }, warm.as_deref())?;
+            cache.stability_margin = margin;
+            cache.static_q = q;
+            cache.margin_key = key;
+        }
+        Ok(cache.static_q.clone())
+    }
+
+    /// Recompute A and y_s of the linear rung when the loads changed.
+    fn update_linearisation(&mut self) -> Result<(), SimError> {
+        let loads = Loads { v_rate: 0.0, ..self.state.loads };
+        if self.linear.as_ref().is_some_and(|c| c.loads == loads) {
+            return Ok(());
+        }
+        let q_s = self.equilibrium()?;
+        let a = self.model.linearise(&q_s, &loads)?.state_matrix()?;
+        let mut y_s = q_s;
+        y_s.resize(2 * self.modes(), 0.0);
+        self.linear = Some(LinearCache { loads, a, y_s });
+        Ok(())
     }
 
     /// v_cr and the stability margin for the current loads, recomputed only when P, alpha
@@ -262,13 +372,8 @@ impl Simulation {
             cache.stable_to_v_max = c.v_cr.is_none();
             cache.critical_key = Some((l.p, l.alpha));
         }
-        if cache.margin_key != Some((l.v, l.p, l.alpha)) {
-            let warm = if cache.static_q.len() == self.model.modes() { Some(cache.static_q.clone()) } else { None };
-            let (margin, q) = self.model.stability_margin(&Loads { v_rate: 0.0, ..l }, warm.as_deref())?;
-            cache.stability_margin = margin;
-            cache.static_q = q;
-            cache.margin_key = Some((l.v, l.p, l.alpha));
-        }
+        self.equilibrium()?;
+        let cache = &self.state.analysis;
         Ok(Analysis {
             critical_velocity: cache.critical_velocity,
             stable_to_v_max: cache.stable_to_v_max,

@@ -1,0 +1,68 @@
+//! The model ladder: the linear and quasistatic rungs against the full nonlinear model.
+
+use std::f64::consts::PI;
+
+use magpipe::simulation::{Reduction, SimConfig, Simulation};
+use magpipe::solver::Method;
+
+fn sim(reduction: Reduction) -> Simulation {
+    let cfg = SimConfig { method: Method::Dopri5 { rtol: 1e-10, atol: 1e-12 }, reduction, ..Default::default() };
+    Simulation::new(cfg).unwrap()
+}
+
+/// Linear rung: about the equilibrium at v = 4, P = 10, alpha = pi/3 a perturbation of size a
+/// evolves like the full model up to O(a^2): the gap over 20 tau shrinks ~4x when a halves
+/// (asserted > 3x) and is below 1e-2 a at a = 1e-3.
+#[test]
+fn linear_rung_is_the_first_order_model() {
+    let mut gaps = vec![];
+    for amp in [2e-3, 1e-3] {
+        let mut run = |r: Reduction| {
+            let mut s = sim(r);
+            s.set_loads(4.0, 10.0, PI / 3.0, false).unwrap();
+            s.start_at_equilibrium().unwrap();
+            let mut q = s.q().to_vec();
+            q[0] += amp;
+            q[1] -= 0.5 * amp;
+            s.set_coordinates(&q, &[0.0; 3]).unwrap();
+            (0..200)
+                .map(|_| {
+                    s.advance(0.1).unwrap();
+                    s.tip().unwrap().eta1
+                })
+                .collect::<Vec<f64>>()
+        };
+        let (full, lin) = (run(Reduction::Full), run(Reduction::Linear));
+        gaps.push(full.iter().zip(&lin).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())));
+    }
+    assert!(gaps[0] / gaps[1] > 3.0, "gaps {gaps:?}");
+    assert!(gaps[1] < 1e-2 * 1e-3, "gap {:.2e} at a = 1e-3", gaps[1]);
+}
+
+/// Quasistatic rung: a slow sweep of the field angle 0 -> pi/3 (smoothstep over 400 tau) at
+/// v = 3, P = 10, well below v_cr: it follows the full model within 2e-3 in eta1 and lands on
+/// its equilibrium. Each of its steps is a warm-started Newton solve.
+#[test]
+fn quasistatic_rung_follows_a_slow_sweep() {
+    let mut full = sim(Reduction::Full);
+    let mut qs = sim(Reduction::Quasistatic);
+    for s in [&mut full, &mut qs] {
+        s.set_loads(3.0, 10.0, 0.0, false).unwrap();
+        s.start_at_equilibrium().unwrap();
+    }
+    let mut gap: f64 = 0.0;
+    let steps = 800;
+    for k in 1..=steps {
+        let x = k as f64 / steps as f64;
+        let alpha = PI / 3.0 * x * x * (3.0 - 2.0 * x);
+        for s in [&mut full, &mut qs] {
+            s.set_loads(3.0, 10.0, alpha, true).unwrap();
+            s.advance(0.5).unwrap();
+        }
+        gap = gap.max((full.tip().unwrap().eta1 - qs.tip().unwrap().eta1).abs());
+    }
+    assert!(gap < 2e-3, "max |eta1 full - quasistatic| = {gap:.2e}");
+    let (lo, hi) = (full.tip().unwrap().eta1, qs.tip().unwrap().eta1);
+    assert!(hi.abs() > 0.1, "the sweep must deflect the pipe: {hi}");
+    assert!((lo - hi).abs() < 2e-3);
+}
