@@ -6,6 +6,51 @@ use nalgebra::{linalg::Cholesky, DMatrix, DVector};
 
 use super::{Fidelity, Loads, Model, ModelError};
 
+/// `sum_k a_k b_k` with four independent accumulators (short dependency chains).
+#[inline]
+pub(crate) fn dot2(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    for (x, y) in ra.iter().zip(rb) {
+        acc[0] += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// `sum_k w_k a_k b_k` with four independent accumulators (short dependency chains).
+#[inline]
+pub(crate) fn dot3(w: &[f64], a: &[f64], b: &[f64]) -> f64 {
+    let n = w.len().min(a.len()).min(b.len());
+    let (w, a, b) = (&w[..n], &a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let chunks = n / 4;
+    for c in 0..chunks {
+        for l in 0..4 {
+            let k = 4 * c + l;
+            acc[l] += w[k] * a[k] * b[k];
+        }
+    }
+    for k in 4 * chunks..n {
+        acc[0] += w[k] * a[k] * b[k];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// `(sin x, cos x)` with one shared argument reduction (musl's sincos via the `libm` crate:
+/// about half the cost of std's separate sin and cos here, < 1 ulp).
+#[inline]
+pub(crate) fn sincos(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+
 /// Truncated sine `x - x^3/6` of the cubic model.
 #[inline]
 pub(crate) fn sin3(x: f64) -> f64 {
@@ -53,73 +98,66 @@ impl Model {
         let at_rest = self.fill_rate(p);
         let (s1, c1) = th1.sin_cos();
         let ws = &mut self.ws;
-        for k in 0..nq {
-            let (s, c) = ws.th[k].sin_cos();
-            ws.s[k] = s;
-            ws.c[k] = c;
+        for ((t, s), c) in ws.th.iter().zip(ws.s.iter_mut()).zip(ws.c.iter_mut()) {
+            (*s, *c) = sincos(*t);
         }
         // Phi^c_i -> cum_a, Phi^s_i -> cum_b.
-        for i in 0..n {
-            let row = &self.phi[i * nq..(i + 1) * nq];
-            for k in 0..nq {
-                ws.tmp[k] = row[k] * ws.c[k];
+        for ((row, ca), cb) in self.phi.chunks_exact(nq).zip(ws.cum_a.chunks_exact_mut(nq)).zip(ws.cum_b.chunks_exact_mut(nq)) {
+            for ((t, r), c) in ws.tmp.iter_mut().zip(row).zip(&ws.c) {
+                *t = r * c;
             }
-            self.quad.cumulative(&ws.tmp, &mut ws.cum_a[i * nq..(i + 1) * nq]);
-            for k in 0..nq {
-                ws.tmp[k] = row[k] * ws.s[k];
+            self.quad.cumulative(&ws.tmp, ca);
+            for ((t, r), s) in ws.tmp.iter_mut().zip(row).zip(&ws.s) {
+                *t = r * s;
             }
-            self.quad.cumulative(&ws.tmp, &mut ws.cum_b[i * nq..(i + 1) * nq]);
+            self.quad.cumulative(&ws.tmp, cb);
         }
         if !at_rest {
-            for k in 0..nq {
-                ws.tmp[k] = ws.w[k] * ws.w[k] * ws.c[k];
+            for ((t, w), c) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.c) {
+                *t = w * w * c;
             }
             self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
-            for k in 0..nq {
-                ws.tmp[k] = ws.w[k] * ws.w[k] * ws.s[k];
+            for ((t, w), s) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.s) {
+                *t = w * w * s;
             }
             self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
         } else {
             ws.psi_c.iter_mut().for_each(|x| *x = 0.0);
             ws.psi_s.iter_mut().for_each(|x| *x = 0.0);
         }
-        let weights = &self.quad.weights;
+        let weights = &self.quad.weights[..nq];
         if with_mass {
             for i in 0..n {
                 let (ai, bi) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq]);
                 for j in 0..=i {
                     let (aj, bj) = (&ws.cum_a[j * nq..(j + 1) * nq], &ws.cum_b[j * nq..(j + 1) * nq]);
-                    let mut m = 0.0;
-                    for k in 0..nq {
-                        m += weights[k] * (ai[k] * aj[k] + bi[k] * bj[k]);
-                    }
+                    let m = dot3(weights, ai, aj) + dot3(weights, bi, bj);
                     ws.mass[(i, j)] = m;
                     ws.mass[(j, i)] = m;
                 }
             }
         }
-        // Per-node coefficients of Phi^s_i (psi_c), Phi^c_i (psi_s) and phi_i (tmp), times W_k.
+        // Per-node coefficients of Phi^s_i (into psi_c), Phi^c_i (into psi_s) and phi_i (tmp), times W_k.
         let sb = self.params.beta.sqrt();
         let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
         let (sa, ca) = loads.alpha.sin_cos();
         let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
+        let (s, c, w) = (&ws.s[..nq], &ws.c[..nq], &ws.w[..nq]);
+        let (chi, gw) = (&self.chi[..nq], &self.gravity_weight[..nq]);
+        let (coef_s, coef_c, coef_phi) = (&mut ws.psi_c[..nq], &mut ws.psi_s[..nq], &mut ws.tmp[..nq]);
         for k in 0..nq {
-            let (s, c, w, wk) = (ws.s[k], ws.c[k], ws.w[k], weights[k]);
-            let coef_s = ws.psi_c[k] + cor * w * s - jerk * c;
-            let coef_c = -ws.psi_s[k] + cor * w * c + jerk * s;
-            let f = wk * (pl * self.chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * self.gravity_weight[k] * s;
-            ws.psi_c[k] = wk * coef_s;
-            ws.psi_s[k] = wk * coef_c;
-            ws.tmp[k] = f;
+            let (s, c, w, wk) = (s[k], c[k], w[k], weights[k]);
+            let cs = coef_s[k] + cor * w * s - jerk * c;
+            let cc = -coef_c[k] + cor * w * c + jerk * s;
+            coef_phi[k] = wk * (pl * chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw[k] * s;
+            coef_s[k] = wk * cs;
+            coef_c[k] = wk * cc;
         }
         let mu = self.params.mu;
         for i in 0..n {
             let (ai, bi, ph) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq], &self.phi[i * nq..(i + 1) * nq]);
-            let mut f = self.half_lambda_sq[i] * (q[i] + mu * p[i]);
-            for k in 0..nq {
-                f += bi[k] * ws.psi_c[k] + ai[k] * ws.psi_s[k] + ph[k] * ws.tmp[k];
-            }
-            ws.force[i] = f;
+            let f = dot2(bi, &ws.psi_c) + dot2(ai, &ws.psi_s) + dot2(ph, &ws.tmp);
+            ws.force[i] = self.half_lambda_sq[i] * (q[i] + mu * p[i]) + f;
         }
     }
 
@@ -285,7 +323,7 @@ impl Model {
         let (sa, ca) = loads.alpha.sin_cos();
         let mut potential = 0.0;
         for k in 0..nq {
-            let (s, c) = self.ws.th[k].sin_cos();
+            let (s, c) = sincos(self.ws.th[k]);
             potential += self.params.gamma * self.gravity_weight[k] * (1.0 - c);
             potential -= loads.p * self.quad.weights[k] * self.chi[k] * ((c * ca + s * sa) - ca);
         }

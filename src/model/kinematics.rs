@@ -21,7 +21,7 @@ impl Model {
         let theta1 = self.fill_theta(q);
         let (mut x, mut y) = (0.0, 0.0);
         for (t, w) in self.ws.th.iter().zip(&self.quad.weights) {
-            let (s, c) = t.sin_cos();
+            let (s, c) = super::dynamics::sincos(*t);
             x += w * c;
             y += w * s;
         }
@@ -66,7 +66,7 @@ impl ShapeSampler {
         let th = &model.ws.th;
         let (c, s) = (&mut model.ws.c, &mut model.ws.s);
         for k in 0..nq {
-            let (sk, ck) = th[k].sin_cos();
+            let (sk, ck) = super::dynamics::sincos(th[k]);
             s[k] = sk;
             c[k] = ck;
         }

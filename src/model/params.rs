@@ -146,19 +146,21 @@ pub struct DerivedScales {
 }
 
 impl PhysicalPipe {
-    /// An elastomer HMS pipe carrying water, sized to the paper's groups (beta ~ 0.14,
-    /// gamma ~ 18.9): L = 0.47 m, diameters 6.3/15.7 mm, 2 % NdFeB particles, B^r = 0.1 T.
+    /// An elastomer HMS pipe carrying water, sized to the paper's groups (beta = 0.142,
+    /// gamma = 18.9 to 3 digits): L = 0.47 m, diameters 6.3/15.7 mm, 2 % NdFeB particles
+    /// (7500 kg/m^3) in a 1030 kg/m^3 silicone matrix with E0 = 3.868 MPa, B^r = 0.1 T.
+    /// It gives T0 = 0.9516 s and P/B^a = 241.3 per tesla (docs/fmu.md).
     pub const ELASTOMER_WATER: PhysicalPipe = PhysicalPipe {
         length: 0.47,
         inner_diameter: 6.3e-3,
         outer_diameter: 15.7e-3,
-        e0: 3.97e6,
+        e0: 3.868e6,
         particle_fraction: 0.02,
-        rho_matrix: 1118.0,
+        rho_matrix: 1030.26,
         rho_particles: 7500.0,
         rho_fluid: 1000.0,
         residual_flux: 0.1,
-        kelvin_voigt: 4.76e-3,
+        kelvin_voigt: 4.758e-3,
         g: 9.81,
     };
 
@@ -249,9 +251,10 @@ mod tests {
         let t0_closed = (d.gamma * 0.47 / 9.81).sqrt();
         assert!((d.t0 - t0_closed).abs() < 1e-12);
         assert!((d.t0 - 0.95).abs() < 0.02, "T0 = {}", d.t0);
-        assert!((d.p_per_tesla - 235.0).abs() < 5.0, "P/Ba = {}", d.p_per_tesla);
-        assert!((d.beta - 0.142).abs() < 0.01, "beta = {}", d.beta);
-        assert!((d.gamma - 18.9).abs() < 0.5, "gamma = {}", d.gamma);
+        // P/Ba = A L^2 B^r / (EI mu_0), with A, I of the annulus and EI = (m+M) L^3 g / gamma.
+        assert!((d.p_per_tesla - 241.35).abs() < 0.1, "P/Ba = {}", d.p_per_tesla);
+        assert!((d.beta - 0.142).abs() < 5e-4, "beta = {}", d.beta);
+        assert!((d.gamma - 18.9).abs() < 0.01, "gamma = {}", d.gamma);
         assert!((d.mu - 5e-3).abs() < 2e-4, "mu = {}", d.mu);
     }
 }

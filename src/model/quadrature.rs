@@ -95,7 +95,8 @@ pub struct Quadrature {
     pub per_panel: usize,
     /// Panel end points, `edges[0] = 0`, `edges[last] = 1`.
     pub edges: Vec<f64>,
-    /// Reference cumulative matrix on [-1, 1], row-major `n x n`: `Int_{-1}^{x_k} l_j`.
+    /// Reference cumulative matrix on [-1, 1], column-major `n x n`: entry (k, j) is
+    /// `Int_{-1}^{x_k} l_j` (column-major so that `cumulative` runs independent axpys).
     reference_cumulative: Vec<f64>,
     /// Gauss nodes and weights on [-1, 1].
     ref_nodes: Vec<f64>,
@@ -128,9 +129,11 @@ impl Quadrature {
                 weights.push(h * wr[j]);
             }
         }
-        let mut reference_cumulative = Vec::with_capacity(per_panel * per_panel);
+        let mut reference_cumulative = vec![0.0; per_panel * per_panel];
         for k in 0..per_panel {
-            reference_cumulative.extend(partial_integration_row(&xr, &wr, xr[k]));
+            for (j, v) in partial_integration_row(&xr, &wr, xr[k]).into_iter().enumerate() {
+                reference_cumulative[j * per_panel + k] = v;
+            }
         }
         Ok(Quadrature { nodes, weights, per_panel, edges, reference_cumulative, ref_nodes: xr, ref_weights: wr })
     }
@@ -153,21 +156,60 @@ impl Quadrature {
     /// `out[k] = Int_0^{xi_k} f` from the values of f at the nodes (exact per panel for
     /// polynomials of degree < nodes per panel).
     pub fn cumulative(&self, f: &[f64], out: &mut [f64]) {
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.per_panel {
+                    $($n => self.cumulative_fixed::<$n>(f, out),)*
+                    _ => self.cumulative_dyn(f, out),
+                }
+            };
+        }
+        fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 26 28 30 32)
+    }
+
+    /// `cumulative` for a compile-time panel size: the column axpys unroll and vectorise.
+    fn cumulative_fixed<const N: usize>(&self, f: &[f64], out: &mut [f64]) {
+        let mut base = 0.0;
+        let weights: &[f64; N] = self.ref_weights.as_slice().try_into().expect("N = per_panel");
+        for (p, (fp, op)) in f.chunks_exact(N).zip(out.chunks_exact_mut(N)).enumerate() {
+            let fp: &[f64; N] = fp.try_into().expect("chunks_exact(N)");
+            let op: &mut [f64; N] = op.try_into().expect("chunks_exact_mut(N)");
+            let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
+            let mut acc = [0.0f64; N];
+            let mut total = 0.0;
+            for (j, col) in self.reference_cumulative.chunks_exact(N).enumerate() {
+                let col: &[f64; N] = col.try_into().expect("chunks_exact(N)");
+                let fj = fp[j];
+                total += weights[j] * fj;
+                for k in 0..N {
+                    acc[k] += col[k] * fj;
+                }
+            }
+            for k in 0..N {
+                op[k] = base + h * acc[k];
+            }
+            base += h * total;
+        }
+    }
+
+    /// `cumulative` for any panel size.
+    fn cumulative_dyn(&self, f: &[f64], out: &mut [f64]) {
         let n = self.per_panel;
         let mut base = 0.0;
         for (p, (fp, op)) in f.chunks_exact(n).zip(out.chunks_exact_mut(n)).enumerate() {
             let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
-            for (k, o) in op.iter_mut().enumerate() {
-                let row = &self.reference_cumulative[k * n..(k + 1) * n];
-                let mut acc = 0.0;
-                for j in 0..n {
-                    acc += row[j] * fp[j];
-                }
-                *o = base + h * acc;
-            }
+            op.iter_mut().for_each(|o| *o = 0.0);
             let mut total = 0.0;
-            for j in 0..n {
-                total += self.ref_weights[j] * fp[j];
+            // Column by column: independent accumulations per node (no long dependency chain).
+            for (j, col) in self.reference_cumulative.chunks_exact(n).enumerate() {
+                let fj = fp[j];
+                total += self.ref_weights[j] * fj;
+                for (o, c) in op.iter_mut().zip(col) {
+                    *o += c * fj;
+                }
+            }
+            for o in op.iter_mut() {
+                *o = base + h * *o;
             }
             base += h * total;
         }
@@ -232,12 +274,12 @@ mod tests {
             assert!((o - exact).abs() < 1e-14, "{x}: {o} vs {exact}");
         }
         let q = Quadrature::new(1, 1, 16).unwrap();
-        let f: Vec<f64> = q.nodes.iter().map(|x| (7.0 * x).cos()).collect();
-        q.cumulative(&f, &mut out[..0]);
+        // Interpolation-limited: the error bound (omega/2)^16 / 16! is 3e-11 for omega = 3.
+        let f: Vec<f64> = q.nodes.iter().map(|x| (3.0 * x).cos()).collect();
         let mut out = vec![0.0; q.len()];
         q.cumulative(&f, &mut out);
         for (x, o) in q.nodes.iter().zip(&out) {
-            assert!((o - (7.0 * x).sin() / 7.0).abs() < 1e-13);
+            assert!((o - (3.0 * x).sin() / 3.0).abs() < 1e-11, "{x}: {o}");
         }
     }
 

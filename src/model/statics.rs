@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
-use super::dynamics::{cos2, sin3};
+use super::dynamics::{cos2, sin3, sincos};
 use super::{Fidelity, Loads, Model, ModelError};
 
 /// Why a static solve failed; never a silent answer.
@@ -67,7 +67,7 @@ impl Model {
             let wk = self.quad.weights[k];
             let gw = self.gravity_weight[k];
             let (f, g, h) = if exact {
-                let (s, c) = th.sin_cos();
+                let (s, c) = sincos(th);
                 let f = wk * (pl * self.chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw * s;
                 let g = wk * pl * self.chi[k] * (c * ca + s * sa) + gam * gw * c;
                 (f, g, wk * v2 * (c1 * c + s1 * s))

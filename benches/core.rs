@@ -1,0 +1,85 @@
+//! Benchmark of the physics core: one right-hand side (acceleration) versus N and quadrature
+//! nodes, a static solve, and v_cr. Prints a table; run with `cargo bench --bench core`.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use magpipe::model::stability::CriticalOptions;
+use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
+
+/// Median over `rounds` of the mean time per call of `f` over `reps` calls, in nanoseconds.
+fn time_ns(rounds: usize, reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut samples: Vec<f64> = (0..rounds)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            t.elapsed().as_nanos() as f64 / reps as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[rounds / 2]
+}
+
+fn limit_cycle_state(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let q = (1..=n).map(|r| 0.8 * if r % 2 == 1 { 1.0 } else { -1.0 } / (r * r) as f64).collect();
+    let p = (1..=n).map(|r| 5.0 / (r * r) as f64).collect();
+    (q, p)
+}
+
+fn main() {
+    let loads = Loads::steady(10.0, 10.0, std::f64::consts::FRAC_PI_3);
+    println!("# right-hand side (q_tt = -M^-1 N), exact model, default quadrature");
+    println!("{:>4} {:>7} {:>10} {:>12}", "N", "nodes", "ns/call", "ns/(node)");
+    for n in [1usize, 2, 3, 4, 6, 8, 12, 16, 24] {
+        for fidelity in [Fidelity::Exact] {
+            let mut m = Model::new(Params::PAPER, Discretisation::for_modes(n), fidelity).unwrap();
+            let (q, p) = limit_cycle_state(n);
+            let mut a = vec![0.0; n];
+            let reps = (400_000 / (n * n)).max(2000);
+            let t = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+            let nodes = m.quadrature().len();
+            println!("{n:>4} {nodes:>7} {t:>10.0} {:>12.1}", t / nodes as f64);
+        }
+    }
+    println!("\n# right-hand side at N = 3 versus the quadrature (panels x nodes per panel)");
+    for (panels, nodes) in [(1usize, 8usize), (1, 12), (1, 16), (2, 8), (2, 10), (2, 12), (3, 10), (4, 8)] {
+        let mut m =
+            Model::new(Params::PAPER, Discretisation { modes: 3, nodes_per_panel: nodes, panels_per_segment: panels }, Fidelity::Exact)
+                .unwrap();
+        let (q, p) = limit_cycle_state(3);
+        let mut a = vec![0.0; 3];
+        let t = time_ns(7, 100_000, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+        println!("  {panels} x {nodes:>2} = {:>3} nodes: {t:>6.0} ns", panels * nodes);
+    }
+    println!("\n# cubic-Taylor versus exact at N = 3 (default quadrature)");
+    for fidelity in [Fidelity::Exact, Fidelity::Cubic] {
+        let mut m = Model::new(Params::PAPER, Discretisation::for_modes(3), fidelity).unwrap();
+        let (q, p) = limit_cycle_state(3);
+        let mut a = vec![0.0; 3];
+        let t = time_ns(7, 100_000, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+        println!("  {fidelity:?}: {t:.0} ns");
+    }
+    println!("\n# statics and stability at N = 3");
+    let mut m = Model::paper();
+    let t = time_ns(5, 2000, || {
+        black_box(m.static_equilibrium(&Loads::steady(5.0, 10.0, 1.0), None).unwrap());
+    });
+    println!("  static equilibrium by continuation from straight (v = 5, P = 10): {:.1} us", t / 1e3);
+    let warm = m.static_equilibrium(&Loads::steady(5.0, 10.0, 1.0), None).unwrap().q;
+    let t = time_ns(5, 5000, || {
+        black_box(m.static_equilibrium(&Loads::steady(5.01, 10.0, 1.0), Some(&warm)).unwrap());
+    });
+    println!("  warm-started static equilibrium: {:.1} us", t / 1e3);
+    let t = time_ns(5, 2000, || {
+        black_box(m.stability_at(&warm, &Loads::steady(5.0, 10.0, 1.0)).unwrap());
+    });
+    println!("  eigenvalues at an equilibrium: {:.1} us", t / 1e3);
+    for (p, alpha) in [(0.0, 0.0), (10.0, std::f64::consts::FRAC_PI_3)] {
+        let t = time_ns(5, 20, || {
+            black_box(m.critical_velocity(p, alpha, CriticalOptions::default()).unwrap());
+        });
+        println!("  v_cr (P = {p}, alpha = {alpha:.3}): {:.2} ms", t / 1e6);
+    }
+}
