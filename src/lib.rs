@@ -4,6 +4,7 @@
 //! Floors, every arrow pointing down: [`fmi2`] (the only unsafe code) uses [`simulation`],
 //! which joins the physics in [`model`] with the integrators in [`solver`].
 
+pub mod fmi2;
 pub mod model;
 pub mod simulation;
 pub mod solver;

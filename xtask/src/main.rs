@@ -1,4 +1,147 @@
-fn main() {
-    eprintln!("xtask: not yet");
-    std::process::exit(1)
+//! `cargo xtask <command>`: the project's build and test tasks, with nothing but cargo, python3,
+//! the standard library and the zip crate.
+//!
+//! - `fmu`   release build, then `target/fmu/MagPipe.fmu` (modelDescription.xml + the library)
+//! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
+//! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and docs/demo_*.png
+//! - `bench` `cargo bench --workspace` plus the FMI-layer timings of tests/fmu_timing.rs
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+/// Pinned Python packages (one `name==version` a line).
+const REQUIREMENTS: &str = "tests/python/requirements.txt";
+
+type Result<T> = std::result::Result<T, String>;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("fmu") => fmu().map(|p| println!("xtask: wrote {}", p.display())),
+        Some("test") => test(&args[1..]),
+        Some("demo") => demo(&args[1..]),
+        Some("bench") => bench(),
+        _ => Err("usage: cargo xtask <fmu | test [pytest args] | demo [demo.py args] | bench>".into()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The workspace root (the parent of xtask/).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map(|p| if p.is_absolute() { p } else { root().join(p) })
+        .unwrap_or_else(|| root().join("target"))
+}
+
+fn cargo() -> Command {
+    let mut c = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    c.current_dir(root());
+    c
+}
+
+fn run(cmd: &mut Command) -> Result<()> {
+    let status = cmd.status().map_err(|e| format!("cannot run {cmd:?}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{cmd:?} failed with {status}"))
+    }
+}
+
+/// FMI 2.0 platform folder and library file name of the host.
+fn platform() -> Result<(&'static str, &'static str, &'static str)> {
+    // (binaries/<platform>, cargo's output name, name in the FMU)
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => Ok(("linux64", "libmagpipe.so", "MagPipe.so")),
+        ("macos", "x86_64" | "aarch64") => Ok(("darwin64", "libmagpipe.dylib", "MagPipe.dylib")),
+        ("windows", "x86_64") => Ok(("win64", "magpipe.dll", "MagPipe.dll")),
+        (os, arch) => Err(format!("no FMI 2.0 platform name for {os}/{arch}")),
+    }
+}
+
+/// Release build of the library, zipped with the model description into target/fmu/MagPipe.fmu.
+fn fmu() -> Result<PathBuf> {
+    run(cargo().args(["build", "--release", "-p", "magpipe", "--lib"]))?;
+    let (plat, built, name) = platform()?;
+    let lib = target_dir().join("release").join(built);
+    let xml = root().join("modelDescription/modelDescription.xml");
+    let out_dir = target_dir().join("fmu");
+    fs::create_dir_all(&out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    let out = out_dir.join("MagPipe.fmu");
+    let read = |p: &Path| fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
+    let (lib_bytes, xml_bytes) = (read(&lib)?, read(&xml)?);
+    let tmp = out_dir.join("MagPipe.fmu.part");
+    let file = fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let zerr = |e: zip::result::ZipError| format!("writing {}: {e}", out.display());
+    let ioerr = |e: std::io::Error| format!("writing {}: {e}", out.display());
+    zip.start_file("modelDescription.xml", options.unix_permissions(0o644)).map_err(zerr)?;
+    zip.write_all(&xml_bytes).map_err(ioerr)?;
+    zip.add_directory("binaries/", options.unix_permissions(0o755)).map_err(zerr)?;
+    zip.add_directory(format!("binaries/{plat}/"), options.unix_permissions(0o755)).map_err(zerr)?;
+    zip.start_file(format!("binaries/{plat}/{name}"), options.unix_permissions(0o755)).map_err(zerr)?;
+    zip.write_all(&lib_bytes).map_err(ioerr)?;
+    zip.finish().map_err(zerr)?;
+    fs::rename(&tmp, &out).map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), out.display()))?;
+    Ok(out)
+}
+
+/// The venv's Python with the pinned requirements installed (created or updated if needed).
+fn venv() -> Result<PathBuf> {
+    let dir = root().join(".venv");
+    let python = if cfg!(windows) { dir.join("Scripts/python.exe") } else { dir.join("bin/python") };
+    let wanted = fs::read_to_string(root().join(REQUIREMENTS)).map_err(|e| format!("cannot read {REQUIREMENTS}: {e}"))?;
+    let stamp = dir.join("magpipe-requirements.txt");
+    if python.exists() && fs::read_to_string(&stamp).is_ok_and(|s| s == wanted) {
+        return Ok(python);
+    }
+    if !python.exists() {
+        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        println!("xtask: creating {} with {py}", dir.display());
+        run(Command::new(&py).arg("-m").arg("venv").arg(&dir))
+            .map_err(|e| format!("{e}\n(on Debian/Ubuntu the venv module is in the package python3-venv)"))?;
+    }
+    println!("xtask: installing the pinned Python packages of {REQUIREMENTS}");
+    run(Command::new(&python).args(["-m", "pip", "install", "--disable-pip-version-check", "-q", "-r"]).arg(root().join(REQUIREMENTS)))?;
+    fs::write(&stamp, wanted).map_err(|e| format!("cannot write {}: {e}", stamp.display()))?;
+    Ok(python)
+}
+
+fn test(pytest_args: &[String]) -> Result<()> {
+    run(cargo().args(["test", "--workspace"]))?;
+    let fmu = fmu()?;
+    let python = venv()?;
+    let mut cmd = Command::new(python);
+    cmd.current_dir(root())
+        .args(["-m", "pytest", "tests/python", "-q", "-p", "no:cacheprovider"])
+        .args(pytest_args)
+        .env("MAGPIPE_FMU", &fmu);
+    run(&mut cmd)
+}
+
+fn demo(args: &[String]) -> Result<()> {
+    let fmu = fmu()?;
+    let python = venv()?;
+    let mut cmd = Command::new(python);
+    cmd.current_dir(root()).arg("examples/demo.py").arg("--fmu").arg(&fmu).args(args);
+    run(&mut cmd)
+}
+
+fn bench() -> Result<()> {
+    run(cargo().args(["bench", "--workspace"]))?;
+    run(cargo().args(["test", "--release", "-p", "magpipe", "--test", "fmu_timing", "--", "--ignored", "--nocapture", "--test-threads=1"]))
 }

@@ -1,0 +1,1074 @@
+//! The safe FMU instance: the FMI 2.0 co-simulation state machine, the variables and doStep.
+//! Physics, caching of analyses and the integrator live in [`Simulation`]; this file only maps
+//! FMI calls onto it. Every error is an [`FmuError`]; `mod.rs` turns them into statuses.
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::logging::{Category, Level, Logger};
+use super::state::{self, Snapshot, StateError};
+use super::variables::{lookup, start, vr, Causality, VarType, SHAPE_POINTS};
+use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::{basis, quadrature, Discretisation, Fidelity, Loads, Params};
+use crate::simulation::{Reduction, SimConfig, SimError, Simulation};
+use crate::solver::Method;
+
+/// The FMI 2.0 co-simulation states an instance can be in (FMI 2.0.4, section 4.2.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    /// After fmi2Instantiate or fmi2Reset: parameters and inputs can be set.
+    Instantiated,
+    /// Between fmi2EnterInitializationMode and fmi2ExitInitializationMode.
+    InitializationMode,
+    /// Ready for fmi2DoStep.
+    StepComplete,
+    /// A step could not be completed (fmi2DoStep returned fmi2Discard); the FMU asks to terminate.
+    StepFailed,
+    /// After fmi2Terminate.
+    Terminated,
+    /// A call returned fmi2Error: only fmi2Reset, fmi2SetFMUstate, fmi2FreeInstance and
+    /// diagnostic reads are accepted.
+    Error,
+}
+
+/// The FMU's parameters (all `fixed`: set before initialisation).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Parameters {
+    pub beta: f64,
+    pub gamma: f64,
+    pub mu: f64,
+    pub segments: i32,
+    pub modes: i32,
+    pub p_per_ba: f64,
+    pub t0: f64,
+    pub length: f64,
+    pub model: i32,
+    pub solver: i32,
+    pub tolerance: f64,
+    pub rk4_step: f64,
+    pub nodes_per_panel: i32,
+    pub initial_state: i32,
+    pub initial_perturbation: f64,
+    pub flow_impulse: bool,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Parameters {
+            beta: start::BETA,
+            gamma: start::GAMMA,
+            mu: start::MU,
+            segments: start::S,
+            modes: start::N,
+            p_per_ba: start::P_PER_BA,
+            t0: start::T0,
+            length: start::L,
+            model: start::MODEL,
+            solver: start::SOLVER,
+            tolerance: start::TOLERANCE,
+            rk4_step: start::RK4_STEP,
+            nodes_per_panel: start::NODES_PER_PANEL,
+            initial_state: start::INITIAL_STATE,
+            initial_perturbation: start::INITIAL_PERTURBATION,
+            flow_impulse: start::FLOW_IMPULSE,
+        }
+    }
+}
+
+/// The inputs as last set, with their time derivatives (per second) for the next step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    pub v: f64,
+    pub ba: f64,
+    pub alpha: f64,
+    pub dv_dt: f64,
+    pub dba_dt: f64,
+    pub dalpha_dt: f64,
+}
+
+impl Default for Inputs {
+    fn default() -> Self {
+        Inputs { v: start::V, ba: start::BA, alpha: start::ALPHA, dv_dt: 0.0, dba_dt: 0.0, dalpha_dt: 0.0 }
+    }
+}
+
+/// What fmi2SetupExperiment said.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Experiment {
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    pub tolerance: Option<f64>,
+}
+
+impl Default for Experiment {
+    fn default() -> Self {
+        Experiment { start_time: 0.0, stop_time: None, tolerance: None }
+    }
+}
+
+/// Why an FMI call failed.
+#[derive(Debug, Error)]
+pub enum FmuError {
+    #[error("not allowed in state {phase:?}: {hint}")]
+    IllegalCall { phase: Phase, hint: &'static str },
+    #[error("no {ty:?} variable has value reference {vr}")]
+    UnknownVariable { vr: u32, ty: VarType },
+    #[error("{name} cannot be set {why}")]
+    NotSettable { name: &'static str, why: &'static str },
+    #[error("{name} = {value} rejected: {why}")]
+    BadValue { name: &'static str, value: String, why: String },
+    #[error("invalid argument: {0}")]
+    BadArgument(String),
+    #[error("initialisation failed: {0}")]
+    Initialisation(SimError),
+    #[error("the step from t = {time} s over {h} s failed: {source}; the FMU stays at t = {time} s and asks to terminate")]
+    StepFailed { time: f64, h: f64, source: SimError },
+    #[error(transparent)]
+    State(#[from] StateError),
+    #[error("{0}")]
+    Unsupported(&'static str),
+}
+
+impl FmuError {
+    fn bad(name: &'static str, value: impl std::fmt::Display, why: impl std::fmt::Display) -> FmuError {
+        FmuError::BadValue { name, value: value.to_string(), why: why.to_string() }
+    }
+}
+
+/// The non-error outcomes of a call.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    Ok,
+    /// Done, with a warning logged.
+    Warning,
+    /// The request cannot be answered (e.g. a status kind that is not provided); no state change.
+    Discard,
+}
+
+impl Outcome {
+    fn worst(self, other: Outcome) -> Outcome {
+        match (self, other) {
+            (Outcome::Discard, _) | (_, Outcome::Discard) => Outcome::Discard,
+            (Outcome::Warning, _) | (_, Outcome::Warning) => Outcome::Warning,
+            _ => Outcome::Ok,
+        }
+    }
+}
+
+pub type FmuResult = Result<Outcome, FmuError>;
+
+/// Outputs of the current state, computed on first read.
+#[derive(Debug, Clone, Default)]
+struct OutputCache {
+    tip: Option<Tip>,
+    shape: Option<([f64; SHAPE_POINTS], [f64; SHAPE_POINTS])>,
+}
+
+/// Loads for which the stability analysis failed (not retried until they change).
+type LoadsKey = (f64, f64, f64);
+
+/// One FMU instance.
+#[derive(Debug)]
+pub struct Instance {
+    pub(crate) logger: Logger,
+    phase: Phase,
+    params: Parameters,
+    inputs: Inputs,
+    experiment: Experiment,
+    /// FMU time t (s) of the current communication point.
+    time: f64,
+    last_successful_time: f64,
+    /// The FMU asks the master to stop (after a failed step).
+    terminated: bool,
+    /// Built at initialisation; provisional (rebuilt on change) in initialisation mode.
+    sim: Option<Simulation>,
+    /// Parameters or inputs changed since `sim` was built (before the end of initialisation).
+    sim_dirty: bool,
+    sampler: Option<ShapeSampler>,
+    cache: OutputCache,
+    analysis_failed_for: Option<LoadsKey>,
+    states: HashMap<u64, Snapshot>,
+    next_state_id: u64,
+    warned_derivatives: bool,
+    /// The quasistatic rung left its validity (warned once per excursion).
+    warned_quasistatic: bool,
+}
+
+impl Instance {
+    /// A fresh instance (state Instantiated, start values everywhere).
+    pub fn new(logger: Logger) -> Instance {
+        Instance {
+            logger,
+            phase: Phase::Instantiated,
+            params: Parameters::default(),
+            inputs: Inputs::default(),
+            experiment: Experiment::default(),
+            time: 0.0,
+            last_successful_time: 0.0,
+            terminated: false,
+            sim: None,
+            sim_dirty: true,
+            sampler: None,
+            cache: OutputCache::default(),
+            analysis_failed_for: None,
+            states: HashMap::new(),
+            next_state_id: 1,
+            warned_derivatives: false,
+            warned_quasistatic: false,
+        }
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// FMU time of the current communication point (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The simulation, once initialisation built it.
+    pub fn simulation(&self) -> Option<&Simulation> {
+        self.sim.as_ref()
+    }
+
+    /// Log a message if its category is enabled (formatting only then).
+    pub fn log(&self, level: Level, category: Category, message: impl FnOnce() -> String) {
+        if self.logger.enabled(category) {
+            self.logger.log(level, category, &message());
+        }
+    }
+
+    /// Called by the shim when a call failed: report it and move to the state it implies
+    /// (StepFailed after a failed step, Error otherwise).
+    pub fn fail(&mut self, function: &str, error: &FmuError) {
+        match error {
+            FmuError::StepFailed { .. } => {
+                self.logger.log(Level::Discard, Category::Error, &format!("{function}: {error}"));
+                self.phase = Phase::StepFailed;
+                self.terminated = true;
+            }
+            _ => {
+                self.logger.log(Level::Error, Category::Error, &format!("{function}: {error}"));
+                self.phase = Phase::Error;
+            }
+        }
+    }
+
+    /// Called by the shim after a panic inside a call (a bug): the instance is unusable.
+    pub fn fail_internal(&mut self, function: &str, what: &str) {
+        self.phase = Phase::Error;
+        self.logger.log(Level::Error, Category::Error, &format!("{function}: internal error ({what}); call fmi2Reset or fmi2FreeInstance"));
+    }
+
+    fn require(&self, allowed: &[Phase], hint: &'static str) -> Result<(), FmuError> {
+        if allowed.contains(&self.phase) {
+            Ok(())
+        } else {
+            Err(FmuError::IllegalCall { phase: self.phase, hint })
+        }
+    }
+
+    // ----- life cycle ------------------------------------------------------------------------
+
+    /// fmi2SetDebugLogging.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmuResult {
+        let unknown = self.logger.set_debug_logging(on, categories);
+        if unknown.is_empty() {
+            Ok(Outcome::Ok)
+        } else {
+            self.logger.log(Level::Warning, Category::Warning, &format!("fmi2SetDebugLogging: unknown log categories {unknown:?} ignored"));
+            Ok(Outcome::Warning)
+        }
+    }
+
+    /// fmi2SetupExperiment.
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start_time: f64, stop_time: Option<f64>) -> FmuResult {
+        self.require(&[Phase::Instantiated], "fmi2SetupExperiment must come after fmi2Instantiate and before fmi2EnterInitializationMode")?;
+        if !start_time.is_finite() {
+            return Err(FmuError::bad("startTime", start_time, "must be finite"));
+        }
+        if let Some(stop) = stop_time {
+            if !(stop.is_finite() && stop >= start_time) {
+                return Err(FmuError::bad("stopTime", stop, format!("must be finite and >= startTime = {start_time}")));
+            }
+        }
+        if let Some(tol) = tolerance {
+            Method::from_settings(2, tol, 1.0).map_err(|e| FmuError::bad("tolerance (fmi2SetupExperiment)", tol, e))?;
+        }
+        self.experiment = Experiment { start_time, stop_time, tolerance };
+        self.time = start_time;
+        self.sim_dirty = true;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2EnterInitializationMode.
+    pub fn enter_initialization_mode(&mut self) -> FmuResult {
+        self.require(&[Phase::Instantiated], "fmi2EnterInitializationMode must follow fmi2Instantiate (and fmi2SetupExperiment)")?;
+        self.time = self.experiment.start_time;
+        self.phase = Phase::InitializationMode;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2ExitInitializationMode: the simulation starts from the initial state.
+    pub fn exit_initialization_mode(&mut self) -> FmuResult {
+        self.require(&[Phase::InitializationMode], "fmi2ExitInitializationMode must follow fmi2EnterInitializationMode")?;
+        self.ensure_simulation()?;
+        self.phase = Phase::StepComplete;
+        self.last_successful_time = self.time;
+        self.terminated = false;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2Terminate.
+    pub fn terminate(&mut self) -> FmuResult {
+        self.require(&[Phase::StepComplete, Phase::StepFailed], "fmi2Terminate ends a simulation after initialisation")?;
+        self.phase = Phase::Terminated;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2Reset: back to the state after fmi2Instantiate (stored FMU states are kept).
+    pub fn reset(&mut self) -> FmuResult {
+        self.phase = Phase::Instantiated;
+        self.params = Parameters::default();
+        self.inputs = Inputs::default();
+        self.experiment = Experiment::default();
+        self.time = 0.0;
+        self.last_successful_time = 0.0;
+        self.terminated = false;
+        self.sim = None;
+        self.sim_dirty = true;
+        self.sampler = None;
+        self.cache = OutputCache::default();
+        self.analysis_failed_for = None;
+        self.warned_derivatives = false;
+        self.warned_quasistatic = false;
+        self.logger.reset();
+        Ok(Outcome::Ok)
+    }
+
+    /// Build the initial simulation if parameters or inputs changed since it was built.
+    fn ensure_simulation(&mut self) -> Result<(), FmuError> {
+        if self.sim.is_some() && !self.sim_dirty {
+            return Ok(());
+        }
+        let config = config_of(&self.params, &self.experiment)?;
+        let init = |e: SimError| FmuError::Initialisation(e);
+        let mut sim = Simulation::new(config).map_err(init)?;
+        let i = self.inputs;
+        sim.set_loads(i.v, self.params.p_per_ba * i.ba, i.alpha, false).map_err(init)?;
+        if self.params.initial_state == 1 {
+            sim.start_at_equilibrium().map_err(init)?;
+        }
+        if self.params.initial_perturbation != 0.0 {
+            let mut q = sim.q().to_vec();
+            let p = sim.p().to_vec();
+            q[0] += self.params.initial_perturbation;
+            sim.set_coordinates(&q, &p).map_err(init)?;
+        }
+        self.sampler = Some(ShapeSampler::uniform(sim.model(), SHAPE_POINTS));
+        let nodes = sim.model().quadrature().len();
+        self.log(Level::Ok, Category::Solver, || {
+            let c = sim.config();
+            format!(
+                "initial state: N = {} modes, {nodes} quadrature nodes, {:?} {:?}, {:?}, q = {:?}",
+                sim.modes(),
+                c.fidelity,
+                c.reduction,
+                c.method,
+                sim.q()
+            )
+        });
+        self.sim = Some(sim);
+        self.sim_dirty = false;
+        self.cache = OutputCache::default();
+        self.analysis_failed_for = None;
+        Ok(())
+    }
+
+    // ----- variables -------------------------------------------------------------------------
+
+    /// fmi2SetReal: every value is checked before any is stored (all or nothing).
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
+        self.require(
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete],
+            "values can be set from fmi2Instantiate until fmi2Terminate (parameters only before fmi2ExitInitializationMode)",
+        )?;
+        let (mut params, mut inputs) = (self.params, self.inputs);
+        for (&r, &x) in vrs.iter().zip(values) {
+            let info = lookup(r, VarType::Real).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })?;
+            self.check_settable(info.name, info.causality)?;
+            match r {
+                vr::V => inputs.v = x,
+                vr::BA => inputs.ba = x,
+                vr::ALPHA => inputs.alpha = x,
+                vr::BETA => params.beta = x,
+                vr::GAMMA => params.gamma = x,
+                vr::MU => params.mu = x,
+                vr::P_PER_BA => params.p_per_ba = x,
+                vr::T0 => params.t0 = x,
+                vr::L => params.length = x,
+                vr::TOLERANCE => params.tolerance = x,
+                vr::RK4_STEP => params.rk4_step = x,
+                vr::INITIAL_PERTURBATION => params.initial_perturbation = x,
+                _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
+            }
+            check_real(info.name, x, &params, &inputs)?;
+        }
+        self.commit(params, inputs);
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2SetInteger.
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmuResult {
+        self.require(&[Phase::Instantiated, Phase::InitializationMode], "parameters can only be set before fmi2ExitInitializationMode")?;
+        let mut params = self.params;
+        for (&r, &x) in vrs.iter().zip(values) {
+            let info = lookup(r, VarType::Integer).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Integer })?;
+            self.check_settable(info.name, info.causality)?;
+            match r {
+                vr::S => params.segments = x,
+                vr::N => params.modes = x,
+                vr::MODEL => params.model = x,
+                vr::SOLVER => params.solver = x,
+                vr::NODES_PER_PANEL => params.nodes_per_panel = x,
+                vr::INITIAL_STATE => params.initial_state = x,
+                _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Integer }),
+            }
+            check_integer(info.name, x, &params)?;
+        }
+        self.commit(params, self.inputs);
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2SetBoolean.
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmuResult {
+        self.require(&[Phase::Instantiated, Phase::InitializationMode], "parameters can only be set before fmi2ExitInitializationMode")?;
+        let mut params = self.params;
+        for (&r, &x) in vrs.iter().zip(values) {
+            let info = lookup(r, VarType::Boolean).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Boolean })?;
+            self.check_settable(info.name, info.causality)?;
+            match r {
+                vr::FLOW_IMPULSE => params.flow_impulse = x,
+                _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Boolean }),
+            }
+        }
+        self.commit(params, self.inputs);
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2SetString: MagPipe has no String variables.
+    pub fn set_string(&mut self, vrs: &[u32]) -> FmuResult {
+        self.require(
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete],
+            "values can only be set before fmi2Terminate",
+        )?;
+        match vrs.first() {
+            Some(&r) => Err(FmuError::UnknownVariable { vr: r, ty: VarType::String }),
+            None => Ok(Outcome::Ok),
+        }
+    }
+
+    fn check_settable(&self, name: &'static str, causality: Causality) -> Result<(), FmuError> {
+        match causality {
+            Causality::Input => Ok(()),
+            Causality::Parameter if matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) => Ok(()),
+            Causality::Parameter => Err(FmuError::NotSettable { name, why: "after initialisation (variability fixed)" }),
+            _ => Err(FmuError::NotSettable { name, why: "at all (it is an output)" }),
+        }
+    }
+
+    fn commit(&mut self, params: Parameters, inputs: Inputs) {
+        if params != self.params || inputs != self.inputs {
+            if self.phase != Phase::StepComplete {
+                self.sim_dirty = true;
+            }
+            self.params = params;
+            self.inputs = inputs;
+        }
+    }
+
+    /// fmi2SetRealInputDerivatives: first derivatives (per second) of the inputs over the next
+    /// step. The ramp of `v` enters the dynamics (its dv/dtau term); those of `Ba` and `alpha`
+    /// are accepted but the inputs are held over the step (fmi2Warning, logged once).
+    pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> FmuResult {
+        self.require(
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete],
+            "input derivatives can be set from fmi2Instantiate until fmi2Terminate",
+        )?;
+        let mut inputs = self.inputs;
+        let mut outcome = Outcome::Ok;
+        for ((&r, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            let info = lookup(r, VarType::Real).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })?;
+            if info.causality != Causality::Input {
+                return Err(FmuError::NotSettable { name: info.name, why: "with fmi2SetRealInputDerivatives (not an input)" });
+            }
+            if order != 1 {
+                return Err(FmuError::bad("order", order, "only first derivatives are used (order 1)"));
+            }
+            if !x.is_finite() {
+                return Err(FmuError::bad(info.name, x, "the derivative must be finite"));
+            }
+            match r {
+                vr::V => inputs.dv_dt = x,
+                vr::BA => inputs.dba_dt = x,
+                _ => inputs.dalpha_dt = x,
+            }
+            if r != vr::V && x != 0.0 {
+                outcome = Outcome::Warning;
+            }
+        }
+        let rate = inputs.dv_dt * self.params.t0;
+        loads_of(&inputs, &self.params, rate).validate().map_err(|e| FmuError::bad("dv/dt", inputs.dv_dt, e))?;
+        if outcome == Outcome::Warning && !self.warned_derivatives {
+            self.warned_derivatives = true;
+            self.logger.log(
+                Level::Warning,
+                Category::Warning,
+                "fmi2SetRealInputDerivatives: the derivatives of Ba and alpha are ignored (held over the step); only v ramps inside a step",
+            );
+        }
+        self.commit(self.params, inputs);
+        Ok(outcome)
+    }
+
+    /// fmi2GetReal.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmuResult {
+        let mut outcome = Outcome::Ok;
+        for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            let (x, oc) = self.real(r)?;
+            *o = x;
+            outcome = outcome.worst(oc);
+        }
+        Ok(outcome)
+    }
+
+    fn real(&mut self, r: u32) -> Result<(f64, Outcome), FmuError> {
+        let p = &self.params;
+        let i = &self.inputs;
+        let x = match r {
+            vr::V => i.v,
+            vr::BA => i.ba,
+            vr::ALPHA => i.alpha,
+            vr::BETA => p.beta,
+            vr::GAMMA => p.gamma,
+            vr::MU => p.mu,
+            vr::P_PER_BA => p.p_per_ba,
+            vr::T0 => p.t0,
+            vr::L => p.length,
+            vr::TOLERANCE => p.tolerance,
+            vr::RK4_STEP => p.rk4_step,
+            vr::INITIAL_PERTURBATION => p.initial_perturbation,
+            _ => return self.output(r),
+        };
+        Ok((x, Outcome::Ok))
+    }
+
+    fn output(&mut self, r: u32) -> Result<(f64, Outcome), FmuError> {
+        if lookup(r, VarType::Real).is_none() {
+            return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real });
+        }
+        match self.phase {
+            Phase::Instantiated => {
+                return Err(FmuError::IllegalCall { phase: self.phase, hint: "outputs can be read from fmi2EnterInitializationMode on" })
+            }
+            Phase::InitializationMode => self.ensure_simulation()?,
+            _ => {}
+        }
+        let length = self.params.length;
+        let Some(sim) = self.sim.as_mut() else {
+            return Err(FmuError::IllegalCall { phase: self.phase, hint: "no simulation state to read outputs from" });
+        };
+        Ok(match r {
+            vr::ZETA1 | vr::ETA1 | vr::THETA1 | vr::TIP_X | vr::TIP_Y => {
+                let tip = match self.cache.tip {
+                    Some(t) => t,
+                    None => {
+                        let t = sim.tip().map_err(|e| FmuError::BadArgument(format!("tip of the current state: {e}")))?;
+                        self.cache.tip = Some(t);
+                        t
+                    }
+                };
+                let x = match r {
+                    vr::ZETA1 => tip.zeta1,
+                    vr::ETA1 => tip.eta1,
+                    vr::THETA1 => tip.theta1,
+                    vr::TIP_X => length * (1.0 + tip.zeta1),
+                    _ => length * tip.eta1,
+                };
+                (x, Outcome::Ok)
+            }
+            vr::CRITICAL_VELOCITY | vr::STABILITY_MARGIN => return self.analysis_output(r),
+            _ => {
+                let (k, is_x) = if (vr::SHAPE_X_FIRST..vr::SHAPE_X_FIRST + SHAPE_POINTS as u32).contains(&r) {
+                    ((r - vr::SHAPE_X_FIRST) as usize, true)
+                } else {
+                    ((r - vr::SHAPE_Y_FIRST) as usize, false)
+                };
+                let (xs, ys) = match &self.cache.shape {
+                    Some(s) => *s,
+                    None => {
+                        let sampler = self.sampler.as_ref().ok_or(FmuError::Unsupported("no shape sampler before initialisation"))?;
+                        let (mut xs, mut ys) = ([0.0; SHAPE_POINTS], [0.0; SHAPE_POINTS]);
+                        sim.shape(sampler, &mut xs, &mut ys)
+                            .map_err(|e| FmuError::BadArgument(format!("shape of the current state: {e}")))?;
+                        self.cache.shape = Some((xs, ys));
+                        (xs, ys)
+                    }
+                };
+                (length * if is_x { xs[k] } else { ys[k] }, Outcome::Ok)
+            }
+        })
+    }
+
+    /// critical_velocity and stability_margin for the current inputs. If the analysis fails
+    /// (no static equilibrium found, say), the last values computed are returned with
+    /// fmi2Warning and a logged reason; outputs are never NaN.
+    fn analysis_output(&mut self, r: u32) -> Result<(f64, Outcome), FmuError> {
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let l = sim.state().loads;
+        let key = (l.v, l.p, l.alpha);
+        let mut outcome = Outcome::Ok;
+        if self.analysis_failed_for == Some(key) {
+            outcome = Outcome::Warning;
+        } else if let Err(e) = sim.analysis() {
+            self.analysis_failed_for = Some(key);
+            outcome = Outcome::Warning;
+            self.logger.log(
+                Level::Warning,
+                Category::Warning,
+                &format!(
+                    "stability analysis at v = {}, P = {}, alpha = {} failed ({e}); critical_velocity and stability_margin keep their last values",
+                    l.v, l.p, l.alpha
+                ),
+            );
+        }
+        let cache = &sim.state().analysis;
+        let x = if r == vr::CRITICAL_VELOCITY { cache.critical_velocity } else { cache.stability_margin };
+        Ok((if x.is_finite() { x } else { 0.0 }, outcome))
+    }
+
+    /// fmi2GetInteger.
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmuResult {
+        let p = &self.params;
+        for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = match r {
+                vr::S => p.segments,
+                vr::N => p.modes,
+                vr::MODEL => p.model,
+                vr::SOLVER => p.solver,
+                vr::NODES_PER_PANEL => p.nodes_per_panel,
+                vr::INITIAL_STATE => p.initial_state,
+                _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Integer }),
+            };
+        }
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2GetBoolean.
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmuResult {
+        for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = match r {
+                vr::FLOW_IMPULSE => self.params.flow_impulse,
+                _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Boolean }),
+            };
+        }
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2GetString: MagPipe has no String variables.
+    pub fn get_string(&mut self, vrs: &[u32]) -> FmuResult {
+        match vrs.first() {
+            Some(&r) => Err(FmuError::UnknownVariable { vr: r, ty: VarType::String }),
+            None => Ok(Outcome::Ok),
+        }
+    }
+
+    // ----- stepping --------------------------------------------------------------------------
+
+    /// Hand the inputs to the simulation: a jump of v applies the flow impulse (if enabled), the
+    /// derivative of v becomes the ramp dv/dtau = T0 dv/dt of the next step.
+    fn push_inputs(&mut self) -> Result<(), SimError> {
+        let Some(sim) = self.sim.as_mut() else { return Ok(()) };
+        let held = sim.state().loads;
+        let i = self.inputs;
+        let p = self.params.p_per_ba * i.ba;
+        if held.v != i.v || held.p != p || held.alpha != i.alpha {
+            // A difference at the level of rounding (v set to the end of its own ramp) is no jump.
+            let noise = 64.0 * f64::EPSILON * held.v.abs().max(i.v.abs()).max(1.0);
+            let impulse = self.params.flow_impulse && (i.v - held.v).abs() > noise;
+            sim.set_loads(i.v, p, i.alpha, impulse)?;
+            self.cache = OutputCache::default();
+        }
+        let rate = i.dv_dt * self.params.t0;
+        if held.v_rate != rate {
+            sim.set_flow_rate(rate)?;
+        }
+        Ok(())
+    }
+
+    /// fmi2DoStep: advance by `h` seconds (Δtau = h / T0) from `current` (which must match the
+    /// FMU time up to rounding).
+    pub fn do_step(&mut self, current: f64, h: f64) -> FmuResult {
+        self.require(&[Phase::StepComplete], "fmi2DoStep needs a completed initialisation and a successful previous step")?;
+        if !(h.is_finite() && h >= 0.0) {
+            return Err(FmuError::bad("communicationStepSize", h, "must be finite and >= 0"));
+        }
+        let tol = 1e-9 * self.time.abs().max(current.abs()).max(h).max(self.params.t0);
+        if !current.is_finite() || (current - self.time).abs() > tol {
+            return Err(FmuError::bad("currentCommunicationPoint", current, format!("the FMU is at t = {} s", self.time)));
+        }
+        if let Some(stop) = self.experiment.stop_time {
+            if current + h > stop + tol {
+                return Err(FmuError::bad(
+                    "currentCommunicationPoint + communicationStepSize",
+                    current + h,
+                    format!("beyond stopTime = {stop} s"),
+                ));
+            }
+        }
+        let dtau = h / self.params.t0;
+        let result = self
+            .push_inputs()
+            .and_then(|()| self.sim.as_mut().ok_or_else(|| SimError::InvalidState("no simulation".into()))?.advance(dtau));
+        match result {
+            Ok(stats) => {
+                self.time = current + h;
+                self.last_successful_time = self.time;
+                if let Some(sim) = &self.sim {
+                    // v moved along its ramp; the derivatives were for this step only.
+                    self.inputs.v = sim.state().loads.v;
+                }
+                self.inputs.dv_dt = 0.0;
+                self.inputs.dba_dt = 0.0;
+                self.inputs.dalpha_dt = 0.0;
+                self.cache = OutputCache::default();
+                self.check_quasistatic_validity();
+                self.log(Level::Ok, Category::Solver, || {
+                    format!(
+                        "step to t = {} s (tau + {dtau}): {} right-hand sides, {} accepted and {} rejected steps",
+                        self.time, stats.rhs_calls, stats.accepted, stats.rejected
+                    )
+                });
+                Ok(Outcome::Ok)
+            }
+            Err(source) => {
+                self.time = current;
+                self.last_successful_time = current;
+                self.cache = OutputCache::default();
+                Err(FmuError::StepFailed { time: current, h, source })
+            }
+        }
+    }
+
+    /// The quasistatic rung is valid only while the equilibrium it follows is stable: warn
+    /// (once per excursion) when the stability margin of the current inputs turns positive.
+    fn check_quasistatic_validity(&mut self) {
+        let Some(sim) = self.sim.as_mut() else { return };
+        if sim.config().reduction != Reduction::Quasistatic {
+            return;
+        }
+        let margin = sim.equilibrium().map(|_| sim.state().analysis.stability_margin);
+        match margin {
+            Ok(m) if m > 0.0 => {
+                if !self.warned_quasistatic {
+                    self.warned_quasistatic = true;
+                    let l = sim.state().loads;
+                    self.logger.log(
+                        Level::Warning,
+                        Category::Warning,
+                        &format!(
+                            "t = {} s: the static equilibrium at v = {}, P = {}, alpha = {} is unstable (stability_margin = {m:.3e} > 0): the quasistatic model (model = 3) is not valid here; use model = 0",
+                            self.time, l.v, l.p, l.alpha
+                        ),
+                    );
+                }
+            }
+            Ok(_) => self.warned_quasistatic = false,
+            Err(e) => self.logger.log(
+                Level::Warning,
+                Category::Warning,
+                &format!("t = {} s: stability of the quasistatic state unknown: {e}", self.time),
+            ),
+        }
+    }
+
+    /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
+    pub fn last_successful_time(&self) -> Result<f64, FmuError> {
+        self.require(&[Phase::StepComplete, Phase::StepFailed, Phase::Terminated], "status is available after initialisation")?;
+        Ok(self.last_successful_time)
+    }
+
+    /// fmi2GetBooleanStatus(fmi2Terminated).
+    pub fn terminated_status(&self) -> Result<bool, FmuError> {
+        self.require(&[Phase::StepComplete, Phase::StepFailed, Phase::Terminated], "status is available after initialisation")?;
+        Ok(self.terminated)
+    }
+
+    /// For status requests this FMU does not answer (fmi2Discard, no state change).
+    pub fn no_status(&self, what: &str) -> FmuResult {
+        self.require(&[Phase::StepComplete, Phase::StepFailed, Phase::Terminated], "status is available after initialisation")?;
+        self.log(Level::Discard, Category::All, || format!("{what}: not provided (MagPipe steps synchronously)"));
+        Ok(Outcome::Discard)
+    }
+
+    // ----- FMU state -------------------------------------------------------------------------
+
+    fn snapshot(&self) -> Snapshot {
+        let initialised = matches!(self.phase, Phase::StepComplete | Phase::StepFailed | Phase::Terminated);
+        Snapshot {
+            phase: self.phase,
+            params: self.params,
+            inputs: self.inputs,
+            experiment: self.experiment,
+            time: self.time,
+            last_successful_time: self.last_successful_time,
+            terminated: self.terminated,
+            sim: if initialised { self.sim.as_ref().map(|s| s.state().clone()) } else { None },
+        }
+    }
+
+    /// fmi2GetFMUstate: a new state (handle None) or an update of an existing one.
+    pub fn get_state(&mut self, handle: Option<u64>) -> Result<u64, FmuError> {
+        self.require(
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated],
+            "an FMU state can be taken after fmi2Instantiate, but not after an error",
+        )?;
+        let snap = self.snapshot();
+        let id = match handle {
+            Some(id) if self.states.contains_key(&id) => id,
+            Some(id) => return Err(FmuError::BadArgument(format!("FMU state {id:#x} was not created by this instance or was freed"))),
+            None => self.new_state_id(),
+        };
+        self.states.insert(id, snap);
+        Ok(id)
+    }
+
+    fn new_state_id(&mut self) -> u64 {
+        let id = self.next_state_id;
+        self.next_state_id += 1;
+        id
+    }
+
+    fn stored(&self, id: u64) -> Result<&Snapshot, FmuError> {
+        self.states
+            .get(&id)
+            .ok_or_else(|| FmuError::BadArgument(format!("FMU state {id:#x} was not created by this instance or was freed")))
+    }
+
+    /// fmi2SetFMUstate (allowed in every state: it is also the way back from an error).
+    pub fn set_state(&mut self, id: u64) -> FmuResult {
+        let snap = self.stored(id)?.clone();
+        self.restore(snap)?;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2FreeFMUstate.
+    pub fn free_state(&mut self, id: u64) -> FmuResult {
+        self.states
+            .remove(&id)
+            .ok_or_else(|| FmuError::BadArgument(format!("FMU state {id:#x} was not created by this instance or was already freed")))?;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2SerializedFMUstateSize and fmi2SerializeFMUstate.
+    pub fn serialize_state(&self, id: u64) -> Result<Vec<u8>, FmuError> {
+        Ok(state::encode(self.stored(id)?)?)
+    }
+
+    /// fmi2DeSerializeFMUstate: the buffer is checked (header, length, checksum, GUID, every
+    /// value) before a state is created.
+    pub fn deserialize_state(&mut self, bytes: &[u8]) -> Result<u64, FmuError> {
+        let snap = state::decode(bytes)?;
+        self.validate_snapshot(&snap)?;
+        let id = self.new_state_id();
+        self.states.insert(id, snap);
+        Ok(id)
+    }
+
+    fn validate_snapshot(&self, s: &Snapshot) -> Result<(), FmuError> {
+        let bad = |why: String| FmuError::State(StateError::Invalid(why));
+        if s.phase == Phase::Error {
+            return Err(bad("a state cannot be in the error phase".into()));
+        }
+        check_all(&s.params, &s.inputs).map_err(|e| bad(e.to_string()))?;
+        if !(s.time.is_finite() && s.last_successful_time.is_finite() && s.experiment.start_time.is_finite()) {
+            return Err(bad("non-finite time".into()));
+        }
+        let initialised = matches!(s.phase, Phase::StepComplete | Phase::StepFailed | Phase::Terminated);
+        if initialised != s.sim.is_some() {
+            return Err(bad(format!("phase {:?} and simulation state disagree", s.phase)));
+        }
+        Ok(())
+    }
+
+    /// Make `snap` the current state; on error nothing changes.
+    fn restore(&mut self, snap: Snapshot) -> Result<(), FmuError> {
+        self.validate_snapshot(&snap)?;
+        let invalid = |e: SimError| FmuError::State(StateError::Invalid(e.to_string()));
+        match &snap.sim {
+            None => {
+                self.sim = None;
+                self.sampler = None;
+                self.sim_dirty = true;
+            }
+            Some(state) => {
+                let config = config_of(&snap.params, &snap.experiment)?;
+                match (&mut self.sim, &self.sampler) {
+                    // Same configuration: keep the model and its tables, replace the state.
+                    (Some(sim), Some(_)) if *sim.config() == config => sim.restore(state.clone()).map_err(invalid)?,
+                    _ => {
+                        let mut sim = Simulation::new(config).map_err(invalid)?;
+                        sim.restore(state.clone()).map_err(invalid)?;
+                        self.sampler = Some(ShapeSampler::uniform(sim.model(), SHAPE_POINTS));
+                        self.sim = Some(sim);
+                    }
+                }
+                self.sim_dirty = false;
+            }
+        }
+        self.phase = snap.phase;
+        self.params = snap.params;
+        self.inputs = snap.inputs;
+        self.experiment = snap.experiment;
+        self.time = snap.time;
+        self.last_successful_time = snap.last_successful_time;
+        self.terminated = snap.terminated;
+        self.cache = OutputCache::default();
+        self.analysis_failed_for = None;
+        Ok(())
+    }
+}
+
+/// The simulation configuration that parameters and experiment describe (the core validates it).
+fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuError> {
+    let (fidelity, reduction) = model_rung(p.model)?;
+    let modes = usize::try_from(p.modes).map_err(|_| FmuError::bad("N", p.modes, "must be >= 1"))?;
+    // 0 = the core's measured default for N (and S).
+    let nodes = usize::try_from(p.nodes_per_panel).map_err(|_| FmuError::bad("nodes_per_panel", p.nodes_per_panel, "must be >= 0"))?;
+    let tolerance = experiment.tolerance.unwrap_or(p.tolerance);
+    let method = Method::from_settings(p.solver, tolerance, p.rk4_step).map_err(|e| FmuError::Initialisation(e.into()))?;
+    let segments = u32::try_from(p.segments).map_err(|_| FmuError::bad("S", p.segments, "must be >= 1"))?;
+    Ok(SimConfig {
+        params: Params { beta: p.beta, gamma: p.gamma, mu: p.mu, segments },
+        disc: Discretisation { modes, nodes_per_panel: nodes, panels_per_segment: 0 },
+        fidelity,
+        method,
+        reduction,
+    })
+}
+
+/// The rung of the model ladder selected by the `model` parameter.
+fn model_rung(model: i32) -> Result<(Fidelity, Reduction), FmuError> {
+    match model {
+        0 => Ok((Fidelity::Exact, Reduction::Full)),
+        1 => Ok((Fidelity::Cubic, Reduction::Full)),
+        2 => Ok((Fidelity::Exact, Reduction::Linear)),
+        3 => Ok((Fidelity::Exact, Reduction::Quasistatic)),
+        _ => Err(FmuError::bad("model", model, "must be 0 (exact), 1 (cubic), 2 (linear) or 3 (quasistatic)")),
+    }
+}
+
+fn loads_of(i: &Inputs, p: &Parameters, v_rate: f64) -> Loads {
+    Loads { v: i.v, v_rate, p: p.p_per_ba * i.ba, alpha: i.alpha }
+}
+
+/// Check a Real input or parameter after it was stored in `params` / `inputs`; the ranges are
+/// the core's own validation where it has one.
+fn check_real(name: &'static str, x: f64, params: &Parameters, inputs: &Inputs) -> Result<(), FmuError> {
+    let bad = |why: String| FmuError::bad(name, x, why);
+    if !x.is_finite() {
+        return Err(bad("not a finite number".into()));
+    }
+    match name {
+        "v" | "Ba" | "alpha" | "P_per_Ba" => {
+            loads_of(inputs, params, inputs.dv_dt * params.t0).validate().map_err(|e| bad(e.to_string()))?;
+        }
+        "beta" | "gamma" | "mu" => {
+            let p = Params { beta: params.beta, gamma: params.gamma, mu: params.mu, segments: params.segments.max(1) as u32 };
+            p.validate().map_err(|e| bad(e.to_string()))?;
+        }
+        "T0" | "L" => {
+            if x <= 0.0 {
+                return Err(bad("must be > 0".into()));
+            }
+        }
+        "tolerance" => {
+            Method::from_settings(2, x, 1.0).map_err(|e| bad(e.to_string()))?;
+        }
+        "rk4_step" => {
+            Method::from_settings(1, 1e-6, x).map_err(|e| bad(e.to_string()))?;
+        }
+        "initial_perturbation" => {
+            if x.abs() > 10.0 {
+                return Err(bad("|initial_perturbation| must be <= 10".into()));
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Check an Integer parameter.
+fn check_integer(name: &'static str, x: i32, params: &Parameters) -> Result<(), FmuError> {
+    let range = |lo: i32, hi: i32, what: &str| {
+        if (lo..=hi).contains(&x) {
+            Ok(())
+        } else {
+            Err(FmuError::bad(name, x, format!("must be in [{lo}, {hi}] ({what})")))
+        }
+    };
+    match name {
+        "S" => {
+            range(1, crate::model::params::MAX_SEGMENTS as i32, "number of magnetised segments")?;
+            let p = Params { beta: params.beta, gamma: params.gamma, mu: params.mu, segments: x as u32 };
+            p.validate().map_err(|e| FmuError::bad(name, x, e))
+        }
+        "N" => range(1, basis::MAX_MODES as i32, "number of Galerkin modes"),
+        "model" => model_rung(x).map(|_| ()),
+        "solver" => range(0, 4, "0 auto, 1 rk4, 2 dopri5, 3 radau5, 4 dop853"),
+        "nodes_per_panel" => range(0, quadrature::MAX_NODES_PER_PANEL as i32, "0 selects the default for N"),
+        "initial_state" => range(0, 1, "0 straight at rest, 1 static equilibrium"),
+        _ => Ok(()),
+    }
+}
+
+/// Check every parameter and input (a deserialised state).
+fn check_all(p: &Parameters, i: &Inputs) -> Result<(), FmuError> {
+    for (name, x) in [
+        ("beta", p.beta),
+        ("gamma", p.gamma),
+        ("mu", p.mu),
+        ("P_per_Ba", p.p_per_ba),
+        ("T0", p.t0),
+        ("L", p.length),
+        ("tolerance", p.tolerance),
+        ("rk4_step", p.rk4_step),
+        ("initial_perturbation", p.initial_perturbation),
+        ("v", i.v),
+        ("Ba", i.ba),
+        ("alpha", i.alpha),
+    ] {
+        check_real(name, x, p, i)?;
+    }
+    for (name, x) in [
+        ("S", p.segments),
+        ("N", p.modes),
+        ("model", p.model),
+        ("solver", p.solver),
+        ("nodes_per_panel", p.nodes_per_panel),
+        ("initial_state", p.initial_state),
+    ] {
+        check_integer(name, x, p)?;
+    }
+    for (name, x) in [("dv/dt", i.dv_dt), ("dBa/dt", i.dba_dt), ("dalpha/dt", i.dalpha_dt)] {
+        if !x.is_finite() {
+            return Err(FmuError::bad(name, x, "not a finite number"));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,712 @@
+//! The FMI 2.0 co-simulation interface: the only `unsafe` code and the only `extern "C"`
+//! functions of the crate.
+//!
+//! Every function of the FMI 2.0 common and co-simulation API is exported unmangled; each one
+//! checks its pointers, runs the safe [`instance::Instance`] method inside
+//! `std::panic::catch_unwind` (no panic crosses the C boundary) and maps the outcome to an
+//! `fmi2Status`. The Model Exchange functions are exported too, as stubs that log and return
+//! fmi2Error, so that importers which look every symbol up do not fail. Several instances
+//! are independent (no global mutable state) and may be used from different threads.
+
+#![allow(non_snake_case)]
+#![allow(clippy::missing_safety_doc)]
+
+pub mod instance;
+pub mod logging;
+pub mod state;
+pub mod variables;
+
+use std::ffi::{c_char, c_void, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use fmi_sys::fmi2::*;
+
+use instance::{FmuError, FmuResult, Instance, Outcome};
+use logging::{Category, Level, Logger};
+
+/// Marks a live instance (checked on every call; cleared by fmi2FreeInstance).
+const MAGIC: u64 = 0x4d61_6750_6970_6532; // "MagPipe2"
+
+/// What an `fmi2Component` points to.
+struct Component {
+    magic: u64,
+    instance: Instance,
+}
+
+fn status(outcome: Outcome) -> fmi2Status {
+    match outcome {
+        Outcome::Ok => fmi2Status_fmi2OK,
+        Outcome::Warning => fmi2Status_fmi2Warning,
+        Outcome::Discard => fmi2Status_fmi2Discard,
+    }
+}
+
+fn error_status(e: &FmuError) -> fmi2Status {
+    match e {
+        FmuError::StepFailed { .. } => fmi2Status_fmi2Discard,
+        _ => fmi2Status_fmi2Error,
+    }
+}
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "panic".into())
+}
+
+/// The instance behind `c`, if `c` is a live MagPipe component.
+///
+/// # Safety
+/// `c` must be NULL or a pointer returned by [`fmi2Instantiate`]; the importer must not call
+/// the same instance from two threads at once (FMI 2.0, section 2.1.5).
+unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
+    let comp = c as *mut Component;
+    if comp.is_null() {
+        return None;
+    }
+    // SAFETY: see the function's contract.
+    let comp = unsafe { &mut *comp };
+    (comp.magic == MAGIC).then_some(&mut comp.instance)
+}
+
+/// Run `f` on the instance behind `c` and turn its result into a status: an error is logged
+/// and moves the instance to the error (or step-failed) state; a panic is caught.
+unsafe fn call(c: fmi2Component, function: &'static str, f: impl FnOnce(&mut Instance) -> FmuResult) -> fmi2Status {
+    // SAFETY: forwarded contract of `instance`.
+    let Some(inst) = (unsafe { instance(c) }) else { return fmi2Status_fmi2Error };
+    let ptr: *mut Instance = inst;
+    match catch_unwind(AssertUnwindSafe(|| f(inst))) {
+        Ok(Ok(outcome)) => status(outcome),
+        Ok(Err(e)) => {
+            // SAFETY: `ptr` is the live instance; the closure's borrow has ended.
+            let inst = unsafe { &mut *ptr };
+            inst.fail(function, &e);
+            error_status(&e)
+        }
+        Err(p) => {
+            // SAFETY: as above.
+            let inst = unsafe { &mut *ptr };
+            let what = panic_text(p.as_ref());
+            let _ = catch_unwind(AssertUnwindSafe(|| inst.fail_internal(function, &what)));
+            fmi2Status_fmi2Error
+        }
+    }
+}
+
+/// Log every call when logAll is on.
+fn trace(inst: &Instance, message: impl FnOnce() -> String) {
+    inst.log(Level::Ok, Category::All, message);
+}
+
+/// A slice from an FMI array argument: `n == 0` gives an empty slice whatever the pointer.
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &'static str) -> Result<&'a [T], FmuError> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(FmuError::BadArgument(format!("{what} is NULL but {n} values were announced")));
+    }
+    // SAFETY: the importer passes an array of `n` elements (FMI 2.0 calling convention).
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &'static str) -> Result<&'a mut [T], FmuError> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(FmuError::BadArgument(format!("{what} is NULL but {n} values were announced")));
+    }
+    // SAFETY: as in `slice`.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+unsafe fn out_ptr<'a, T>(p: *mut T, what: &'static str) -> Result<&'a mut T, FmuError> {
+    // SAFETY: a non-NULL output pointer of the FMI API points to a writable value.
+    unsafe { p.as_mut() }.ok_or_else(|| FmuError::BadArgument(format!("{what} is NULL")))
+}
+
+unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a str> {
+    if p.is_null() {
+        None
+    } else {
+        // SAFETY: FMI strings are NUL-terminated.
+        unsafe { CStr::from_ptr(p) }.to_str().ok()
+    }
+}
+
+fn state_handle(id: u64) -> fmi2FMUstate {
+    id as usize as fmi2FMUstate
+}
+
+fn state_id(s: fmi2FMUstate) -> Result<u64, FmuError> {
+    if s.is_null() {
+        Err(FmuError::BadArgument("FMU state is NULL".into()))
+    } else {
+        Ok(s as usize as u64)
+    }
+}
+
+// ----- common functions --------------------------------------------------------------------
+
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    fmi2TypesPlatform.as_ptr() as *const c_char
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    fmi2Version.as_ptr() as *const c_char
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetDebugLogging", |inst| {
+            let cats = slice(categories, nCategories, "categories")?;
+            let mut names = Vec::with_capacity(cats.len());
+            for &p in cats {
+                names.push(c_str(p).ok_or_else(|| FmuError::BadArgument("a category name is NULL or not UTF-8".into()))?);
+            }
+            inst.set_debug_logging(loggingOn != 0, &names)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    _fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: NULL callbacks are accepted; otherwise the struct is the importer's.
+        let callbacks = unsafe { functions.as_ref() };
+        let (logger_fn, env) = callbacks.map_or((None, std::ptr::null_mut()), |f| (f.logger, f.componentEnvironment));
+        // SAFETY: NUL-terminated strings of the importer, or NULL.
+        let name = unsafe { c_str(instanceName) };
+        let logger = Logger::new(logger_fn, env, name.unwrap_or(""), loggingOn != 0);
+        let refuse = |msg: String| {
+            logger.log(Level::Error, Category::Error, &format!("fmi2Instantiate: {msg}"));
+            std::ptr::null_mut()
+        };
+        if name.is_none() {
+            return refuse("instanceName is NULL or not UTF-8".into());
+        }
+        if fmuType != fmi2Type_fmi2CoSimulation {
+            return refuse(format!("fmuType {fmuType} requested, but MagPipe is a co-simulation FMU only (fmi2CoSimulation)"));
+        }
+        // SAFETY: as above.
+        match unsafe { c_str(fmuGUID) } {
+            Some(g) if g == variables::GUID => {}
+            g => return refuse(format!("GUID {g:?} does not match this FMU's {}", variables::GUID)),
+        }
+        let inst = Instance::new(logger);
+        trace(&inst, || format!("fmi2Instantiate({:?}): instantiated", inst.logger.instance_name()));
+        Box::into_raw(Box::new(Component { magic: MAGIC, instance: inst })) as fmi2Component
+    }));
+    r.unwrap_or(std::ptr::null_mut())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    let comp = c as *mut Component;
+    // SAFETY: `c` is NULL or came from fmi2Instantiate and has not been freed (magic check).
+    if comp.is_null() || unsafe { (*comp).magic } != MAGIC {
+        return;
+    }
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: as above; ownership goes back to the Box that fmi2Instantiate leaked.
+        unsafe {
+            (*comp).magic = 0;
+            drop(Box::from_raw(comp));
+        }
+    }));
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetupExperiment", |inst| {
+            trace(inst, || {
+                format!(
+                    "fmi2SetupExperiment(tolerance {toleranceDefined}: {tolerance}, start {startTime}, stop {stopTimeDefined}: {stopTime})"
+                )
+            });
+            inst.setup_experiment((toleranceDefined != 0).then_some(tolerance), startTime, (stopTimeDefined != 0).then_some(stopTime))
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2EnterInitializationMode", |inst| {
+            trace(inst, || "fmi2EnterInitializationMode".into());
+            inst.enter_initialization_mode()
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2ExitInitializationMode", |inst| {
+            trace(inst, || "fmi2ExitInitializationMode".into());
+            inst.exit_initialization_mode()
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2Terminate", |inst| {
+            trace(inst, || "fmi2Terminate".into());
+            inst.terminate()
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2Reset", |inst| {
+            trace(inst, || "fmi2Reset".into());
+            inst.reset()
+        })
+    }
+}
+
+// ----- getting and setting values ------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetReal", |inst| {
+            let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+            let r = inst.get_real(vrs, out);
+            trace(inst, || format!("fmi2GetReal({vrs:?}) = {out:?}"));
+            r
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetInteger", |inst| {
+            let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+            inst.get_integer(vrs, out)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetBoolean", |inst| {
+            let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+            let mut b = vec![false; vrs.len()];
+            let r = inst.get_boolean(vrs, &mut b)?;
+            for (o, x) in out.iter_mut().zip(b) {
+                *o = x as fmi2Boolean;
+            }
+            Ok(r)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2String) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetString", |inst| {
+            let (vrs, _) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+            inst.get_string(vrs)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2Real) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetReal", |inst| {
+            let (vrs, vals) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+            trace(inst, || format!("fmi2SetReal({vrs:?}, {vals:?})"));
+            inst.set_real(vrs, vals)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetInteger", |inst| {
+            let (vrs, vals) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+            trace(inst, || format!("fmi2SetInteger({vrs:?}, {vals:?})"));
+            inst.set_integer(vrs, vals)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetBoolean", |inst| {
+            let (vrs, vals) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+            trace(inst, || format!("fmi2SetBoolean({vrs:?}, {vals:?})"));
+            let b: Vec<bool> = vals.iter().map(|&x| x != 0).collect();
+            inst.set_boolean(vrs, &b)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetString", |inst| {
+            let (vrs, _) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+            inst.set_string(vrs)
+        })
+    }
+}
+
+// ----- FMU state ---------------------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetFMUstate", |inst| {
+            let slot = out_ptr(FMUstate, "FMUstate")?;
+            let handle = if slot.is_null() { None } else { Some(state_id(*slot)?) };
+            let id = inst.get_state(handle)?;
+            *slot = state_handle(id);
+            trace(inst, || format!("fmi2GetFMUstate -> {id:#x}"));
+            Ok(Outcome::Ok)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetFMUstate", |inst| {
+            let id = state_id(FMUstate)?;
+            trace(inst, || format!("fmi2SetFMUstate({id:#x})"));
+            inst.set_state(id)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2FreeFMUstate", |inst| {
+            // FMI 2.0: a NULL pointer or a NULL state is a no-op.
+            let Some(slot) = FMUstate.as_mut() else { return Ok(Outcome::Ok) };
+            if slot.is_null() {
+                return Ok(Outcome::Ok);
+            }
+            let r = inst.free_state(state_id(*slot)?)?;
+            *slot = std::ptr::null_mut();
+            Ok(r)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, FMUstate: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SerializedFMUstateSize", |inst| {
+            let out = out_ptr(size, "size")?;
+            *out = inst.serialize_state(state_id(FMUstate)?)?.len();
+            Ok(Outcome::Ok)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    serializedState: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SerializeFMUstate", |inst| {
+            let bytes = inst.serialize_state(state_id(FMUstate)?)?;
+            if size < bytes.len() {
+                return Err(FmuError::BadArgument(format!("buffer of {size} bytes, the state needs {}", bytes.len())));
+            }
+            let out = slice_mut(serializedState as *mut u8, bytes.len(), "serializedState")?;
+            out.copy_from_slice(&bytes);
+            Ok(Outcome::Ok)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    serializedState: *const fmi2Byte,
+    size: usize,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2DeSerializeFMUstate", |inst| {
+            let slot = out_ptr(FMUstate, "FMUstate")?;
+            let bytes = slice(serializedState as *const u8, size, "serializedState")?;
+            let id = inst.deserialize_state(bytes)?;
+            *slot = state_handle(id);
+            Ok(Outcome::Ok)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    _vUnknown_ref: *const fmi2ValueReference,
+    _nUnknown: usize,
+    _vKnown_ref: *const fmi2ValueReference,
+    _nKnown: usize,
+    _dvKnown: *const fmi2Real,
+    _dvUnknown: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetDirectionalDerivative", |_| {
+            Err(FmuError::Unsupported("directional derivatives are not provided (providesDirectionalDerivative = false)"))
+        })
+    }
+}
+
+// ----- co-simulation -----------------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetRealInputDerivatives", |inst| {
+            let (vrs, orders, vals) = (slice(vr, nvr, "vr")?, slice(order, nvr, "order")?, slice(value, nvr, "value")?);
+            trace(inst, || format!("fmi2SetRealInputDerivatives({vrs:?}, {orders:?}, {vals:?})"));
+            inst.set_real_input_derivatives(vrs, orders, vals)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetRealOutputDerivatives", |_| {
+            if nvr == 0 {
+                Ok(Outcome::Ok)
+            } else {
+                Err(FmuError::Unsupported("output derivatives are not provided (maxOutputDerivativeOrder = 0)"))
+            }
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2DoStep", |inst| {
+            trace(inst, || {
+                format!(
+                    "fmi2DoStep(currentCommunicationPoint = {currentCommunicationPoint}, communicationStepSize = {communicationStepSize})"
+                )
+            });
+            inst.do_step(currentCommunicationPoint, communicationStepSize)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2CancelStep", |_| {
+            Err(FmuError::Unsupported("there is no asynchronous step to cancel (fmi2DoStep never returns fmi2Pending)"))
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, _s: fmi2StatusKind, _value: *mut fmi2Status) -> fmi2Status {
+    unsafe { call(c, "fmi2GetStatus", |inst| inst.no_status("fmi2GetStatus")) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetRealStatus", |inst| {
+            if s != fmi2StatusKind_fmi2LastSuccessfulTime {
+                return inst.no_status("fmi2GetRealStatus");
+            }
+            let out = out_ptr(value, "value")?;
+            *out = inst.last_successful_time()?;
+            Ok(Outcome::Ok)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _s: fmi2StatusKind, _value: *mut fmi2Integer) -> fmi2Status {
+    unsafe { call(c, "fmi2GetIntegerStatus", |inst| inst.no_status("fmi2GetIntegerStatus")) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetBooleanStatus", |inst| {
+            if s != fmi2StatusKind_fmi2Terminated {
+                return inst.no_status("fmi2GetBooleanStatus");
+            }
+            let out = out_ptr(value, "value")?;
+            *out = inst.terminated_status()? as fmi2Boolean;
+            Ok(Outcome::Ok)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, _s: fmi2StatusKind, _value: *mut fmi2String) -> fmi2Status {
+    unsafe { call(c, "fmi2GetStringStatus", |inst| inst.no_status("fmi2GetStringStatus")) }
+}
+
+// ----- Model Exchange: not supported, exported so that lookups succeed -----------------------
+
+const NO_ME: &str = "MagPipe is a co-simulation FMU; Model Exchange functions are not supported";
+
+macro_rules! model_exchange_stubs {
+    ($($name:ident($($arg:ident: $ty:ty),*);)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component $(, $arg: $ty)*) -> fmi2Status {
+            $(let _ = $arg;)*
+            unsafe { call(c, stringify!($name), |_| Err(FmuError::Unsupported(NO_ME))) }
+        }
+    )*};
+}
+
+model_exchange_stubs! {
+    fmi2EnterEventMode();
+    fmi2NewDiscreteStates(_event_info: *mut fmi2EventInfo);
+    fmi2EnterContinuousTimeMode();
+    fmi2CompletedIntegratorStep(_no_set_prior: fmi2Boolean, _enter_event_mode: *mut fmi2Boolean, _terminate: *mut fmi2Boolean);
+    fmi2SetTime(_time: fmi2Real);
+    fmi2SetContinuousStates(_x: *const fmi2Real, _nx: usize);
+    fmi2GetDerivatives(_derivatives: *mut fmi2Real, _nx: usize);
+    fmi2GetEventIndicators(_indicators: *mut fmi2Real, _ni: usize);
+    fmi2GetContinuousStates(_x: *mut fmi2Real, _nx: usize);
+    fmi2GetNominalsOfContinuousStates(_x_nominal: *mut fmi2Real, _nx: usize);
+}
+
+// The exported functions have exactly the signatures of the FMI 2.0 headers (checked here at
+// compile time against fmi-sys' bindgen types).
+const _: () = {
+    let _: fmi2GetTypesPlatformTYPE = Some(fmi2GetTypesPlatform);
+    let _: fmi2GetVersionTYPE = Some(fmi2GetVersion);
+    let _: fmi2SetDebugLoggingTYPE = Some(fmi2SetDebugLogging);
+    let _: fmi2InstantiateTYPE = Some(fmi2Instantiate);
+    let _: fmi2FreeInstanceTYPE = Some(fmi2FreeInstance);
+    let _: fmi2SetupExperimentTYPE = Some(fmi2SetupExperiment);
+    let _: fmi2EnterInitializationModeTYPE = Some(fmi2EnterInitializationMode);
+    let _: fmi2ExitInitializationModeTYPE = Some(fmi2ExitInitializationMode);
+    let _: fmi2TerminateTYPE = Some(fmi2Terminate);
+    let _: fmi2ResetTYPE = Some(fmi2Reset);
+    let _: fmi2GetRealTYPE = Some(fmi2GetReal);
+    let _: fmi2GetIntegerTYPE = Some(fmi2GetInteger);
+    let _: fmi2GetBooleanTYPE = Some(fmi2GetBoolean);
+    let _: fmi2GetStringTYPE = Some(fmi2GetString);
+    let _: fmi2SetRealTYPE = Some(fmi2SetReal);
+    let _: fmi2SetIntegerTYPE = Some(fmi2SetInteger);
+    let _: fmi2SetBooleanTYPE = Some(fmi2SetBoolean);
+    let _: fmi2SetStringTYPE = Some(fmi2SetString);
+    let _: fmi2GetFMUstateTYPE = Some(fmi2GetFMUstate);
+    let _: fmi2SetFMUstateTYPE = Some(fmi2SetFMUstate);
+    let _: fmi2FreeFMUstateTYPE = Some(fmi2FreeFMUstate);
+    let _: fmi2SerializedFMUstateSizeTYPE = Some(fmi2SerializedFMUstateSize);
+    let _: fmi2SerializeFMUstateTYPE = Some(fmi2SerializeFMUstate);
+    let _: fmi2DeSerializeFMUstateTYPE = Some(fmi2DeSerializeFMUstate);
+    let _: fmi2GetDirectionalDerivativeTYPE = Some(fmi2GetDirectionalDerivative);
+    let _: fmi2SetRealInputDerivativesTYPE = Some(fmi2SetRealInputDerivatives);
+    let _: fmi2GetRealOutputDerivativesTYPE = Some(fmi2GetRealOutputDerivatives);
+    let _: fmi2DoStepTYPE = Some(fmi2DoStep);
+    let _: fmi2CancelStepTYPE = Some(fmi2CancelStep);
+    let _: fmi2GetStatusTYPE = Some(fmi2GetStatus);
+    let _: fmi2GetRealStatusTYPE = Some(fmi2GetRealStatus);
+    let _: fmi2GetIntegerStatusTYPE = Some(fmi2GetIntegerStatus);
+    let _: fmi2GetBooleanStatusTYPE = Some(fmi2GetBooleanStatus);
+    let _: fmi2GetStringStatusTYPE = Some(fmi2GetStringStatus);
+    let _: fmi2EnterEventModeTYPE = Some(fmi2EnterEventMode);
+    let _: fmi2NewDiscreteStatesTYPE = Some(fmi2NewDiscreteStates);
+    let _: fmi2EnterContinuousTimeModeTYPE = Some(fmi2EnterContinuousTimeMode);
+    let _: fmi2CompletedIntegratorStepTYPE = Some(fmi2CompletedIntegratorStep);
+    let _: fmi2SetTimeTYPE = Some(fmi2SetTime);
+    let _: fmi2SetContinuousStatesTYPE = Some(fmi2SetContinuousStates);
+    let _: fmi2GetDerivativesTYPE = Some(fmi2GetDerivatives);
+    let _: fmi2GetEventIndicatorsTYPE = Some(fmi2GetEventIndicators);
+    let _: fmi2GetContinuousStatesTYPE = Some(fmi2GetContinuousStates);
+    let _: fmi2GetNominalsOfContinuousStatesTYPE = Some(fmi2GetNominalsOfContinuousStates);
+};
+
+#[allow(dead_code)]
+fn _assert_send() {
+    fn send<T: Send>() {}
+    send::<Instance>();
+    let _ = std::mem::size_of::<*mut c_void>();
+}
