@@ -61,6 +61,21 @@ fn main() {
         let t = time_ns(7, 100_000, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
         println!("  {fidelity:?}: {t:.0} ns");
     }
+    println!("\n# Jacobian of the acceleration: analytic versus 2N central differences");
+    for n in [3usize, 6, 12] {
+        let mut m = Model::new(Params::PAPER, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+        let (q, p) = limit_cycle_state(n);
+        let t_jac = time_ns(5, (20_000 / (n * n)).max(50), || {
+            black_box(m.acceleration_jacobian(black_box(&q), &p, &loads).unwrap());
+        });
+        let mut a = vec![0.0; n];
+        let t_rhs = time_ns(5, (100_000 / (n * n)).max(200), || m.acceleration(black_box(&q), &p, &loads, &mut a).unwrap());
+        println!(
+            "  N = {n:>2}: analytic {:.1} us, finite differences (4N right-hand sides) {:.1} us",
+            t_jac / 1e3,
+            4.0 * n as f64 * t_rhs / 1e3
+        );
+    }
     println!("\n# statics and stability at N = 3");
     let mut m = Model::paper();
     let t = time_ns(5, 2000, || {

@@ -7,6 +7,7 @@
 pub mod basis;
 pub mod control;
 pub mod dynamics;
+pub mod jacobian;
 pub mod kinematics;
 pub mod params;
 pub mod quadrature;
