@@ -2,9 +2,15 @@
 //! 5th/3rd-order error estimator (Hairer, Norsett & Wanner, Solving ODEs I, II.10; the
 //! DOP853 code), 12 stages with FSAL, for tight tolerances.
 
+use super::dopri5::Outcome;
 use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
 const S: usize = 12;
+/// PI exponent of the step-size controller (Hairer's beta).
+const BETA: f64 = 0.04;
+/// `h |lambda|` above which a step counts as limited by stability (DOP853's stability
+/// region reaches about 6.1 on the negative real axis; Hairer's test value).
+pub const STIFF_H_LAMBDA: f64 = 6.1;
 
 const C: [f64; S] = [
     0.0,
@@ -187,12 +193,13 @@ pub fn advance(
     t_end: f64,
     rtol: f64,
     atol: f64,
+    detect_stiffness: bool,
     buf: &mut [Vec<f64>],
     state: &mut IntegratorState,
-) -> Result<(), SolverError> {
+) -> Result<Outcome, SolverError> {
     let n = y.len();
     if t_end <= *t {
-        return Ok(());
+        return Ok(Outcome::Done);
     }
     let (k, rest) = buf.split_at_mut(S);
     let (tmp, rest) = rest.split_first_mut().unwrap();
@@ -208,7 +215,7 @@ pub fn advance(
         let remaining = t_end - *t;
         if at_end(remaining, t_end) {
             *t = t_end;
-            return Ok(());
+            return Ok(Outcome::Done);
         }
         steps += 1;
         if steps > MAX_STEPS_PER_CALL {
@@ -259,7 +266,13 @@ pub fn advance(
             y.copy_from_slice(ynew);
             // FSAL: f(t + h, y_new) is the first stage of the next step.
             eval(sys, *t, y, &mut k[0], state)?;
-            let mut fac = (0.9 * err.max(1e-12).powf(-1.0 / 8.0)).clamp(0.333, 6.0);
+            // Stiffness test: stage 12 and f(y_new) are both at t + h.
+            let stiff = detect_stiffness && stiffness_test(h_step, &k[0], &k[S - 1], y, tmp, state);
+            // PI controller with Hairer's beta = 0.04 (measured: fewer rejections and RHS calls
+            // on the limit cycle than the plain controller).
+            let ep = if state.err_prev > 0.0 { state.err_prev } else { 1e-4 };
+            let mut fac = (0.9 * err.max(1e-12).powf(-1.0 / 8.0 + 0.2 * BETA) * ep.powf(BETA)).clamp(0.333, 6.0);
+            state.err_prev = err.max(1e-4);
             if last_rejected {
                 fac = fac.min(1.0);
             }
@@ -267,10 +280,18 @@ pub fn advance(
             h = if hit_end && h_step < h && fac >= 1.0 { h.max(h_new) } else { h_new };
             last_rejected = false;
             state.h_next = h;
+            if stiff && !at_end(t_end - *t, t_end) {
+                return Ok(Outcome::Stiff);
+            }
         } else {
             state.stats.rejected += 1;
             h = h_step * (0.9 * err.powf(-1.0 / 8.0)).max(0.333);
             last_rejected = true;
         }
     }
+}
+
+/// Hairer's stiffness test of DOP853 (the same counting as DOPRI5's, threshold 6.1).
+fn stiffness_test(h: f64, f_new: &[f64], k12: &[f64], y_new: &[f64], y12: &[f64], state: &mut IntegratorState) -> bool {
+    super::dopri5::count_stiffness(h, f_new, k12, y_new, y12, STIFF_H_LAMBDA, state)
 }

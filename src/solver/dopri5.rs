@@ -148,6 +148,12 @@ pub fn advance(
 /// Hairer's test: `h |k7 - k6| / |y7 - y6| > 3.25` counts as a hit; returns true at the
 /// 15th consecutive hit (six negative tests in a row clear the count).
 fn stiffness_test(h: f64, k7: &[f64], k6: &[f64], y7: &[f64], y6: &[f64], state: &mut IntegratorState) -> bool {
+    count_stiffness(h, k7, k6, y7, y6, STIFF_H_LAMBDA, state)
+}
+
+/// One stiffness test with two stages `k7 = f(t + h, y7)`, `k6 = f(t + h, y6)`: `h |k7 - k6| /
+/// |y7 - y6|` estimates `h |lambda|` of the dominant eigenvalue; above `limit` it is a hit.
+pub(crate) fn count_stiffness(h: f64, k7: &[f64], k6: &[f64], y7: &[f64], y6: &[f64], limit: f64, state: &mut IntegratorState) -> bool {
     let (mut num, mut den) = (0.0, 0.0);
     for i in 0..k7.len() {
         num += (k7[i] - k6[i]).powi(2);
@@ -157,7 +163,7 @@ fn stiffness_test(h: f64, k7: &[f64], k6: &[f64], y7: &[f64], y6: &[f64], state:
         return false;
     }
     let h_lambda = h * (num / den).sqrt();
-    if h_lambda > STIFF_H_LAMBDA {
+    if h_lambda > limit {
         state.nonstiff_hits = 0;
         state.stiff_hits += 1;
         if state.stiff_hits >= STIFF_HITS {

@@ -7,7 +7,8 @@
 //! - [`dop853`]: Dormand-Prince 8(5,3) for tight tolerances;
 //! - [`radau5`]: Radau IIA order 5 (implicit, L-stable) with simplified Newton iterations on
 //!   an analytic or finite-difference Jacobian, LU reused across steps;
-//! - `Auto`: DOPRI5 until its stiffness detection fires, then Radau IIA for the rest of the run.
+//! - `Auto`: DOPRI5 (DOP853 for rtol < 1e-6) until Hairer's stiffness detection fires, then
+//!   Radau IIA for the rest of the run.
 //!
 //! Everything an integrator remembers from one `advance` call to the next is in
 //! [`IntegratorState`] (plain `Copy` data). Scratch memory (stage vectors, Jacobian, LU
@@ -81,18 +82,23 @@ pub enum Method {
     Dop853 { rtol: f64, atol: f64 },
     /// Radau IIA of order 5 (implicit, for stiff problems).
     Radau5 { rtol: f64, atol: f64 },
-    /// DOPRI5 until it detects stiffness (its step limited by stability, Hairer's test),
-    /// then Radau IIA 5 for the rest of the run (the switch is kept in the state).
+    /// DOPRI5 (DOP853 when rtol < [`AUTO_DOP853_BELOW`]) until it detects stiffness (its
+    /// step limited by stability, Hairer's test), then Radau IIA 5 for the rest of the run
+    /// (the switch is kept in the state).
     Auto { rtol: f64, atol: f64 },
 }
+
+/// `Auto` uses DOP853 instead of DOPRI5 for its explicit phase when rtol is below this
+/// (measured crossover on the limit cycle, docs/integrators.md).
+pub const AUTO_DOP853_BELOW: f64 = 1e-6;
 
 /// Smallest relative tolerance accepted (tighter cannot be honoured in double precision).
 pub const MIN_RTOL: f64 = 1e-14;
 
 impl Method {
     /// The method selected by the FMU's `solver` parameter:
-    /// - 0 = auto (the measured default, docs/integrators.md): DOPRI5, switching to Radau IIA 5
-    ///   when stiffness is detected;
+    /// - 0 = auto (the measured default, docs/integrators.md): DOPRI5 (DOP853 when
+    ///   `tolerance` < 1e-6), switching to Radau IIA 5 when stiffness is detected;
     /// - 1 = RK4 with the fixed step `fixed_step`;
     /// - 2 = DOPRI5;
     /// - 3 = Radau IIA 5 (implicit; for stiff scenes, large N);
@@ -224,13 +230,19 @@ impl Integrator {
             Method::Dopri5 { rtol, atol } => {
                 dopri5::advance(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
             }
-            Method::Dop853 { rtol, atol } => dop853::advance(sys, t, y, t_end, rtol, atol, &mut self.buf, &mut self.state)?,
+            Method::Dop853 { rtol, atol } => {
+                dop853::advance(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
+            }
             Method::Radau5 { rtol, atol } => {
                 radau5::advance(sys, t, y, t_end, rtol, atol, self.radau.as_mut().expect("workspace"), &mut self.state)?
             }
             Method::Auto { rtol, atol } => {
                 if !self.state.stiff {
-                    let outcome = dopri5::advance(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?;
+                    let outcome = if rtol < AUTO_DOP853_BELOW {
+                        dop853::advance(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?
+                    } else {
+                        dopri5::advance(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?
+                    };
                     if outcome == dopri5::Outcome::Stiff {
                         self.state.stiff = true;
                     }
