@@ -129,6 +129,28 @@ impl OdeSystem for PipeOde<'_> {
         self.model.acceleration(q, p, &loads, dp)?;
         Ok(())
     }
+    /// `[[0, I], [da/dq, da/dp]]` from the analytic Jacobian (exact model); the cubic model
+    /// returns false so that the solver differentiates numerically.
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<bool, Box<dyn std::error::Error + Send + Sync>> {
+        let n = self.model.modes();
+        let mut loads = self.loads;
+        if loads.v_rate != 0.0 {
+            loads.v += loads.v_rate * (t - self.tau0);
+        }
+        let (q, p) = y.split_at(n);
+        let Some(j) = self.model.acceleration_jacobian(q, p, &loads)? else {
+            return Ok(false);
+        };
+        jac.fill(0.0);
+        for i in 0..n {
+            jac[(i, n + i)] = 1.0;
+            for k in 0..n {
+                jac[(n + i, k)] = j.d_dq[(i, k)];
+                jac[(n + i, n + k)] = j.d_dp[(i, k)];
+            }
+        }
+        Ok(true)
+    }
 }
 
 /// The linearised system `y' = A (y - y_s)` about a static equilibrium.
