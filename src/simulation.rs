@@ -34,6 +34,9 @@ pub struct SimConfig {
     pub fidelity: Fidelity,
     pub method: Method,
     pub reduction: Reduction,
+    /// Time constant (tau units) of the coil: the applied field (P, alpha) follows its command
+    /// as a first-order lag; 0 = no lag (the field jumps with the command).
+    pub coil_time_constant: f64,
 }
 
 impl Default for SimConfig {
@@ -44,6 +47,7 @@ impl Default for SimConfig {
             fidelity: Fidelity::Exact,
             method: DEFAULT_METHOD,
             reduction: Reduction::Full,
+            coil_time_constant: 0.0,
         }
     }
 }
@@ -79,6 +83,9 @@ pub struct SimState {
     pub integrator: IntegratorState,
     /// Cached analyses (part of the state so that a restored run continues bit-identically).
     pub analysis: AnalysisCache,
+    /// The field the pipe feels now, (P, alpha): equal to the command in `loads` without a coil
+    /// lag, else relaxing towards it with `SimConfig::coil_time_constant`.
+    pub field: (f64, f64),
 }
 
 /// Cached results of the stability analyses, keyed by the loads they were computed for.
@@ -111,6 +118,38 @@ struct PipeOde<'a> {
     model: &'a mut Model,
     loads: Loads,
     tau0: f64,
+    lag: Option<FieldLag>,
+}
+
+/// The coil lag over one step: `x(t) = x_cmd + (x0 - x_cmd) exp(-(t - tau0) / tau_c)`, exact for
+/// a command held over the step.
+#[derive(Debug, Clone, Copy)]
+struct FieldLag {
+    tau_c: f64,
+    p0: f64,
+    alpha0: f64,
+}
+
+impl FieldLag {
+    /// (P, alpha) after `dt` towards the commands `p`, `alpha`.
+    fn at(&self, p: f64, alpha: f64, dt: f64) -> (f64, f64) {
+        let decay = (-dt / self.tau_c).exp();
+        (p + (self.p0 - p) * decay, alpha + (self.alpha0 - alpha) * decay)
+    }
+}
+
+impl PipeOde<'_> {
+    /// The loads at time t inside the step: v on its ramp, the field on its lag.
+    fn loads_at(&self, t: f64) -> Loads {
+        let mut loads = self.loads;
+        if loads.v_rate != 0.0 {
+            loads.v += loads.v_rate * (t - self.tau0);
+        }
+        if let Some(lag) = &self.lag {
+            (loads.p, loads.alpha) = lag.at(loads.p, loads.alpha, t - self.tau0);
+        }
+        loads
+    }
 }
 
 impl OdeSystem for PipeOde<'_> {
@@ -119,10 +158,7 @@ impl OdeSystem for PipeOde<'_> {
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let n = self.model.modes();
-        let mut loads = self.loads;
-        if loads.v_rate != 0.0 {
-            loads.v += loads.v_rate * (t - self.tau0);
-        }
+        let loads = self.loads_at(t);
         let (q, p) = y.split_at(n);
         let (dq, dp) = dy.split_at_mut(n);
         dq.copy_from_slice(p);
@@ -133,10 +169,7 @@ impl OdeSystem for PipeOde<'_> {
     /// returns false so that the solver differentiates numerically.
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<bool, Box<dyn std::error::Error + Send + Sync>> {
         let n = self.model.modes();
-        let mut loads = self.loads;
-        if loads.v_rate != 0.0 {
-            loads.v += loads.v_rate * (t - self.tau0);
-        }
+        let loads = self.loads_at(t);
         let (q, p) = y.split_at(n);
         let Some(j) = self.model.acceleration_jacobian(q, p, &loads)? else {
             return Ok(false);
@@ -202,6 +235,8 @@ pub struct Simulation {
 impl Simulation {
     /// A straight pipe at rest at tau = 0 with zero loads.
     pub fn new(config: SimConfig) -> Result<Simulation, SimError> {
+        crate::model::params::check_range("coil_time_constant", config.coil_time_constant, 0.0, 1e6, "[0, 1e6] tau")
+            .map_err(ModelError::from)?;
         let model = Model::new(config.params, config.disc, config.fidelity)?;
         let n = model.modes();
         let integrator = Integrator::new(config.method, 2 * n)?;
@@ -215,6 +250,7 @@ impl Simulation {
                 loads: Loads::default(),
                 integrator: IntegratorState::default(),
                 analysis: AnalysisCache::default(),
+                field: (0.0, 0.0),
             },
             linear: None,
         })
@@ -263,6 +299,7 @@ impl Simulation {
             return Err(SimError::InvalidState("non-finite values".into()));
         }
         state.loads.validate().map_err(|e| SimError::InvalidState(e.to_string()))?;
+        Loads { p: state.field.0, alpha: state.field.1, ..state.loads }.validate().map_err(|e| SimError::InvalidState(e.to_string()))?;
         self.state = state;
         self.integrator.state = self.state.integrator;
         self.linear = None;
@@ -283,6 +320,7 @@ impl Simulation {
 
     /// Start at rest in the static equilibrium of the current loads (continuation from straight).
     pub fn start_at_equilibrium(&mut self) -> Result<(), SimError> {
+        self.state.field = (self.state.loads.p, self.state.loads.alpha);
         let sol = self.model.static_equilibrium(&self.state.loads, None)?;
         let zero = vec![0.0; self.modes()];
         self.set_coordinates(&sol.q, &zero)
@@ -301,6 +339,9 @@ impl Simulation {
             self.state.integrator.h_next = 0.0;
         }
         self.state.loads = new;
+        if self.lag().is_none() {
+            self.state.field = (p, alpha);
+        }
         Ok(())
     }
 
@@ -324,7 +365,8 @@ impl Simulation {
         self.integrator.state = self.state.integrator;
         let stats = match self.config.reduction {
             Reduction::Full => {
-                let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau };
+                let lag = self.lag();
+                let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau, lag };
                 self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?
             }
             Reduction::Linear => {
@@ -337,6 +379,9 @@ impl Simulation {
                 let n = self.modes();
                 let mut loads = self.state.loads;
                 loads.v += loads.v_rate * dtau;
+                if let Some(lag) = self.lag() {
+                    (loads.p, loads.alpha) = lag.at(loads.p, loads.alpha, dtau);
+                }
                 let sol = self.model.static_equilibrium(&loads, Some(&y[..n]))?;
                 y[..n].copy_from_slice(&sol.q);
                 y[n..].iter_mut().for_each(|p| *p = 0.0);
@@ -349,13 +394,31 @@ impl Simulation {
         if self.state.loads.v_rate != 0.0 {
             self.state.loads.v += self.state.loads.v_rate * dtau;
         }
+        self.state.field = match self.lag() {
+            Some(lag) => lag.at(self.state.loads.p, self.state.loads.alpha, dtau),
+            None => (self.state.loads.p, self.state.loads.alpha),
+        };
         Ok(stats)
+    }
+
+    /// The coil lag of the next step, if the configuration has one.
+    fn lag(&self) -> Option<FieldLag> {
+        (self.config.coil_time_constant > 0.0).then_some(FieldLag {
+            tau_c: self.config.coil_time_constant,
+            p0: self.state.field.0,
+            alpha0: self.state.field.1,
+        })
+    }
+
+    /// The loads the pipe feels now: the held flow and the actual (lagged) field.
+    pub fn effective_loads(&self) -> Loads {
+        Loads { p: self.state.field.0, alpha: self.state.field.1, ..self.state.loads }
     }
 
     /// The static equilibrium of the current (steady) loads, cached in the state and
     /// warm-started from the previous one.
     pub fn equilibrium(&mut self) -> Result<Vec<f64>, SimError> {
-        let l = self.state.loads;
+        let l = self.effective_loads();
         let key = Some((l.v, l.p, l.alpha));
         let cache = &mut self.state.analysis;
         if cache.margin_key != key || cache.static_q.len() != self.model.modes() {
@@ -370,7 +433,7 @@ impl Simulation {
 
     /// Recompute A and y_s of the linear rung when the loads changed.
     fn update_linearisation(&mut self) -> Result<(), SimError> {
-        let loads = Loads { v_rate: 0.0, ..self.state.loads };
+        let loads = Loads { v_rate: 0.0, ..self.effective_loads() };
         if self.linear.as_ref().is_some_and(|c| c.loads == loads) {
             return Ok(());
         }
@@ -385,7 +448,7 @@ impl Simulation {
     /// v_cr and the stability margin for the current loads, recomputed only when P, alpha
     /// (or v, for the margin) changed since the last call.
     pub fn analysis(&mut self) -> Result<Analysis, SimError> {
-        let l = self.state.loads;
+        let l = self.effective_loads();
         let cache = &mut self.state.analysis;
         if cache.critical_key != Some((l.p, l.alpha)) {
             let opts = CriticalOptions::default();

@@ -66,3 +66,32 @@ fn quasistatic_rung_follows_a_slow_sweep() {
     assert!(hi.abs() > 0.1, "the sweep must deflect the pipe: {hi}");
     assert!((lo - hi).abs() < 2e-3);
 }
+
+/// Coil lag: with time constant tau_c the field relaxes to its command exactly as
+/// `1 - exp(-t / tau_c)` (checked at several times to 1e-12), and the pipe driven through the lag
+/// ends at the same equilibrium as without it (|delta eta1| < 1e-6 after 40 tau_c).
+#[test]
+fn coil_lag_is_a_first_order_filter() {
+    let tau_c = 0.5;
+    let cfg = SimConfig { method: Method::Dopri5 { rtol: 1e-10, atol: 1e-12 }, coil_time_constant: tau_c, ..Default::default() };
+    let mut lagged = Simulation::new(cfg).unwrap();
+    lagged.set_loads(3.0, 0.0, 0.0, false).unwrap();
+    lagged.start_at_equilibrium().unwrap();
+    lagged.set_loads(3.0, 10.0, PI / 3.0, false).unwrap();
+    assert_eq!(lagged.state().field, (0.0, 0.0), "the field does not jump");
+    let mut t = 0.0;
+    for dt in [0.1, 0.2, 0.4, 0.8] {
+        lagged.advance(dt).unwrap();
+        t += dt;
+        let f = 1.0 - (-t / tau_c).exp();
+        let (p, a) = lagged.state().field;
+        assert!((p - 10.0 * f).abs() < 1e-12 && (a - PI / 3.0 * f).abs() < 1e-12, "t = {t}: {p}, {a}");
+    }
+    lagged.advance(40.0 * tau_c - t).unwrap();
+    let mut direct = Simulation::new(SimConfig { coil_time_constant: 0.0, ..cfg }).unwrap();
+    direct.set_loads(3.0, 10.0, PI / 3.0, false).unwrap();
+    direct.start_at_equilibrium().unwrap();
+    let gap = (lagged.tip().unwrap().eta1 - direct.tip().unwrap().eta1).abs();
+    assert!(gap < 1e-6, "gap {gap:.2e}");
+    assert!(Simulation::new(SimConfig { coil_time_constant: f64::NAN, ..cfg }).is_err());
+}

@@ -959,6 +959,7 @@ fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuEr
         fidelity,
         method,
         reduction,
+        coil_time_constant: 0.0,
     })
 }
 

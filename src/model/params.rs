@@ -16,7 +16,7 @@ pub enum ParamError {
 }
 
 /// Check that `value` is finite and lies in `[lo, hi]`.
-pub(crate) fn check_range(name: &'static str, value: f64, lo: f64, hi: f64, range: &'static str) -> Result<(), ParamError> {
+pub fn check_range(name: &'static str, value: f64, lo: f64, hi: f64, range: &'static str) -> Result<(), ParamError> {
     if !value.is_finite() {
         return Err(ParamError::NotFinite { name, value });
     }
