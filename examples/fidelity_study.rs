@@ -27,8 +27,13 @@ fn quadrature_study(out: &mut String) {
         reference.acceleration(&q, &p, &loads, &mut a).unwrap();
         let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let default = Discretisation::for_modes(n).resolved(1);
-        for panels in [1usize, 2, 3, 4, 6] {
-            for nodes in [6usize, 8, 10, 12, 14, 16, 18, 20, 24] {
+        let mut grid: Vec<(usize, usize)> =
+            [1usize, 2, 3, 4, 6].iter().flat_map(|&p| [6usize, 8, 10, 12, 14, 16, 18, 20, 24].map(|k| (p, k))).collect();
+        if !grid.contains(&(default.panels_per_segment, default.nodes_per_panel)) {
+            grid.push((default.panels_per_segment, default.nodes_per_panel));
+        }
+        for (panels, nodes) in grid {
+            {
                 let disc = Discretisation { modes: n, nodes_per_panel: nodes, panels_per_segment: panels };
                 let mut m = Model::new(Params::PAPER, disc, Fidelity::Exact).unwrap();
                 let mut b = vec![0.0; n];
@@ -36,12 +41,17 @@ fn quadrature_study(out: &mut String) {
                     continue;
                 }
                 let err = a.iter().zip(&b).fold(0.0f64, |e, (x, y)| e.max((x - y).abs())) / scale;
-                let reps = 20_000;
-                let t = Instant::now();
-                for _ in 0..reps {
-                    m.acceleration(std::hint::black_box(&q), &p, &loads, &mut b).unwrap();
-                }
-                let ns = t.elapsed().as_nanos() as f64 / reps as f64;
+                // Minimum over 7 rounds: robust to other jobs on the machine.
+                let reps = 4000;
+                let ns = (0..7)
+                    .map(|_| {
+                        let t = Instant::now();
+                        for _ in 0..reps {
+                            m.acceleration(std::hint::black_box(&q), &p, &loads, &mut b).unwrap();
+                        }
+                        t.elapsed().as_nanos() as f64 / reps as f64
+                    })
+                    .fold(f64::INFINITY, f64::min);
                 let is_default = disc == default;
                 writeln!(out, "{n},{panels},{nodes},{},{err:.3e},{ns:.0},{}", panels * nodes, is_default as u8).unwrap();
             }

@@ -26,7 +26,7 @@ fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
 for ax, n in zip(axes, ["3", "6", "12"]):
     sub = [r for r in rows if r["modes"] == n]
     for panels in sorted({r["panels"] for r in sub}, key=int):
-        pts = [r for r in sub if r["panels"] == panels]
+        pts = sorted((r for r in sub if r["panels"] == panels and r["is_default"] == "0"), key=lambda r: int(r["nodes_per_panel"]))
         ax.loglog([float(r["ns_per_rhs"]) for r in pts], [max(float(r["rel_error"]), 1e-16) for r in pts], "o-", label=f"{panels} panel(s)")
     for r in sub:
         if r["is_default"] == "1":
