@@ -8,9 +8,10 @@ use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, S
 const S: usize = 12;
 /// PI exponent of the step-size controller (Hairer's beta).
 const BETA: f64 = 0.04;
-/// `h |lambda|` above which a step counts as limited by stability (DOP853's stability
-/// region reaches about 6.1 on the negative real axis; Hairer's test value).
-pub const STIFF_H_LAMBDA: f64 = 6.1;
+/// `h rho(J)` above which an accepted step counts as limited by stability: DOP853's
+/// stability region reaches about 6.1 on the negative real axis; the same fraction of it as
+/// DOPRI5's threshold (1.5 of 3.3).
+pub const STIFF_H_RHO: f64 = 2.8;
 
 const C: [f64; S] = [
     0.0,
@@ -266,8 +267,7 @@ pub fn advance(
             y.copy_from_slice(ynew);
             // FSAL: f(t + h, y_new) is the first stage of the next step.
             eval(sys, *t, y, &mut k[0], state)?;
-            // Stiffness test: stage 12 and f(y_new) are both at t + h.
-            let stiff = detect_stiffness && stiffness_test(h_step, &k[0], &k[S - 1], y, tmp, state);
+            let stiff = detect_stiffness && super::stiffness_check(sys, *t, y, &k[0], h_step, STIFF_H_RHO, rest, state)?;
             // PI controller with Hairer's beta = 0.04 (measured: fewer rejections and RHS calls
             // on the limit cycle than the plain controller).
             let ep = if state.err_prev > 0.0 { state.err_prev } else { 1e-4 };
@@ -289,9 +289,4 @@ pub fn advance(
             last_rejected = true;
         }
     }
-}
-
-/// Hairer's stiffness test of DOP853 (the same counting as DOPRI5's, threshold 6.1).
-fn stiffness_test(h: f64, f_new: &[f64], k12: &[f64], y_new: &[f64], y12: &[f64], state: &mut IntegratorState) -> bool {
-    super::dopri5::count_stiffness(h, f_new, k12, y_new, y12, STIFF_H_LAMBDA, state)
 }

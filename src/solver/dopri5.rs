@@ -1,6 +1,6 @@
-//! Dormand-Prince 5(4) embedded pair with FSAL, a PI step-size controller and Hairer's
-//! stiffness detection (Hairer, Norsett & Wanner, Solving ODEs I, II.4-5 and IV.2 / the
-//! DOPRI5 code).
+//! Dormand-Prince 5(4) embedded pair with FSAL, a PI step-size controller (Hairer, Norsett &
+//! Wanner, Solving ODEs I, II.4-5) and optional stiffness detection (see
+//! [`super::stiffness_check`]).
 
 use super::{at_end, clip_step, error_norm, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
@@ -17,13 +17,12 @@ const A: [[f64; 6]; 7] = [
 /// Fifth-order solution minus fourth-order embedded solution.
 const E: [f64; 7] = [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
 
-/// `h |lambda|` above which a step counts as limited by stability (the boundary of the
-/// DOPRI5 stability region is at about 3.3 on the negative real axis).
-pub const STIFF_H_LAMBDA: f64 = 3.25;
-/// Consecutive positive stiffness tests that declare the problem stiff (Hairer: 15).
-pub const STIFF_HITS: u32 = 15;
-/// Consecutive negative tests that clear the positive count (Hairer: 6).
-pub const NONSTIFF_HITS: u32 = 6;
+/// `h rho(J)` above which an accepted step counts as limited by stability. The DOPRI5
+/// stability region reaches about 3.3 on the negative real axis; on the pipe at N = 12 the
+/// step controller settles at h rho ~ 1.9 (measured), well inside, so the threshold is 1.5.
+/// (Hairer's estimate `h |k7 - k6| / |y7 - y6| > 3.25` was tried first: its median there is
+/// 1.07, it never fires.)
+pub const STIFF_H_RHO: f64 = 1.5;
 
 /// How a call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,9 +34,8 @@ pub enum Outcome {
 }
 
 /// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol` (mixed, RMS norm).
-/// With `detect_stiffness`, return [`Outcome::Stiff`] as soon as Hairer's test has found
-/// `h |lambda| > 3.25` on 15 consecutive accepted steps (`lambda` estimated from the last two
-/// stages, which are both at t + h).
+/// With `detect_stiffness`, return [`Outcome::Stiff`] as soon as the accepted steps are found
+/// limited by stability (`h rho(J) > STIFF_H_RHO` on consecutive checks).
 #[allow(clippy::too_many_arguments)]
 pub fn advance(
     sys: &mut dyn OdeSystem,
@@ -57,7 +55,6 @@ pub fn advance(
     let (k, rest) = buf.split_at_mut(7);
     let (tmp, rest) = rest.split_first_mut().unwrap();
     let (ynew, rest) = rest.split_first_mut().unwrap();
-    let (y6, rest) = rest.split_first_mut().unwrap();
     let (err_v, rest) = rest.split_first_mut().unwrap();
     eval(sys, *t, y, &mut k[0], state)?;
     let mut h = state.h_next;
@@ -91,9 +88,6 @@ pub fn advance(
             }
             let (_, todo) = k.split_at_mut(s);
             eval(sys, *t + C[s] * h_step, tmp, &mut todo[0], state)?;
-            if s == 5 {
-                y6.copy_from_slice(tmp);
-            }
             if s == 6 {
                 ynew.copy_from_slice(tmp);
             }
@@ -115,12 +109,11 @@ pub fn advance(
         }
         if err <= 1.0 {
             state.stats.accepted += 1;
-            // Stiffness test on the accepted step: |k7 - k6| / |y7 - y6| estimates |lambda|.
-            let stiff = if detect_stiffness { stiffness_test(h_step, &k[6], &k[5], ynew, y6, state) } else { false };
             *t = if hit_end { t_end } else { *t + h_step };
             y.copy_from_slice(ynew);
-            let (first, rest) = k.split_at_mut(1);
-            first[0].copy_from_slice(&rest[5]);
+            let (first, rest6) = k.split_at_mut(1);
+            first[0].copy_from_slice(&rest6[5]);
+            let stiff = detect_stiffness && super::stiffness_check(sys, *t, y, &k[0], h_step, STIFF_H_RHO, rest, state)?;
             // PI controller (Gustafsson), exponents 0.7/5 and 0.4/5.
             let mut fac = 0.9 * err.max(1e-10).powf(-0.14) * err_prev.powf(0.08);
             fac = fac.clamp(0.2, 5.0);
@@ -143,37 +136,4 @@ pub fn advance(
             last_rejected = true;
         }
     }
-}
-
-/// Hairer's test: `h |k7 - k6| / |y7 - y6| > 3.25` counts as a hit; returns true at the
-/// 15th consecutive hit (six negative tests in a row clear the count).
-fn stiffness_test(h: f64, k7: &[f64], k6: &[f64], y7: &[f64], y6: &[f64], state: &mut IntegratorState) -> bool {
-    count_stiffness(h, k7, k6, y7, y6, STIFF_H_LAMBDA, state)
-}
-
-/// One stiffness test with two stages `k7 = f(t + h, y7)`, `k6 = f(t + h, y6)`: `h |k7 - k6| /
-/// |y7 - y6|` estimates `h |lambda|` of the dominant eigenvalue; above `limit` it is a hit.
-pub(crate) fn count_stiffness(h: f64, k7: &[f64], k6: &[f64], y7: &[f64], y6: &[f64], limit: f64, state: &mut IntegratorState) -> bool {
-    let (mut num, mut den) = (0.0, 0.0);
-    for i in 0..k7.len() {
-        num += (k7[i] - k6[i]).powi(2);
-        den += (y7[i] - y6[i]).powi(2);
-    }
-    if den <= 0.0 {
-        return false;
-    }
-    let h_lambda = h * (num / den).sqrt();
-    if h_lambda > limit {
-        state.nonstiff_hits = 0;
-        state.stiff_hits += 1;
-        if state.stiff_hits >= STIFF_HITS {
-            return true;
-        }
-    } else {
-        state.nonstiff_hits += 1;
-        if state.nonstiff_hits >= NONSTIFF_HITS {
-            state.stiff_hits = 0;
-        }
-    }
-    false
 }

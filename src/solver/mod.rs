@@ -7,8 +7,9 @@
 //! - [`dop853`]: Dormand-Prince 8(5,3) for tight tolerances;
 //! - [`radau5`]: Radau IIA order 5 (implicit, L-stable) with simplified Newton iterations on
 //!   an analytic or finite-difference Jacobian, LU reused across steps;
-//! - `Auto`: DOPRI5 (DOP853 for rtol < 1e-6) until Hairer's stiffness detection fires, then
-//!   Radau IIA for the rest of the run.
+//! - `Auto`: DOPRI5 (DOP853 for rtol < 1e-6) until its steps are found limited by stability
+//!   (`h rho(J)` from a power-iteration estimate, [`stiffness_check`]), then Radau IIA for
+//!   the rest of the run.
 //!
 //! Everything an integrator remembers from one `advance` call to the next is in
 //! [`IntegratorState`] (plain `Copy` data). Scratch memory (stage vectors, Jacobian, LU
@@ -83,8 +84,8 @@ pub enum Method {
     /// Radau IIA of order 5 (implicit, for stiff problems).
     Radau5 { rtol: f64, atol: f64 },
     /// DOPRI5 (DOP853 when rtol < [`AUTO_DOP853_BELOW`]) until it detects stiffness (its
-    /// step limited by stability, Hairer's test), then Radau IIA 5 for the rest of the run
-    /// (the switch is kept in the state).
+    /// step limited by stability, [`stiffness_check`]), then Radau IIA 5 for the rest of the
+    /// run (the switch is kept in the state).
     Auto { rtol: f64, atol: f64 },
 }
 
@@ -185,12 +186,46 @@ pub struct IntegratorState {
     pub err_prev: f64,
     /// Size of the last accepted step (Radau's predictive controller; 0 = none).
     pub h_prev: f64,
-    /// Consecutive positive stiffness tests (DOPRI5) or stability-limit hits (RK4).
+    /// Consecutive positive stiffness checks of `Auto`'s explicit phase.
     pub stiff_hits: u32,
-    /// Consecutive negative stiffness tests since the last positive one (DOPRI5).
-    pub nonstiff_hits: u32,
     /// `Auto` has switched to the implicit method.
     pub stiff: bool,
+}
+
+/// Scratch vectors of the explicit methods.
+const BUFFERS: usize = 18;
+
+/// Accepted steps between two stiffness checks of `Auto`'s explicit phase.
+pub const STIFF_CHECK_EVERY: u64 = 50;
+/// Consecutive positive checks that switch `Auto` to the implicit method.
+pub const STIFF_CHECKS: u32 = 2;
+
+/// Stiffness check of `Auto`'s explicit phase, every [`STIFF_CHECK_EVERY`] accepted steps:
+/// the spectral radius of the Jacobian at (t, y) is estimated by power iteration
+/// ([`rk4::spectral_radius`], 8 right-hand-side calls) and the last step `h` counts as limited
+/// by stability when `h rho > limit`; [`STIFF_CHECKS`] consecutive hits declare the problem
+/// stiff. `f = f(t, y)`; `scratch` needs 3 vectors. The counters live in the state.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn stiffness_check(
+    sys: &mut dyn OdeSystem,
+    t: f64,
+    y: &[f64],
+    f: &[f64],
+    h: f64,
+    limit: f64,
+    scratch: &mut [Vec<f64>],
+    state: &mut IntegratorState,
+) -> Result<bool, SolverError> {
+    if state.stats.accepted % STIFF_CHECK_EVERY != 0 {
+        return Ok(false);
+    }
+    let rho = rk4::spectral_radius(sys, t, y, f, scratch, state)?;
+    if h * rho > limit {
+        state.stiff_hits += 1;
+    } else {
+        state.stiff_hits = 0;
+    }
+    Ok(state.stiff_hits >= STIFF_CHECKS)
 }
 
 /// Largest number of steps one `advance` call may take (bounds the time of one FMI call).
@@ -213,14 +248,14 @@ impl Integrator {
             Method::Radau5 { .. } | Method::Auto { .. } => Some(radau5::Workspace::new(dim)),
             _ => None,
         };
-        Ok(Integrator { method, state: IntegratorState::default(), buf: vec![vec![0.0; dim]; 16], radau })
+        Ok(Integrator { method, state: IntegratorState::default(), buf: vec![vec![0.0; dim]; BUFFERS], radau })
     }
 
     /// Advance `y` from `t` to `t_end` (updates both); returns the work done in this call.
     pub fn advance(&mut self, sys: &mut dyn OdeSystem, t: &mut f64, y: &mut [f64], t_end: f64) -> Result<Stats, SolverError> {
         let before = self.state.stats;
         if self.buf[0].len() != y.len() {
-            self.buf = vec![vec![0.0; y.len()]; 16];
+            self.buf = vec![vec![0.0; y.len()]; BUFFERS];
             if self.radau.is_some() {
                 self.radau = Some(radau5::Workspace::new(y.len()));
             }
