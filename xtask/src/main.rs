@@ -5,6 +5,11 @@
 //! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
 //! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and docs/demo_*.png
 //! - `bench` `cargo bench --workspace` plus the FMI-layer timings of tests/fmu_timing.rs
+//! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
+//! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
+
+mod figures;
+mod linearise;
 
 use std::fs;
 use std::io::Write;
@@ -23,7 +28,9 @@ fn main() -> ExitCode {
         Some("test") => test(&args[1..]),
         Some("demo") => demo(&args[1..]),
         Some("bench") => bench(),
-        _ => Err("usage: cargo xtask <fmu | test [pytest args] | demo [demo.py args] | bench>".into()),
+        Some("linearise") => linearise::run(&args[1..]),
+        Some("figures") => figures::run(&args[1..]),
+        _ => Err("usage: cargo xtask <fmu | test [pytest args] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>".into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
