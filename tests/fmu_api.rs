@@ -11,8 +11,8 @@ use fmu_common::*;
 use magpipe::fmi2::variables::{start, vr, GUID, SHAPE_POINTS};
 use magpipe::fmi2::*;
 use magpipe::model::kinematics::ShapeSampler;
-use magpipe::model::{Discretisation, Fidelity, Params};
-use magpipe::simulation::{Reduction, SimConfig, Simulation};
+use magpipe::model::Params;
+use magpipe::simulation::{SimConfig, Simulation};
 use magpipe::solver::Method;
 
 const PI: f64 = std::f64::consts::PI;
@@ -72,14 +72,7 @@ fn straight_pipe_at_rest_gives_the_undeformed_outputs() {
 
 /// The core simulation configured like the FMU's defaults.
 fn core_sim(segments: u32, method: Method) -> Simulation {
-    Simulation::new(SimConfig {
-        params: Params { segments, ..Params::PAPER },
-        disc: Discretisation::for_modes(3),
-        fidelity: Fidelity::Exact,
-        method,
-        reduction: Reduction::Full,
-    })
-    .unwrap()
+    Simulation::new(SimConfig { params: Params { segments, ..Params::PAPER }, method, ..SimConfig::default() }).unwrap()
 }
 
 #[test]

@@ -164,6 +164,8 @@ pub type FmuResult = Result<Outcome, FmuError>;
 struct OutputCache {
     tip: Option<Tip>,
     shape: Option<([f64; SHAPE_POINTS], [f64; SHAPE_POINTS])>,
+    /// (critical_velocity, stability_margin, outcome) for the loads held by the simulation.
+    analysis: Option<(f64, f64, Outcome)>,
 }
 
 /// Loads for which the stability analysis failed (not retried until they change).
@@ -568,7 +570,12 @@ impl Instance {
     }
 
     fn output(&mut self, r: u32) -> Result<(f64, Outcome), FmuError> {
-        if lookup(r, VarType::Real).is_none() {
+        let shape_x = vr::SHAPE_X_FIRST..vr::SHAPE_X_FIRST + SHAPE_POINTS as u32;
+        let shape_y = vr::SHAPE_Y_FIRST..vr::SHAPE_Y_FIRST + SHAPE_POINTS as u32;
+        let known = matches!(r, vr::ZETA1 | vr::ETA1 | vr::THETA1 | vr::TIP_X | vr::TIP_Y | vr::CRITICAL_VELOCITY | vr::STABILITY_MARGIN)
+            || shape_x.contains(&r)
+            || shape_y.contains(&r);
+        if !known {
             return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real });
         }
         match self.phase {
@@ -578,57 +585,55 @@ impl Instance {
             Phase::InitializationMode => self.ensure_simulation()?,
             _ => {}
         }
+        if r == vr::CRITICAL_VELOCITY || r == vr::STABILITY_MARGIN {
+            let (vcr, margin, outcome) = self.analysis_output()?;
+            return Ok((if r == vr::CRITICAL_VELOCITY { vcr } else { margin }, outcome));
+        }
         let length = self.params.length;
         let Some(sim) = self.sim.as_mut() else {
             return Err(FmuError::IllegalCall { phase: self.phase, hint: "no simulation state to read outputs from" });
         };
-        Ok(match r {
-            vr::ZETA1 | vr::ETA1 | vr::THETA1 | vr::TIP_X | vr::TIP_Y => {
-                let tip = match self.cache.tip {
-                    Some(t) => t,
-                    None => {
-                        let t = sim.tip().map_err(|e| FmuError::BadArgument(format!("tip of the current state: {e}")))?;
-                        self.cache.tip = Some(t);
-                        t
-                    }
-                };
-                let x = match r {
-                    vr::ZETA1 => tip.zeta1,
-                    vr::ETA1 => tip.eta1,
-                    vr::THETA1 => tip.theta1,
-                    vr::TIP_X => length * (1.0 + tip.zeta1),
-                    _ => length * tip.eta1,
-                };
-                (x, Outcome::Ok)
+        if shape_x.contains(&r) || shape_y.contains(&r) {
+            let (xs, ys) = match &self.cache.shape {
+                Some(s) => *s,
+                None => {
+                    let sampler = self.sampler.as_ref().ok_or(FmuError::Unsupported("no shape sampler before initialisation"))?;
+                    let (mut xs, mut ys) = ([0.0; SHAPE_POINTS], [0.0; SHAPE_POINTS]);
+                    sim.shape(sampler, &mut xs, &mut ys).map_err(|e| FmuError::BadArgument(format!("shape of the current state: {e}")))?;
+                    self.cache.shape = Some((xs, ys));
+                    (xs, ys)
+                }
+            };
+            let x = if shape_x.contains(&r) { xs[(r - shape_x.start) as usize] } else { ys[(r - shape_y.start) as usize] };
+            return Ok((length * x, Outcome::Ok));
+        }
+        let tip = match self.cache.tip {
+            Some(t) => t,
+            None => {
+                let t = sim.tip().map_err(|e| FmuError::BadArgument(format!("tip of the current state: {e}")))?;
+                self.cache.tip = Some(t);
+                t
             }
-            vr::CRITICAL_VELOCITY | vr::STABILITY_MARGIN => return self.analysis_output(r),
-            _ => {
-                let (k, is_x) = if (vr::SHAPE_X_FIRST..vr::SHAPE_X_FIRST + SHAPE_POINTS as u32).contains(&r) {
-                    ((r - vr::SHAPE_X_FIRST) as usize, true)
-                } else {
-                    ((r - vr::SHAPE_Y_FIRST) as usize, false)
-                };
-                let (xs, ys) = match &self.cache.shape {
-                    Some(s) => *s,
-                    None => {
-                        let sampler = self.sampler.as_ref().ok_or(FmuError::Unsupported("no shape sampler before initialisation"))?;
-                        let (mut xs, mut ys) = ([0.0; SHAPE_POINTS], [0.0; SHAPE_POINTS]);
-                        sim.shape(sampler, &mut xs, &mut ys)
-                            .map_err(|e| FmuError::BadArgument(format!("shape of the current state: {e}")))?;
-                        self.cache.shape = Some((xs, ys));
-                        (xs, ys)
-                    }
-                };
-                (length * if is_x { xs[k] } else { ys[k] }, Outcome::Ok)
-            }
-        })
+        };
+        let x = match r {
+            vr::ZETA1 => tip.zeta1,
+            vr::ETA1 => tip.eta1,
+            vr::THETA1 => tip.theta1,
+            vr::TIP_X => length * (1.0 + tip.zeta1),
+            _ => length * tip.eta1,
+        };
+        Ok((x, Outcome::Ok))
     }
 
     /// critical_velocity and stability_margin for the current inputs. If the analysis fails
     /// (no static equilibrium found, say), the last values computed are returned with
     /// fmi2Warning and a logged reason; outputs are never NaN.
-    fn analysis_output(&mut self, r: u32) -> Result<(f64, Outcome), FmuError> {
+    fn analysis_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
+        // The outputs depend directly on the inputs: hand them over first (as fmi2DoStep would).
         self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        if let Some(a) = self.cache.analysis {
+            return Ok(a);
+        }
         let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
         let l = sim.state().loads;
         let key = (l.v, l.p, l.alpha);
@@ -648,8 +653,10 @@ impl Instance {
             );
         }
         let cache = &sim.state().analysis;
-        let x = if r == vr::CRITICAL_VELOCITY { cache.critical_velocity } else { cache.stability_margin };
-        Ok((if x.is_finite() { x } else { 0.0 }, outcome))
+        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let a = (finite(cache.critical_velocity), finite(cache.stability_margin), outcome);
+        self.cache.analysis = Some(a);
+        Ok(a)
     }
 
     /// fmi2GetInteger.

@@ -1,0 +1,77 @@
+"""The model description: valid for FMPy, with the variables, units and structure of issue 3."""
+
+import math
+import zipfile
+
+from fmpy.validation import validate_fmu
+
+INPUTS = {"v": "1", "Ba": "T", "alpha": "rad"}
+PARAMETERS = [
+    "beta", "gamma", "mu", "S", "N", "P_per_Ba", "T0", "L", "model", "solver", "tolerance",
+    "rk4_step", "nodes_per_panel", "initial_state", "initial_perturbation", "flow_impulse",
+]
+OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
+OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
+
+
+def test_fmpy_validation_reports_no_problem(fmu_path):
+    assert validate_fmu(fmu_path) == []
+
+
+def test_archive_layout(fmu_path):
+    names = zipfile.ZipFile(fmu_path).namelist()
+    assert "modelDescription.xml" in names
+    assert "binaries/linux64/MagPipe.so" in names
+
+
+def test_variables_causality_and_units(md):
+    by_name = {v.name: v for v in md.modelVariables}
+    assert set(by_name) == set(INPUTS) | set(PARAMETERS) | set(OUTPUTS)
+    for name, unit in INPUTS.items():
+        v = by_name[name]
+        assert (v.causality, v.variability, v.type, v.unit) == ("input", "continuous", "Real", unit)
+        assert float(v.start) == 0.0
+    for name in PARAMETERS:
+        assert by_name[name].causality == "parameter"
+    for name in OUTPUTS:
+        assert (by_name[name].causality, by_name[name].type) == ("output", "Real")
+    for name in ["tip_x", "tip_y"] + [n for n in OUTPUTS if n.startswith("shape_")]:
+        assert by_name[name].unit == "m" and by_name[name].displayUnit == "mm"
+    assert by_name["alpha"].displayUnit == "deg"
+    assert (by_name["S"].type, by_name["N"].type, by_name["flow_impulse"].type) == ("Integer", "Integer", "Boolean")
+    # Every variable is described; every unit used is declared with its display units.
+    units = {u.name: {d.name for d in u.displayUnits} for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.unit:
+            assert v.unit in units, v.name
+            if v.displayUnit:
+                assert v.displayUnit in units[v.unit], v.name
+
+
+def test_model_structure_and_capabilities(md):
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert [u.variable for u in md.outputs] == outputs
+    assert [u.variable for u in md.initialUnknowns] == outputs
+    deps = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
+    assert deps["eta1"] == [] and deps["shape_y[20]"] == []
+    assert deps["critical_velocity"] == ["Ba", "alpha"]
+    assert deps["stability_margin"] == ["v", "Ba", "alpha"]
+    cs = md.coSimulation
+    assert cs.modelIdentifier == "MagPipe"
+    assert cs.canHandleVariableCommunicationStepSize and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert cs.canInterpolateInputs and cs.maxOutputDerivativeOrder == 0
+    assert md.modelExchange is None
+    assert md.defaultExperiment.stopTime is not None and md.defaultExperiment.stepSize is not None
+    assert {"logStatusError", "logStatusWarning", "logSolver", "logAll"} <= {c.name for c in md.logCategories}
+
+
+def test_defaults(start):
+    assert (start["beta"], start["gamma"], start["mu"], start["S"], start["N"]) == (0.142, 18.9, 0.005, 1, 3)
+    assert start["L"] == 0.47
+    # The example pipe is sized to the paper's gamma: T0 = L^2 sqrt((m+M)/EI) and
+    # gamma = (m+M) L^3 g / EI give T0 = sqrt(gamma L / g) (checked here independently of the
+    # Rust test that compares the XML with PhysicalPipe::derive()).
+    assert math.isclose(start["T0"], math.sqrt(18.9 * 0.47 / 9.81), rel_tol=1e-3)
+    assert 230 < start["P_per_Ba"] < 250
+    assert start["flow_impulse"] is True
