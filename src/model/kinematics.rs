@@ -83,3 +83,40 @@ impl ShapeSampler {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The centreline sampler ends at the tip: (X, Y)(1) = (1 + zeta1, eta1) to 1e-13; a straight
+    /// pipe has X(xi) = xi, Y = 0; and inside a panel a strongly bent shape matches a fine-grid
+    /// integral of (cos th, sin th) to 2e-8 (measured 9e-9: interpolation-limited, as the
+    /// quadrature's cumulative integrals are).
+    #[test]
+    fn shape_sampler_integrates_the_centreline() {
+        let mut m = Model::paper();
+        let s = ShapeSampler::uniform(&m, 21);
+        let (mut x, mut y) = (vec![0.0; 21], vec![0.0; 21]);
+        s.sample(&mut m, &[0.0; 3], &mut x, &mut y).unwrap();
+        for (k, (a, b)) in x.iter().zip(&y).enumerate() {
+            assert!((a - k as f64 / 20.0).abs() < 1e-14 && b.abs() < 1e-15);
+        }
+        let q = [1.3, -0.4, 0.2];
+        s.sample(&mut m, &q, &mut x, &mut y).unwrap();
+        let tip = m.tip_displacement(&q).unwrap();
+        assert!((x[20] - 1.0 - tip.zeta1).abs() < 1e-13 && (y[20] - tip.eta1).abs() < 1e-13);
+        // Midpoint rule on 200,000 cells up to xi = 0.35 (a point inside a panel).
+        let cells = 200_000;
+        let (mut xr, mut yr) = (0.0, 0.0);
+        for c in 0..cells {
+            let xi = 0.35 * (c as f64 + 0.5) / cells as f64;
+            let th = m.rotation_at(&q, xi);
+            xr += th.cos() * 0.35 / cells as f64;
+            yr += th.sin() * 0.35 / cells as f64;
+        }
+        let one = ShapeSampler::new(&m, &[0.35]);
+        let (mut a, mut b) = ([0.0], [0.0]);
+        one.sample(&mut m, &q, &mut a, &mut b).unwrap();
+        assert!((a[0] - xr).abs() < 2e-8 && (b[0] - yr).abs() < 2e-8, "{} vs {xr}, {} vs {yr}", a[0], b[0]);
+    }
+}
