@@ -55,6 +55,16 @@ def unzipped(fmu: str):
     return _UNZIPPED[key]
 
 
+def start_values(fmu: str | None = None) -> dict:
+    """Start values of the FMU's variables by name, as Python numbers."""
+    _, md = unzipped(fmu or default_fmu())
+    out = {}
+    for v in md.modelVariables:
+        if v.start is not None:
+            out[v.name] = {"Real": float, "Integer": int}.get(v.type, lambda s: str(s).lower() in ("true", "1"))(v.start)
+    return out
+
+
 class Pipe:
     """One MagPipe instance, initialised and ready to step.
 
@@ -70,10 +80,7 @@ class Pipe:
         directory, md = unzipped(fmu)
         self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
-        self.start = {}
-        for v in md.modelVariables:
-            if v.start is not None:
-                self.start[v.name] = {"Real": float, "Integer": int}.get(v.type, lambda s: str(s).lower() in ("true", "1"))(v.start)
+        self.start = start_values(fmu)
         self.T0 = float(start.get("T0", self.start["T0"]))
         self.P_per_Ba = float(start.get("P_per_Ba", self.start["P_per_Ba"]))
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)

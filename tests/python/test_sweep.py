@@ -1,0 +1,56 @@
+"""Sweeps on Dask distributed (examples/sweeps.py): a LocalCluster with 2 worker processes, each
+task loading the FMU on its worker, returns exactly the serial sweep's results; and those
+results are the paper's (v_cr = 6.37 without field; eta1 in [-0.54, 0.56] at v = 10 for S = 1,
+P = 10, alpha = pi/3, to +-0.02)."""
+
+import math
+import pathlib
+import sys
+
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples"))
+import sweeps  # noqa: E402
+from magpipe_fmu import default_fmu  # noqa: E402
+
+pytest.importorskip("dask.distributed")
+
+BIF = sweeps.bifurcation_tasks(1, [5.0, 8.0, 10.0], t_transient=60.0, t_record=10.0)
+VCR = [dict(S=1, alpha=0.0, P=[0.0, 5.0, 10.0]), dict(S=2, alpha=math.pi / 3, P=[0.0, 10.0])]
+
+
+@pytest.fixture(scope="module")
+def fmu():
+    path = default_fmu()
+    if not pathlib.Path(path).is_file():
+        pytest.fail(f"{path} is missing: build it with `cargo xtask fmu`")
+    return path
+
+
+@pytest.fixture(scope="module")
+def serial(fmu):
+    with sweeps.Sweep("serial", fmu=fmu, progress=False) as sw:
+        return sw.map(sweeps.bifurcation_task, BIF), sw.map(sweeps.vcr_task, VCR)
+
+
+def test_dask_local_cluster_equals_serial(fmu, serial):
+    with sweeps.Sweep("dask", workers=2, fmu=fmu, progress=False) as sw:
+        assert len(sw.client.scheduler_info()["workers"]) == 2
+        dask = sw.map(sweeps.bifurcation_task, BIF), sw.map(sweeps.vcr_task, VCR)
+        # The tasks ran on the workers' own copies of the FMU, not on this process's file.
+        paths = sw.client.run(lambda: sorted(p.name for p in pathlib.Path(sweeps.tempfile.gettempdir()).glob("magpipe-*.fmu")))
+        assert len(paths) >= 1 and all(p for p in paths.values())
+    assert dask == serial
+
+
+def test_sweep_results_are_the_papers(serial):
+    bif, vcr = serial
+    assert vcr[0]["v_cr"][0] == pytest.approx(6.37, abs=0.01)
+    assert vcr[1]["v_cr"][0] == pytest.approx(6.37, abs=0.01)
+    # S = 1, alpha = 0: the field along the pipe axis pulls it straight and raises v_cr.
+    assert vcr[0]["v_cr"][0] < vcr[0]["v_cr"][1] < vcr[0]["v_cr"][2]
+    stable, past, ten = bif
+    assert stable["stable"] and stable["range"]["eta1"][0] == stable["range"]["eta1"][1]
+    assert not past["stable"] and not ten["stable"]
+    lo, hi = ten["range"]["eta1"]
+    assert lo == pytest.approx(-0.54, abs=0.02) and hi == pytest.approx(0.56, abs=0.02)
