@@ -107,6 +107,15 @@ fn range(x: &[f64]) -> f64 {
     x.iter().cloned().fold(f64::MIN, f64::max) - x.iter().cloned().fold(f64::MAX, f64::min)
 }
 
+/// |range of eta1 over the second half - the reference's| (absolute, eta1 is dimensionless).
+fn range_error(eta: &[f64], reference: &[f64]) -> f64 {
+    if eta.len() < reference.len() {
+        return f64::INFINITY;
+    }
+    let h = reference.len() / 2;
+    (range(&eta[h..]) - range(&reference[h..])).abs()
+}
+
 fn rel_error(eta: &[f64], reference: &[f64]) -> f64 {
     if eta.len() < reference.len() {
         return f64::INFINITY;
@@ -174,7 +183,9 @@ fn main() {
     let out = PathBuf::from("target/bench");
     fs::create_dir_all(&out).unwrap();
     let disc3 = Discretisation::for_modes(3);
-    let mut csv = String::from("scene,method,setting,error,cpu_s,rhs_calls,accepted,rejected,jacobians,factorizations,switched,status\n");
+    let mut csv =
+        String::from("scene,method,setting,error,range_error,cpu_s,rhs_calls,accepted,rejected,jacobians,factorizations,switched,status\n");
+    let mut default_cpu: Vec<(char, f64)> = vec![];
     let mut summary = String::new();
     let mut ratios = String::new();
     println!("default method: {DEFAULT_METHOD:?}");
@@ -223,9 +234,10 @@ fn main() {
                 let m = tol_method(name, setting);
                 let r = timed(scene, disc, Fidelity::Exact, params, m);
                 let err = if r.error.is_some() { f64::INFINITY } else { rel_error(&r.eta, &reference) };
+                let rerr = range_error(&r.eta, &reference);
                 let status = r.error.clone().unwrap_or_else(|| "ok".into()).replace(',', ";");
                 println!(
-                    "  {name:7} {setting:9.2e}  err {err:9.2e}  cpu {:8.4} s  rhs {:9}  steps {:8} rej {:6} jac {:5} lu {:6}{}  {}",
+                    "  {name:7} {setting:9.2e}  err {err:9.2e}  range err {rerr:9.2e}  cpu {:8.4} s  rhs {:9}  steps {:8} rej {:6} jac {:5} lu {:6}{}  {}",
                     r.cpu,
                     r.stats.rhs_calls,
                     r.stats.accepted,
@@ -237,7 +249,7 @@ fn main() {
                 );
                 let _ = writeln!(
                     csv,
-                    "{},{name},{setting:e},{err:e},{:e},{},{},{},{},{},{},{status}",
+                    "{},{name},{setting:e},{err:e},{rerr:e},{:e},{},{},{},{},{},{},{status}",
                     scene.name,
                     r.cpu,
                     r.stats.rhs_calls,
@@ -263,8 +275,6 @@ fn main() {
             println!("{line}");
             let _ = writeln!(summary, "{line}");
         }
-        let def = tol_method("auto", 1.0);
-        let _ = def;
         if scene.name == 'b' || scene.name == 'c' {
             let get = |n: &str| per_method.iter().find(|p| p.0 == n).and_then(|p| cost_at(&p.1, 1e-6));
             if let (Some(a), Some(r)) = (get("auto"), get("rk4")) {
@@ -285,16 +295,18 @@ fn main() {
             DEFAULT_METHOD,
             r.cpu,
             r.stats.rhs_calls,
-            (range(&r.eta[r.eta.len() / 2..]) - range(&reference[reference.len() / 2..])).abs(),
+            range_error(&r.eta, &reference),
             r.error.map(|e| format!(" ERROR {e}")).unwrap_or_default()
         );
         println!("{line}");
         let _ = writeln!(summary, "{line}");
+        default_cpu.push((scene.name, r.cpu));
         let _ = writeln!(
             csv,
-            "{},default,{},{err:e},{:e},{},{},{},{},{},{},ok",
+            "{},default,{},{err:e},{:e},{:e},{},{},{},{},{},{},ok",
             scene.name,
             DEFAULT_METHOD.name(),
+            range_error(&r.eta, &reference),
             r.cpu,
             r.stats.rhs_calls,
             r.stats.accepted,
@@ -305,6 +317,10 @@ fn main() {
         );
     }
     fs::write(out.join("work_precision.csv"), &csv).unwrap();
+    let cpu_of = |c: char| default_cpu.iter().find(|x| x.0 == c).map(|x| x.1);
+    if let (Some(b), Some(c)) = (cpu_of('b'), cpu_of('c')) {
+        let _ = writeln!(ratios, "default method: scene c (N = 12) CPU / scene b (N = 3) CPU = {:.1}", c / b);
+    }
 
     if args.scenes.contains('f') || args.scenes == "abcd" {
         fidelity(&out, &mut summary, args.quick);
@@ -504,7 +520,7 @@ fn scipy(out: &Path, ratios: &mut String) {
     for line in ours.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         if f[0] == "b" && f[1] == "auto" {
-            auto.push((f[3].parse().unwrap_or(f64::INFINITY), f[4].parse().unwrap_or(f64::INFINITY)));
+            auto.push((f[3].parse().unwrap_or(f64::INFINITY), f[5].parse().unwrap_or(f64::INFINITY)));
         }
     }
     if let (Some((m, c)), Some(a)) = (best, cost_at(&auto, 1e-6)) {

@@ -154,10 +154,10 @@ def main():
     if not check < 1e-6:
         print("MODEL MISMATCH: the Python model does not reproduce the Rust one; timings not trusted", file=sys.stderr)
     ladders = {
-        "RK45": [1e-6, 1e-7, 1e-8, 1e-9],
+        "RK45": [1e-6, 1e-7, 1e-8],
         "DOP853": [1e-6, 1e-7, 1e-8],
         "LSODA": [1e-7, 1e-8, 1e-9],
-        "Radau": [1e-6, 1e-7, 1e-8],
+        "Radau": [1e-6, 1e-7],
     }
     if args.quick:
         ladders = {k: v[:2] for k, v in ladders.items()}

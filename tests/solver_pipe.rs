@@ -170,3 +170,22 @@ fn energy_is_conserved_without_damping_and_flow() {
         assert!(((e1 - e0) / e0).abs() < 1e-6, "{m:?}: energy {e0} -> {e1}");
     }
 }
+
+#[test]
+fn tight_radau_at_a_static_equilibrium_stays_cheap() {
+    // Scene (a) (v = 5 below v_cr) for 50 tau at rtol 1e-12, atol 1e-14: once at rest, the
+    // Newton increments are round-off; the step must not collapse (regression: before the
+    // tolerance transformation, each 0.5-tau call took ~3.6x the steps of the previous one).
+    let mut s = sim(3, Method::Radau5 { rtol: 1e-12, atol: 1e-14 }, Params::PAPER);
+    s.set_loads(5.0, 10.0, ALPHA, false).unwrap();
+    let mut late = 0;
+    for k in 0..100 {
+        let st = s.advance(0.5).unwrap();
+        if k >= 60 {
+            late += st.rhs_calls;
+        }
+    }
+    assert!(late < 20_000, "{late} RHS calls over the last 20 tau at rest");
+    let v = s.p().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(v < 1e-8, "at rest: max |p| = {v:.2e}");
+}

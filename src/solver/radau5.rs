@@ -198,7 +198,7 @@ fn solve_collocation(
         if !dw_norm.is_finite() {
             return Ok((false, k + 1, rate));
         }
-        if let Some(old) = dw_norm_old {
+        if let (Some(old), false) = (dw_norm_old, dw_norm < 1e-3 * tol) {
             rate = dw_norm / old;
             if rate >= 1.0 || rate.powi((NEWTON_MAXITER - k) as i32) / (1.0 - rate) * dw_norm > tol {
                 return Ok((false, k + 1, rate));
@@ -214,7 +214,9 @@ fn solve_collocation(
                 ws.z[r][i] = T[r][0] * ws.w[0][i] + T[r][1] * ws.w[1][i] + T[r][2] * ws.w[2][i];
             }
         }
-        if dw_norm == 0.0 || (rate.is_finite() && rate / (1.0 - rate) * dw_norm < tol) {
+        // Converged when the predicted remaining error is below tol, or when the increment is
+        // already three orders below it (round-off level: the rate is then meaningless).
+        if dw_norm < 1e-3 * tol || (rate.is_finite() && rate / (1.0 - rate) * dw_norm < tol) {
             return Ok((true, k + 1, rate));
         }
         dw_norm_old = Some(dw_norm);
@@ -247,6 +249,14 @@ pub fn advance(
     if t_end <= *t {
         return Ok(());
     }
+    // Hairer's RADAU5 tolerance transformation: the error estimate is of order 3 while the
+    // solution is of order 5, so the requested rtol is mapped to 0.1 rtol^(2/3) (and atol in
+    // proportion). Besides balancing accuracy against the request, it keeps tight requests
+    // above round-off: untransformed, rtol 1e-12 with atol 1e-14 near an equilibrium made
+    // every Newton increment round-off noise and the step collapse (measured, scene a).
+    let rtol_user = rtol;
+    let rtol = 0.1 * rtol_user.powf(2.0 / 3.0);
+    let atol = rtol * (atol / rtol_user);
     let newton_tol = (10.0 * f64::EPSILON / rtol).max(rtol.sqrt().min(0.03));
     eval(sys, *t, y, &mut ws.f0, state)?;
     let mut h = state.h_next;
