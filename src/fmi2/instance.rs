@@ -966,6 +966,8 @@ fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuEr
         fidelity,
         method,
         reduction,
+        // Not an FMU parameter yet: with a coil lag the core's analyses use the field the pipe
+        // feels, while critical_velocity and stability_margin are defined at the current inputs.
         coil_time_constant: 0.0,
     })
 }

@@ -4,7 +4,8 @@
 //! - `fmu`   release build, then `target/fmu/MagPipe.fmu` (modelDescription.xml + the library)
 //! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
 //! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and docs/demo_*.png
-//! - `bench` `cargo bench --workspace` plus the FMI-layer timings of tests/fmu_timing.rs
+//! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
+//!   limit cycle through FMPy (examples/bench_fmpy.py)
 //! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
 //! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
 
@@ -30,7 +31,10 @@ fn main() -> ExitCode {
         Some("bench") => bench(),
         Some("linearise") => linearise::run(&args[1..]),
         Some("figures") => figures::run(&args[1..]),
-        _ => Err("usage: cargo xtask <fmu | test [pytest args] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>".into()),
+        _ => {
+            Err("usage: cargo xtask <fmu | test [pytest args] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>"
+                .into())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -150,5 +154,21 @@ fn demo(args: &[String]) -> Result<()> {
 
 fn bench() -> Result<()> {
     run(cargo().args(["bench", "--workspace"]))?;
-    run(cargo().args(["test", "--release", "-p", "magpipe", "--test", "fmu_timing", "--", "--ignored", "--nocapture", "--test-threads=1"]))
+    run(cargo().args([
+        "test",
+        "--release",
+        "-p",
+        "magpipe",
+        "--test",
+        "fmu_timing",
+        "--",
+        "--ignored",
+        "--nocapture",
+        "--test-threads=1",
+        "fmi_layer_cost",
+        "limit_cycle_100_tau",
+    ]))?;
+    let fmu = fmu()?;
+    let python = venv()?;
+    run(Command::new(python).current_dir(root()).arg("examples/bench_fmpy.py").arg("--fmu").arg(&fmu))
 }
