@@ -3,9 +3,12 @@ pipe flutters in a limit cycle; a supervisory controller that reads the FMU's
 `critical_velocity` and `stability_margin` outputs picks a field (Ba, alpha) that makes the
 static equilibrium stable with a margin, applies it, and the oscillation decays.
 
-The controller asks the FMU "what if": it sets candidate inputs between two steps and reads
-critical_velocity (v_cr at that Ba, alpha) and stability_margin (largest Re of the eigenvalues
-at the current v, in 1/tau) without stepping; the FMU caches those analyses per input values.
+The controller asks the FMU "what if" on a second, never-stepped instance of the same FMU
+(the planner): it sets candidate inputs there and reads critical_velocity (v_cr at that Ba,
+alpha) and stability_margin (largest Re of the eigenvalues at the current v, in 1/tau); those
+outputs depend on the inputs only. (The plant instance itself cannot answer what-ifs when it has
+a coil lag: its analyses describe the field the pipe feels now, which lags the command.) The
+plant's own critical_velocity and stability_margin are recorded and plotted.
 It raises Ba in steps of 5 mT and, at the first level where some alpha in [-pi/2, pi/2] gives
 v_cr >= (1 + V_MARGIN) v and stability_margin <= -DECAY_MARGIN, takes the alpha with the most
 negative margin. It keeps checking the margin at every step and picks again when the
@@ -25,7 +28,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from magpipe_fmu import ROOT, Pipe, coil_lag_variable, default_fmu  # noqa: E402
+from magpipe_fmu import ROOT, Pipe, coil_setup, default_fmu  # noqa: E402
 
 V = 7.0
 S = 1
@@ -40,44 +43,40 @@ DECAY_MARGIN = 1.0  # stability_margin at most -1 / tau
 
 
 class FlutterSupervisor:
-    """Chooses (Ba, alpha) from the FMU's stability outputs."""
+    """Chooses (Ba, alpha) from the stability outputs of a planner instance of the FMU."""
 
-    def __init__(self, pipe: Pipe):
-        self.pipe = pipe
+    def __init__(self, planner: Pipe):
+        self.planner = planner
         self.choice = None
         self.queries = 0
         self.log = []
 
-    def query(self, ba, alpha):
-        """critical_velocity and stability_margin of the FMU for these inputs (no step taken)."""
-        self.pipe.set(Ba=ba, alpha=alpha)
+    def query(self, v, ba, alpha):
+        """critical_velocity and stability_margin for these inputs (the planner is not stepped)."""
+        self.planner.set(v=v, Ba=ba, alpha=alpha)
         self.queries += 1
-        return self.pipe.get("critical_velocity", "stability_margin")
+        return self.planner.get("critical_velocity", "stability_margin")
 
     def choose(self, v):
-        held = dict(Ba=self.pipe.inputs["Ba"], alpha=self.pipe.inputs["alpha"])
-        best = None
         for level in range(1, int(round(BA_MAX / BA_STEP)) + 1):
             ba = level * BA_STEP
             feasible = []
             for a in ALPHAS:
-                vcr, margin = self.query(ba, a)
+                vcr, margin = self.query(v, ba, a)
                 if vcr >= (1 + V_MARGIN) * v and margin <= -DECAY_MARGIN:
                     feasible.append((margin, a, vcr))
             if feasible:
                 margin, a, vcr = min(feasible)
-                best = dict(Ba=ba, alpha=float(a), critical_velocity=vcr, stability_margin=margin)
-                break
-        self.pipe.set(**held)  # leave the inputs as they were; the caller applies the choice
-        return best
+                return dict(Ba=ba, alpha=float(a), critical_velocity=vcr, stability_margin=margin)
+        return None
 
-    def update(self, t, active):
-        """The commanded (Ba, alpha) for the next step."""
+    def update(self, t, v, active):
+        """The commanded (Ba, alpha) for the next step at flow v, or None while inactive."""
         if not active:
-            return self.pipe.inputs["Ba"], self.pipe.inputs["alpha"]
-        margin = self.pipe.get1("stability_margin")
+            return None
+        if self.choice is not None:
+            _, margin = self.query(v, self.choice["Ba"], self.choice["alpha"])
         if self.choice is None or margin > 0:
-            v = self.pipe.inputs["v"]
             self.choice = self.choose(v)
             if self.choice is None:
                 raise RuntimeError(f"no field up to {BA_MAX} T stabilises v = {v}")
@@ -91,35 +90,36 @@ def amplitude(t, y, t0, t1):
     return 0.5 * float(np.ptp(y[m]))
 
 
-def run(fmu: str | None = None, coil_tau: float = 0.0, t_on: float = T_ON, t_end: float = T_END):
-    start = dict(S=S, v=V, Ba=0.0, alpha=0.0, initial_perturbation=0.3)
-    probe = Pipe(fmu, **start)
-    lag = coil_lag_variable(probe)
-    probe.free()
-    if coil_tau > 0:
-        if lag is None:
-            raise SystemExit("this MagPipe.fmu has no coil time-constant parameter; run without --coil-tau")
-        start[lag] = coil_tau
+def run(fmu: str | None = None, coil_tau: float = 0.0, t_on: float = T_ON, t_end: float = T_END, lag: str = "auto"):
+    """The scene; coil_tau (s) > 0 adds a coil lag (lag: 'fmu', 'emulate' or 'auto', as in
+    control_tracking.run)."""
+    coil_start, emulator = coil_setup(fmu, coil_tau, lag, 0.0, 0.0)
+    start = dict(S=S, v=V, Ba=0.0, alpha=0.0, initial_perturbation=0.3, **coil_start)
     pipe = Pipe(fmu, **start)
-    sup = FlutterSupervisor(pipe)
+    planner = Pipe(fmu, name="planner", S=S, v=V)
+    sup = FlutterSupervisor(planner)
     vcr0, margin0 = pipe.get("critical_velocity", "stability_margin")
     rows = []
     n = int(round(t_end / H))
     for k in range(n + 1):
         t = k * H
-        eta1, theta1, vcr, margin = pipe.get("eta1", "theta1", "critical_velocity", "stability_margin")
         if t >= T_FLOW - 1e-12 and pipe.inputs["v"] != V_FLOW:
             pipe.set(v=V_FLOW)  # a step of the flow (the FMU applies its impulse)
-        ba, alpha = sup.update(t, active=t >= t_on - 1e-12)
-        rows.append((t, eta1, theta1, ba, alpha, vcr, margin, pipe.inputs["v"]))
+        eta1, theta1, vcr, margin = pipe.get("eta1", "theta1", "critical_velocity", "stability_margin")
+        command = sup.update(t, pipe.inputs["v"], active=t >= t_on - 1e-12)
+        if command is not None and emulator is not None:
+            pipe.set(**dict(zip(("Ba", "alpha"), emulator(command[0], command[1], H))))
+        elif command is not None:
+            pipe.set(Ba=command[0], alpha=command[1])
+        rows.append((t, eta1, theta1, pipe.inputs["Ba"], pipe.inputs["alpha"], vcr, margin, pipe.inputs["v"]))
         if k == n:
             break
-        pipe.set(Ba=ba, alpha=alpha)
         pipe.step(H)
     pipe.free()
+    planner.free()
     a = np.array(rows)
     res = dict(t=a[:, 0], eta1=a[:, 1], theta1=a[:, 2], Ba=a[:, 3], alpha=a[:, 4], critical_velocity=a[:, 5], stability_margin=a[:, 6], v_t=a[:, 7])
-    res.update(v=V, t_on=t_on, t_end=t_end, coil_tau=coil_tau, queries=sup.queries, choices=sup.log, vcr0=vcr0, margin0=margin0)
+    res.update(v=V, t_on=t_on, t_end=t_end, coil_tau=coil_tau, coil="none" if coil_tau <= 0 else ("emulated" if emulator else "FMU"), queries=sup.queries, choices=sup.log, vcr0=vcr0, margin0=margin0)
     res["amp_before"] = amplitude(res["t"], res["eta1"], t_on - 5.0, t_on)
     # Amplitude 5-10 s after switching on (before the flow change), and the decay factor.
     res["amp_after"] = amplitude(res["t"], res["eta1"], t_on + 5.0, min(t_on + 10.0, T_FLOW))
@@ -176,9 +176,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fmu", default=default_fmu())
     ap.add_argument("--out", default=str(ROOT / "docs" / "control_flutter.png"))
-    ap.add_argument("--coil-tau", type=float, default=0.0, help="coil time constant in s (needs an FMU that has one)")
+    ap.add_argument("--coil-tau", type=float, default=0.0, help="coil time constant in s (0: none)")
+    ap.add_argument("--lag", choices=("auto", "fmu", "emulate"), default="auto", help="the FMU's coil lag or one emulated between steps")
     args = ap.parse_args(argv)
-    res = run(args.fmu, args.coil_tau)
+    res = run(args.fmu, args.coil_tau, lag=args.lag)
     plot(res, args.out)
     print(f"field-free: v_cr = {res['vcr0']:.3f}, stability_margin at v = {V}: {res['margin0']:+.3f} /tau")
     for t, c in res["choices"]:

@@ -24,7 +24,7 @@ from scipy.linalg import solve_discrete_are
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import magpipe_linear as ml  # noqa: E402
-from magpipe_fmu import ROOT, Pipe, coil_lag_variable, default_fmu  # noqa: E402
+from magpipe_fmu import ROOT, Pipe, coil_setup, default_fmu  # noqa: E402
 
 # Operating point of the design (FMU units) and the scene.
 OP = dict(v=4.0, Ba=0.04, alpha=0.8)
@@ -117,16 +117,13 @@ def settling_time(t, y, target, t0, band):
     return float(tt[outside[-1] + 1] - t0)
 
 
-def run(fmu: str | None = None, coil_tau: float = 0.0, t_end: float = T_END, lin=None):
-    """Closed-loop run; returns a dict of time series and the measured settling metrics."""
+def run(fmu: str | None = None, coil_tau: float = 0.0, t_end: float = T_END, lin=None, lag: str = "auto"):
+    """Closed-loop run; returns a dict of time series and the measured settling metrics.
+    coil_tau (s) > 0 adds a coil lag: the FMU's own (lag = 'fmu'), one emulated between the
+    steps (lag = 'emulate'), or the FMU's when it has the parameter (lag = 'auto')."""
     lin = lin or ml.linearise(S=S, **OP)
-    pipe = Pipe(fmu, S=S, initial_state=1, **OP)
-    lag_name = coil_lag_variable(pipe)
-    if coil_tau > 0 and lag_name is None:
-        raise SystemExit("this MagPipe.fmu has no coil time-constant parameter; run without --coil-tau")
-    if lag_name is not None and coil_tau > 0:
-        pipe.free()
-        pipe = Pipe(fmu, S=S, initial_state=1, **{lag_name: coil_tau}, **OP)
+    coil_start, emulator = coil_setup(fmu, coil_tau, lag, OP["Ba"], OP["alpha"])
+    pipe = Pipe(fmu, S=S, initial_state=1, **coil_start, **OP)
     ctrl = LQITracker(lin, H, coil_tau)
     limits = (np.array([0.0, -ALPHA_MAX]), np.array([BA_MAX, ALPHA_MAX]))
     rows = []
@@ -138,7 +135,10 @@ def run(fmu: str | None = None, coil_tau: float = 0.0, t_end: float = T_END, lin
             pipe.set(v=V_DISTURB)
         r = reference(t)
         ba, alpha = ctrl.update(y, r, limits)
-        pipe.set(Ba=ba, alpha=alpha)
+        if emulator is not None:
+            pipe.set(**dict(zip(("Ba", "alpha"), emulator(ba, alpha, H))))
+        else:
+            pipe.set(Ba=ba, alpha=alpha)
         rows.append((t, y[1], r, ba, alpha, pipe.inputs["v"], y[2]))
         pipe.step(H)
         y = np.array(pipe.get("zeta1", "eta1", "theta1"))
@@ -160,6 +160,7 @@ def run(fmu: str | None = None, coil_tau: float = 0.0, t_end: float = T_END, lin
         peak_dev = float(np.max(np.abs(res["eta1"][seg] - target)))
         res["settling"].append(dict(t0=t0, target=target, step=step, band=band, settling_time=ts, peak_deviation=peak_dev, window=t_next - t0))
     res["coil_tau"] = coil_tau
+    res["coil"] = "none" if coil_tau <= 0 else ("emulated" if emulator is not None else "FMU")
     return res
 
 
@@ -180,7 +181,7 @@ def plot(res, out):
     ax[0].legend(loc="lower right")
     title = f"LQI + Kalman tip tracking at v = 4 (v -> {V_DISTURB} at t = {T_DISTURB:g} s), S = {S}"
     if res["coil_tau"] > 0:
-        title += f", coil time constant {res['coil_tau']:g} s"
+        title += f", coil time constant {res['coil_tau']:g} s ({res['coil']})"
     ax[0].set_title(title, fontsize=10)
     ax[1].plot(res["t"], 1e3 * res["Ba"], "C1")
     ax[1].set_ylabel("Ba command (mT)")
@@ -201,9 +202,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fmu", default=default_fmu())
     ap.add_argument("--out", default=str(ROOT / "docs" / "control_tracking.png"))
-    ap.add_argument("--coil-tau", type=float, default=0.0, help="coil time constant in s (needs an FMU that has one)")
+    ap.add_argument("--coil-tau", type=float, default=0.0, help="coil time constant in s (0: none)")
+    ap.add_argument("--lag", choices=("auto", "fmu", "emulate"), default="auto", help="the FMU's coil lag or one emulated between steps")
     args = ap.parse_args(argv)
-    res = run(args.fmu, args.coil_tau)
+    res = run(args.fmu, args.coil_tau, lag=args.lag)
     plot(res, args.out)
     print(f"closed-loop poles |z| max {np.abs(res['poles']).max():.4f}, observer |z| max {np.abs(res['observer_poles']).max():.4f}")
     for s in res["settling"]:

@@ -148,10 +148,60 @@ class Pipe:
         self.free()
 
 
-def coil_lag_variable(pipe: Pipe) -> str | None:
-    """Name of the FMU's coil time-constant parameter (first-order lag of Ba and alpha behind
-    their commands), or None for an FMU without one."""
-    for name in ("coil_time_constant", "coil_tau", "T_coil", "tau_coil"):
-        if pipe.has(name):
+COIL_LAG_NAMES = ("coil_time_constant", "coil_tau", "T_coil", "tau_coil")
+
+
+def coil_lag_variable(pipe_or_fmu) -> str | None:
+    """Name of the FMU's coil time-constant parameter (first-order lag of the applied field
+    behind its command), or None for an FMU without one."""
+    names = pipe_or_fmu.vars if isinstance(pipe_or_fmu, Pipe) else {v.name for v in unzipped(pipe_or_fmu)[1].modelVariables}
+    for name in COIL_LAG_NAMES:
+        if name in names:
             return name
     return None
+
+
+def coil_lag_start(fmu: str | None, seconds: float) -> dict:
+    """Start values that give a coil time constant of `seconds` ({} for 0); the parameter is
+    converted if the FMU declares it in units of tau rather than seconds."""
+    if seconds <= 0:
+        return {}
+    fmu = fmu or default_fmu()
+    name = coil_lag_variable(fmu)
+    if name is None:
+        raise SystemExit("this MagPipe.fmu has no coil time-constant parameter; run without --coil-tau")
+    var = next(v for v in unzipped(fmu)[1].modelVariables if v.name == name)
+    unit = getattr(var, "unit", None) or getattr(getattr(var, "declaredType", None), "unit", None)
+    value = seconds if unit == "s" else seconds / start_values(fmu)["T0"]
+    return {name: value}
+
+
+class CoilEmulator:
+    """A coil lag applied on the Python side, for FMUs without the parameter: the field set on
+    the FMU relaxes towards the command as an exact first-order lag sampled at the communication
+    points (held over each step, so it trails a continuous lag by up to one step)."""
+
+    def __init__(self, seconds: float, ba: float, alpha: float):
+        self.tau = seconds
+        self.field = [ba, alpha]
+
+    def __call__(self, ba_cmd: float, alpha_cmd: float, h: float):
+        """The field for the next step of h seconds after the commands (ba_cmd, alpha_cmd)."""
+        import math
+
+        d = math.exp(-h / self.tau)
+        self.field = [ba_cmd + (self.field[0] - ba_cmd) * d, alpha_cmd + (self.field[1] - alpha_cmd) * d]
+        return tuple(self.field)
+
+
+def coil_setup(fmu: str | None, seconds: float, lag: str, ba: float, alpha: float):
+    """(start values, emulator or None) for a coil lag of `seconds`: lag = 'fmu' uses the FMU's
+    parameter, 'emulate' a CoilEmulator, 'auto' the FMU's parameter when it has one."""
+    if seconds <= 0:
+        return {}, None
+    has = coil_lag_variable(fmu or default_fmu()) is not None
+    if lag == "fmu" or (lag == "auto" and has):
+        return coil_lag_start(fmu, seconds), None
+    if lag in ("emulate", "auto"):
+        return {}, CoilEmulator(seconds, ba, alpha)
+    raise ValueError(f"lag must be 'fmu', 'emulate' or 'auto', not {lag!r}")

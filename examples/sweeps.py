@@ -150,7 +150,7 @@ def trace_task(fmu, S: int, v: float, P: float, alpha: float, t_transient: float
     tip = np.array(tip)
     return dict(S=S, v=v, P=P, alpha=alpha, tau=(np.arange(n_rec + 1) * h / T0).tolist(),
                 zeta1=tip[:, 0].tolist(), eta1=tip[:, 1].tolist(), theta1=tip[:, 2].tolist(),
-                shapes=np.array(shapes).tolist(), static_shape=[sx.tolist(), sy.tolist()], static=static)
+                shapes=np.array(shapes).tolist(), shape_tau=(np.arange(0, n_rec + 1, shape_every) * h / T0).tolist(), static_shape=[sx.tolist(), sy.tolist()], static=static)
 
 
 def static_shape_task(fmu, S: int, v: float, P: float, alpha: float, **params) -> dict:

@@ -11,8 +11,11 @@ pipe flutters (the field-free v_cr is the paper's 6.37); with the chosen field t
 amplitude falls by at least a factor 1000 within 5 s (measured > 1e6) and is within 1 % of
 the limit-cycle amplitude in at most 4 s (measured 1.5 s).
 
-With an FMU that has a coil time constant (the core's actuator lag), the same examples are
-run with a lag and must still meet slightly looser bounds; without one those tests skip.
+With a coil lag (the FMU's coil time-constant parameter when it has one, else the same lag
+emulated between the steps): tracking with 0.2 s (designed with the lag in the model) still
+settles within 2.5 s and the disturbance peak stays below 0.05 (measured 1.3-1.4 s, 0.034);
+flutter suppression with 0.5 s still decays by 1000 within 5 s, within 1 % in 4 s (measured
+1e6, 2.1 s).
 """
 
 import math
@@ -26,7 +29,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples")
 import control_flutter as cf  # noqa: E402
 import control_tracking as ct  # noqa: E402
 import magpipe_linear as ml  # noqa: E402
-from magpipe_fmu import Pipe, coil_lag_variable, default_fmu  # noqa: E402
+from magpipe_fmu import default_fmu  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -40,14 +43,6 @@ def fmu():
 @pytest.fixture(scope="module")
 def lin(fmu):
     return ml.linearise(S=ct.S, **ct.OP)
-
-
-@pytest.fixture(scope="module")
-def coil_lag(fmu):
-    p = Pipe(fmu)
-    name = coil_lag_variable(p)
-    p.free()
-    return name
 
 
 def check_tracking(res, settle_max, disturb_peak_max, disturb_settle_max):
@@ -74,11 +69,9 @@ def test_tracking_lqi(fmu, lin, tmp_path):
     assert (tmp_path / "tracking.png").stat().st_size > 10_000
 
 
-def test_tracking_with_coil_lag(fmu, lin, coil_lag):
-    if coil_lag is None:
-        pytest.skip("this FMU has no coil time-constant parameter")
-    res = ct.run(fmu, coil_tau=0.05, lin=lin)
-    check_tracking(res, settle_max=3.0, disturb_peak_max=0.025, disturb_settle_max=2.0)
+def test_tracking_with_coil_lag(fmu, lin):
+    res = ct.run(fmu, coil_tau=0.2, lin=lin, lag="auto")
+    check_tracking(res, settle_max=2.5, disturb_peak_max=0.05, disturb_settle_max=1.5)
 
 
 def check_flutter(res, decay_min, t1pct_max):
@@ -106,8 +99,6 @@ def test_flutter_suppression(fmu, tmp_path):
     assert (tmp_path / "flutter.png").stat().st_size > 10_000
 
 
-def test_flutter_suppression_with_coil_lag(fmu, coil_lag):
-    if coil_lag is None:
-        pytest.skip("this FMU has no coil time-constant parameter")
-    res = cf.run(fmu, coil_tau=0.2)
-    check_flutter(res, decay_min=1e2, t1pct_max=5.0)
+def test_flutter_suppression_with_coil_lag(fmu):
+    res = cf.run(fmu, coil_tau=0.5, lag="auto")
+    check_flutter(res, decay_min=1e3, t1pct_max=4.0)

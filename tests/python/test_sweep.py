@@ -54,3 +54,20 @@ def test_sweep_results_are_the_papers(serial):
     assert not past["stable"] and not ten["stable"]
     lo, hi = ten["range"]["eta1"]
     assert lo == pytest.approx(-0.54, abs=0.02) and hi == pytest.approx(0.56, abs=0.02)
+
+
+def test_figures_script_smoke(fmu, tmp_path):
+    """examples/figures.py (what `cargo xtask figures` runs) on a coarse grid, serially: Fig. 5
+    starts at the paper's field-free v_cr and Fig. 8's PNG is written."""
+    import json
+
+    import figures
+
+    figures.main(["--fmu", fmu, "--serial", "--only", "fig05,fig08", "--dP", "7.5", "--out", str(tmp_path)])
+    numbers = json.loads((tmp_path / "numbers.json").read_text())
+    assert numbers["fig05"]["v_cr_P0"] == pytest.approx(6.37, abs=0.01)
+    # S = 1, P = 15: v_cr falls as alpha goes from 0 to pi (the paper's Sect. 3.1.2).
+    at = numbers["fig05"]["S1_P_max"]
+    assert at["P"] == 15.0 and at["0"] > at["π/3"] > at["2π/3"] > at["π"]
+    assert (tmp_path / "fig05_vcr_vs_P.png").stat().st_size > 10_000
+    assert (tmp_path / "fig08_static_shapes_S.png").stat().st_size > 10_000
