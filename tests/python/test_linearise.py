@@ -7,7 +7,8 @@ For each input (v, Ba, alpha) the FMU starts at rest in the static equilibrium
 linear model's exact step response (matrix exponential; a step of v includes the flow impulse
 x += E dv). The steps are a few per cent of the operating values, so the central difference
 differs from the linear response by O(d^3) plus the integrator's error (rtol 1e-6): the
-tolerance is 1% of the peak response (measured: ~1e-4 of it).
+tolerance is 1% of the peak response (measured: at most 1.7e-3 of it, for zeta1 after a step of
+v at S = 2; 1e-4 to 1e-3 elsewhere).
 """
 
 import math
@@ -27,7 +28,7 @@ H, T_END = 0.01, 6.0
 # (S, operating point in FMU units, steps of (v, Ba, alpha))
 CASES = [
     (1, dict(v=4.0, Ba=0.02, alpha=1.0), dict(v=0.1, Ba=1e-3, alpha=0.02)),
-    (2, dict(v=2.0, Ba=0.05, alpha=2.0), dict(v=0.1, Ba=2e-3, alpha=0.03)),
+    (2, dict(v=2.0, Ba=0.05, alpha=2.0), dict(v=0.05, Ba=2e-3, alpha=0.03)),
 ]
 
 
