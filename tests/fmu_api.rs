@@ -200,7 +200,8 @@ fn calls_out_of_order_are_errors_and_reset_recovers() {
 #[test]
 fn bad_values_are_rejected_and_leave_the_values_unchanged() {
     let mut f = Fmu::new("values");
-    let cases: Vec<(&str, Box<dyn Fn(&mut Fmu) -> fmi2Status>)> = vec![
+    type Case = Box<dyn Fn(&mut Fmu) -> fmi2Status>;
+    let cases: Vec<(&str, Case)> = vec![
         ("NaN v", Box::new(|f| f.set_real(&[vr::V], &[f64::NAN]))),
         ("infinite Ba", Box::new(|f| f.set_real(&[vr::BA], &[f64::INFINITY]))),
         ("v out of range", Box::new(|f| f.set_real(&[vr::V], &[1e9]))),

@@ -1002,22 +1002,14 @@ fn check_real(name: &'static str, x: f64, params: &Parameters, inputs: &Inputs) 
             let p = Params { beta: params.beta, gamma: params.gamma, mu: params.mu, segments: params.segments.max(1) as u32 };
             p.validate().map_err(|e| bad(e.to_string()))?;
         }
-        "T0" | "L" => {
-            if x <= 0.0 {
-                return Err(bad("must be > 0".into()));
-            }
-        }
+        "T0" | "L" if x <= 0.0 => return Err(bad("must be > 0".into())),
         "tolerance" => {
             Method::from_settings(2, x, 1.0).map_err(|e| bad(e.to_string()))?;
         }
         "rk4_step" => {
             Method::from_settings(1, 1e-6, x).map_err(|e| bad(e.to_string()))?;
         }
-        "initial_perturbation" => {
-            if x.abs() > 10.0 {
-                return Err(bad("|initial_perturbation| must be <= 10".into()));
-            }
-        }
+        "initial_perturbation" if x.abs() > 10.0 => return Err(bad("|initial_perturbation| must be <= 10".into())),
         _ => {}
     }
     Ok(())
