@@ -7,7 +7,7 @@
 //! - [`dop853`]: Dormand-Prince 8(5,3) for tight tolerances;
 //! - [`radau5`]: Radau IIA order 5 (implicit, L-stable) with simplified Newton iterations on
 //!   an analytic or finite-difference Jacobian, LU reused across steps;
-//! - `Auto`: DOPRI5 (DOP853 for rtol < 1e-6) until its steps are found limited by stability
+//! - `Auto`: DOP853 until its steps are found limited by stability
 //!   (`h rho(J)` from a power-iteration estimate, [`stiffness_check`]), then Radau IIA for
 //!   the rest of the run.
 //!
@@ -83,23 +83,25 @@ pub enum Method {
     Dop853 { rtol: f64, atol: f64 },
     /// Radau IIA of order 5 (implicit, for stiff problems).
     Radau5 { rtol: f64, atol: f64 },
-    /// DOPRI5 (DOP853 when rtol < [`AUTO_DOP853_BELOW`]) until it detects stiffness (its
+    /// DOP853 (DOPRI5 when rtol >= [`AUTO_DOP853_BELOW`]) until it detects stiffness (its
     /// step limited by stability, [`stiffness_check`]), then Radau IIA 5 for the rest of the
     /// run (the switch is kept in the state).
     Auto { rtol: f64, atol: f64 },
 }
 
-/// `Auto` uses DOP853 instead of DOPRI5 for its explicit phase when rtol is below this
-/// (measured crossover on the limit cycle, docs/integrators.md).
-pub const AUTO_DOP853_BELOW: f64 = 1e-6;
+/// `Auto` uses DOP853 instead of DOPRI5 for its explicit phase when rtol is below this. On
+/// the limit cycle (scene b) DOP853 reaches a given error with fewer right-hand-side calls
+/// than DOPRI5 at every tolerance measured (1e-3 to 1e-10; 2-3x fewer at 1e-6), and the
+/// same number in the static scene, so the bound admits every accepted rtol.
+pub const AUTO_DOP853_BELOW: f64 = 1.0 + f64::EPSILON;
 
 /// Smallest relative tolerance accepted (tighter cannot be honoured in double precision).
 pub const MIN_RTOL: f64 = 1e-14;
 
 impl Method {
     /// The method selected by the FMU's `solver` parameter:
-    /// - 0 = auto (the measured default, docs/integrators.md): DOPRI5 (DOP853 when
-    ///   `tolerance` < 1e-6), switching to Radau IIA 5 when stiffness is detected;
+    /// - 0 = auto (the measured default, docs/integrators.md): DOP853, switching to
+    ///   Radau IIA 5 when its steps are found limited by stability (stiffness);
     /// - 1 = RK4 with the fixed step `fixed_step`;
     /// - 2 = DOPRI5;
     /// - 3 = Radau IIA 5 (implicit; for stiff scenes, large N);
