@@ -193,13 +193,19 @@ fn main() {
         let disc = Discretisation::for_modes(scene.modes);
         let params = Params::PAPER;
         println!("\n== scene ({}) v = {} dv/dtau = {} N = {} over {} tau", scene.name, scene.v, scene.v_rate, scene.modes, scene.t_end);
-        let r1 = simulate(scene, disc, Fidelity::Exact, params, Method::Dop853 { rtol: 1e-13, atol: 1e-15 });
+        // At N = 12 the explicit reference is limited by stability and, at rtol 1e-13, by
+        // round-off in the error estimate of the resting fast modes (measured: > 10 min); there
+        // DOP853 runs at rtol 1e-10.
+        let explicit_ref =
+            if scene.modes >= 12 { Method::Dop853 { rtol: 1e-10, atol: 1e-12 } } else { Method::Dop853 { rtol: 1e-13, atol: 1e-15 } };
+        let r1 = simulate(scene, disc, Fidelity::Exact, params, explicit_ref);
         let r2 = simulate(scene, disc, Fidelity::Exact, params, Method::Radau5 { rtol: 1e-12, atol: 1e-14 });
         assert!(r1.error.is_none() && r2.error.is_none(), "reference failed: {:?} {:?}", r1.error, r2.error);
         let reference = r1.eta.clone();
         let disagreement = rel_error(&r2.eta, &reference);
         println!(
-            "reference: DOP853 rtol 1e-13 ({:.2} s, {} rhs) vs Radau5 rtol 1e-12 ({:.2} s, {} rhs): disagreement {disagreement:.2e} of the eta1 range {:.4}",
+            "reference: {:?} ({:.2} s, {} rhs) vs Radau5 rtol 1e-12 ({:.2} s, {} rhs): disagreement {disagreement:.2e} of the eta1 range {:.4}",
+            explicit_ref,
             r1.cpu,
             r1.stats.rhs_calls,
             r2.cpu,
