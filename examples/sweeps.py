@@ -236,20 +236,23 @@ def main(argv=None):
     ap.add_argument("--fmu", default=default_fmu())
     ap.add_argument("--scheduler", default=None, help="address of a Dask scheduler (default: a LocalCluster)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--serial-only", action="store_true")
     args = ap.parse_args(argv)
-    tasks = bifurcation_tasks(1, np.arange(6.0, 12.01, 0.5)) + [dict(S=s, alpha=a, P=list(np.arange(0, 15.1, 1.0)))
-                                                             for s in (1, 2) for a in (0.0, math.pi / 3)]
-    bif, vcr = tasks[:-4], tasks[-4:]
+    bif = bifurcation_tasks(1, np.arange(5.0, 12.01, 0.25)) + bifurcation_tasks(2, np.arange(5.0, 12.01, 0.25))
+    vcr = [dict(S=s, alpha=a, P=list(np.arange(0, 15.1, 0.5))) for s in (1, 2, 3, 4) for a in (0.0, math.pi / 3)]
     t0 = time.perf_counter()
     with Sweep("serial", fmu=args.fmu) as sw:
         serial = (sw.map(bifurcation_task, bif), sw.map(vcr_task, vcr))
     t_serial = time.perf_counter() - t0
+    if args.serial_only:
+        print(f"serial: {t_serial:.1f} s")
+        return
     t0 = time.perf_counter()
     with Sweep("dask", scheduler=args.scheduler, workers=args.workers, fmu=args.fmu) as sw:
         t_up = time.perf_counter() - t0
         dask = (sw.map(bifurcation_task, bif), sw.map(vcr_task, vcr))
     t_dask = time.perf_counter() - t0
-    print(f"{len(bif)} bifurcation points (S = 1, v = 6..12) + {len(vcr)} v_cr curves of 16 P values")
+    print(f"{len(bif)} bifurcation points (S = 1, 2; v = 5..12) + {len(vcr)} v_cr curves of 31 P values")
     print(f"serial: {t_serial:.1f} s; dask ({args.scheduler or f'LocalCluster, {args.workers} workers'}): {t_dask:.1f} s "
           f"(of which {t_up:.1f} s cluster start-up); results equal: {serial == dask}")
 
