@@ -34,6 +34,7 @@ const REQUIRED: &[(&str, &str, &str)] = &[
     ("initial_state", "Integer", "parameter"),
     ("initial_perturbation", "Real", "parameter"),
     ("flow_impulse", "Boolean", "parameter"),
+    ("coil_time_constant", "Real", "parameter"),
     ("zeta1", "Real", "output"),
     ("eta1", "Real", "output"),
     ("theta1", "Real", "output"),

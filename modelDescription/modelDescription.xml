@@ -401,6 +401,11 @@
       description="Centreline transverse coordinate at xi = 20/20: L Int_0^xi sin(theta)">
       <Real unit="m" displayUnit="mm"/>
     </ScalarVariable>
+    <!-- 69 -->
+    <ScalarVariable name="coil_time_constant" valueReference="19" causality="parameter" variability="fixed" initial="exact"
+      description="Coil time constant: the applied field (Ba, alpha) follows its command as an exact first-order lag with this time constant; 0 = no lag (the field jumps with the command). Co-simulation only (Model Exchange requires 0)">
+      <Real start="0" unit="s" displayUnit="ms" min="0"/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

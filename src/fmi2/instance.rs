@@ -52,6 +52,8 @@ pub struct Parameters {
     pub initial_state: i32,
     pub initial_perturbation: f64,
     pub flow_impulse: bool,
+    /// Coil time constant (s); 0 = no lag.
+    pub coil_time_constant: f64,
 }
 
 impl Default for Parameters {
@@ -73,6 +75,7 @@ impl Default for Parameters {
             initial_state: start::INITIAL_STATE,
             initial_perturbation: start::INITIAL_PERTURBATION,
             flow_impulse: start::FLOW_IMPULSE,
+            coil_time_constant: start::COIL_TIME_CONSTANT,
         }
     }
 }
@@ -416,6 +419,7 @@ impl Instance {
                 vr::TOLERANCE => params.tolerance = x,
                 vr::RK4_STEP => params.rk4_step = x,
                 vr::INITIAL_PERTURBATION => params.initial_perturbation = x,
+                vr::COIL_TIME_CONSTANT => params.coil_time_constant = x,
                 _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
             }
             check_real(info.name, x, &params, &inputs)?;
@@ -564,6 +568,7 @@ impl Instance {
             vr::TOLERANCE => p.tolerance,
             vr::RK4_STEP => p.rk4_step,
             vr::INITIAL_PERTURBATION => p.initial_perturbation,
+            vr::COIL_TIME_CONSTANT => p.coil_time_constant,
             _ => return self.output(r),
         };
         Ok((x, Outcome::Ok))
@@ -966,9 +971,9 @@ fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuEr
         fidelity,
         method,
         reduction,
-        // Not an FMU parameter yet: with a coil lag the core's analyses use the field the pipe
-        // feels, while critical_velocity and stability_margin are defined at the current inputs.
-        coil_time_constant: 0.0,
+        // Seconds to tau. With a lag the core's analyses (critical_velocity, stability_margin)
+        // describe the field the pipe feels now, which lags the inputs.
+        coil_time_constant: p.coil_time_constant / p.t0,
     })
 }
 
@@ -1008,6 +1013,9 @@ fn check_real(name: &'static str, x: f64, params: &Parameters, inputs: &Inputs) 
         }
         "rk4_step" => {
             Method::from_settings(1, 1e-6, x).map_err(|e| bad(e.to_string()))?;
+        }
+        "coil_time_constant" if x < 0.0 || x / params.t0 > 1e6 => {
+            return Err(bad(format!("must be >= 0 s (0 = no lag) and at most 1e6 T0 = {} s", 1e6 * params.t0)))
         }
         "initial_perturbation" if x.abs() > 10.0 => return Err(bad("|initial_perturbation| must be <= 10".into())),
         _ => {}
@@ -1051,6 +1059,7 @@ fn check_all(p: &Parameters, i: &Inputs) -> Result<(), FmuError> {
         ("tolerance", p.tolerance),
         ("rk4_step", p.rk4_step),
         ("initial_perturbation", p.initial_perturbation),
+        ("coil_time_constant", p.coil_time_constant),
         ("v", i.v),
         ("Ba", i.ba),
         ("alpha", i.alpha),
