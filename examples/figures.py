@@ -1,10 +1,11 @@
-"""The paper's figures 5-8 and 10-17 (Chen, Wang & Peng) reproduced through MagPipe.fmu, as PNGs
+"""The paper's figures 5-17 (Chen, Wang & Peng) reproduced through MagPipe.fmu, as PNGs
 in docs/figures/ (run by `cargo xtask figures`, which builds the FMU and the venv first).
 
     fig05  v_cr versus P (critical_velocity output while Ba is stepped), S = 1..4
     fig06  static shapes (initial_state = 1, shape outputs), P = 10, S = 1, alpha = 0..pi
     fig07  static shapes, S = 1, alpha = pi/3, P = 5, 10, 15, 20
     fig08  static shapes, P = 10, alpha = pi/3, S = 1..4
+    fig09  exact against cubic model (the FMU's model = 0, 1): tip amplitude versus v, P = 0, mu = 0
     fig10-12  bifurcation diagrams of theta1, zeta1, eta1 versus v, P = 10, alpha = pi/3, S = 1..4
     fig13  time traces at v = 10;  fig14/15 phase trajectories of zeta1 / eta1
     fig16  oscillating shapes at v = 10, S = 1..4;  fig17 at v = 6..9, S = 2
@@ -133,14 +134,39 @@ def fig08(sw, out, args, numbers):
                   "these are its P and α)", panels, range(0, 11), "fig08 shapes")
 
 
+# ----- figure 9 ---------------------------------------------------------------------------
+
+def fig09(sw, out, args, numbers):
+    """Exact against cubic (the FMU's model = 0 and 1): tip amplitude versus v at P = 0, mu = 0."""
+    vs = [float(v) for v in np.arange(5.0, args.vmax + 1e-9, args.dv)]
+    tasks = [dict(S=1, v=v, P=0.0, alpha=0.0, mu=0.0, model=m, t_transient=args.transient, t_record=args.record) for m in (0, 1) for v in vs]
+    res = sw.map(sweeps.bifurcation_task, tasks, desc="fig09 exact vs cubic")
+    fig, ax = plt.subplots(figsize=(6.5, 5.4))
+    amp = {}
+    for m, label, style in ((0, "geometrically exact (model = 0)", "k-o"), (1, "cubic Taylor truncation (model = 1)", "C3--s")):
+        rs = [r for t, r in zip(tasks, res) if t["model"] == m]
+        a = [0.5 * (r["range"]["eta1"][1] - r["range"]["eta1"][0]) for r in rs]
+        amp[m] = a
+        ax.plot([r["v"] for r in rs], a, style, ms=3, lw=1, label=label)
+    vc = res[0]["critical_velocity"]
+    ax.axvline(vc, color="0.5", lw=0.6, ls="--")
+    ax.set_xlabel("v")
+    ax.set_ylabel("tip transverse amplitude (half peak-to-peak of η1)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Fig. 9: exact and cubic models, P = 0, μ = 0 (v_cr = {vc:.2f})", fontsize=10)
+    save(fig, out, "fig09_exact_vs_cubic", f"Fig. 9: amplitude over {args.record:g} τ after {args.transient:g} τ (from q1 = 0.3), β = 0.142, γ = 18.9, "
+         f"μ = 0, N = 3, Δv = {args.dv:g}. The paper compares with Païdoussis & Semler's cubic model in the transverse displacement; "
+         "the FMU's cubic rung is cubic in θ, so the ordering of the curves need not be the paper's")
+    numbers["fig09"] = {"v_cr_mu0": vc, "paper_v_cr_mu0": 6.17,
+                        "amplitude_v10": {"exact": amp[0][vs.index(10.0)] if 10.0 in vs else None, "cubic": amp[1][vs.index(10.0)] if 10.0 in vs else None}}
+
+
 # ----- figures 10-12 ----------------------------------------------------------------------
 
 def bifurcation(sw, out, args, numbers):
     vs = [float(v) for v in np.arange(0.0, args.vmax + 1e-9, args.dv)]
     tasks = [dict(S=S, v=v, P=P10, alpha=A3, t_transient=args.transient, t_record=args.record) for S in (1, 2, 3, 4) for v in vs]
-    t0 = time.perf_counter()
     res = sw.map(sweeps.bifurcation_task, tasks, desc="fig10-12 bifurcation")
-    numbers["timing_bifurcation_s"] = round(time.perf_counter() - t0, 1)
     names = [("theta1", "θ1", "fig10_bifurcation_theta1", 10), ("zeta1", "ζ1", "fig11_bifurcation_zeta1", 11), ("eta1", "η1", "fig12_bifurcation_eta1", 12)]
     for key, sym, fname, num in names:
         fig, axes = plt.subplots(2, 2, figsize=(9, 7.5), sharex=True)
@@ -231,7 +257,7 @@ def traces(sw, out, args, numbers):
     return res
 
 
-FIGURES = {"fig05": fig05, "fig06": fig06, "fig07": fig07, "fig08": fig08, "fig10": bifurcation, "fig13": traces}
+FIGURES = {"fig05": fig05, "fig06": fig06, "fig07": fig07, "fig08": fig08, "fig09": fig09, "fig10": bifurcation, "fig13": traces}
 ALIASES = {"fig11": "fig10", "fig12": "fig10", "fig14": "fig13", "fig15": "fig13", "fig16": "fig13", "fig17": "fig13"}
 
 
@@ -267,9 +293,12 @@ def main(argv=None):
         for f in wanted:
             t1 = time.perf_counter()
             FIGURES[f](sw, out, args, numbers)
+            numbers.setdefault("timing_s", {})[f] = round(time.perf_counter() - t1, 1)
             print(f"{f}: {time.perf_counter() - t1:.1f} s", flush=True)
-    numbers["timing_total_s"] = round(time.perf_counter() - t0, 1)
-    numbers["mode"] = mode if args.serial or args.scheduler else f"dask LocalCluster, {args.workers} workers"
+    numbers.pop("timing_bifurcation_s", None)
+    if not args.only:
+        numbers["timing_total_s"] = round(time.perf_counter() - t0, 1)
+        numbers["mode"] = "serial" if args.serial else (f"dask scheduler {args.scheduler}" if args.scheduler else f"dask LocalCluster, {args.workers} workers")
     numbers_file.write_text(json.dumps(numbers, indent=1, ensure_ascii=False) + "\n")
     print(json.dumps(numbers, indent=1, ensure_ascii=False))
     print(f"wrote {out}")

@@ -60,9 +60,6 @@ fn parse(args: &[String]) -> Result<Options, String> {
     };
     let mut it = args.iter();
     while let Some(flag) = it.next() {
-        if flag == "-h" || flag == "--help" {
-            return Err(USAGE.into());
-        }
         let value = it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?;
         let num = || value.parse::<f64>().map_err(|e| format!("{flag} {value}: {e}"));
         let int = || value.parse::<u32>().map_err(|e| format!("{flag} {value}: {e}"));
@@ -161,6 +158,10 @@ fn linearise_json(o: &Options) -> Result<String, String> {
 
 /// Entry point of `cargo xtask linearise ARGS`.
 pub fn run(args: &[String]) -> Result<(), String> {
+    if args.iter().any(|a| a == "-h" || a == "--help") {
+        println!("{USAGE}");
+        return Ok(());
+    }
     let o = parse(args)?;
     let text = linearise_json(&o)?;
     match &o.out {
