@@ -1,5 +1,5 @@
 //! `cargo xtask figures [figures.py args]`: build the FMU, then run examples/figures.py in the
-//! pinned venv. It reproduces the paper's figures 5-8 and 10-17 through the FMU into
+//! pinned venv. It reproduces the paper's figures 5-17 through the FMU into
 //! docs/figures/ (see docs/control.md; `--help` lists the script's options, e.g. `--serial`,
 //! `--scheduler ADDRESS`, `--only fig05,fig10`).
 
