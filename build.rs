@@ -9,6 +9,10 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 const XML: &str = "modelDescription/modelDescription.xml";
+
+#[path = "modelDescription/expand.rs"]
+#[allow(dead_code)]
+mod expand;
 const MODEL_IDENTIFIER: &str = "MagPipe";
 /// Number of centreline points of `shape_x[k]`, `shape_y[k]`.
 const SHAPE_POINTS: usize = 21;
@@ -57,8 +61,12 @@ struct Var {
 fn main() {
     println!("cargo:rerun-if-changed={XML}");
     println!("cargo:rerun-if-changed=build.rs");
-    let text = std::fs::read_to_string(XML).unwrap_or_else(|e| fail(&format!("cannot read {XML}: {e}")));
-    let code = match generate(&text) {
+    println!("cargo:rerun-if-changed=modelDescription/expand.rs");
+    println!("cargo:rerun-if-env-changed=MAGPIPE_MODES");
+    let template = std::fs::read_to_string(XML).unwrap_or_else(|e| fail(&format!("cannot read {XML}: {e}")));
+    let modes = expand::modes_from_env(std::env::var("MAGPIPE_MODES").ok().as_deref()).unwrap_or_else(|e| fail(&e));
+    let text = expand::expand(&template, modes).unwrap_or_else(|e| fail(&e));
+    let code = match generate(&text, modes) {
         Ok(code) => code,
         Err(errors) => fail(&errors.join("\n  ")),
     };
@@ -71,7 +79,7 @@ fn fail(msg: &str) -> ! {
     std::process::exit(1)
 }
 
-fn generate(text: &str) -> Result<String, Vec<String>> {
+fn generate(text: &str, modes: usize) -> Result<String, Vec<String>> {
     let doc = roxmltree::Document::parse(text).map_err(|e| vec![format!("XML parse error: {e}")])?;
     let root = doc.root_element();
     let mut errors = Vec::new();
@@ -99,8 +107,21 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
         }
         None => errors.push("the CoSimulation element is missing".into()),
     }
-    if child("ModelExchange").is_some() {
-        errors.push("MagPipe is a co-simulation FMU only: remove ModelExchange".into());
+    match child("ModelExchange") {
+        Some(me) => {
+            if me.attribute("modelIdentifier") != Some(MODEL_IDENTIFIER) {
+                errors.push(format!("ModelExchange/@modelIdentifier must be {MODEL_IDENTIFIER}"));
+            }
+            for flag in ["canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative"] {
+                if me.attribute(flag) != Some("true") {
+                    errors.push(format!("ModelExchange/@{flag} must be true (the Rust side implements it)"));
+                }
+            }
+        }
+        None => errors.push("the ModelExchange element is missing".into()),
+    }
+    if root.attribute("numberOfEventIndicators") != Some("0") {
+        errors.push("numberOfEventIndicators must be 0 (the model has no events)".into());
     }
 
     // Units and display units declared.
@@ -235,6 +256,31 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
     }
     let known_names: HashSet<&str> =
         REQUIRED.iter().map(|r| r.0).chain(vars.iter().filter(|v| v.name.starts_with("shape_")).map(|v| v.name.as_str())).collect();
+    // The continuous states and their derivatives: names, value references and order.
+    let mut state_indices = Vec::new();
+    let mut derivative_indices = Vec::new();
+    for (prefix, first, what) in [
+        ("q", expand::Q_VR_FIRST, "state"),
+        ("p", expand::P_VR_FIRST, "state"),
+        ("der(q", expand::DER_Q_VR_FIRST, "derivative"),
+        ("der(p", expand::DER_P_VR_FIRST, "derivative"),
+    ] {
+        for i in 0..modes {
+            let name = if what == "state" { format!("{prefix}[{}]", i + 1) } else { format!("{prefix}[{}])", i + 1) };
+            match by_name.get(name.as_str()) {
+                Some(v) if v.ty == "Real" && v.causality == "local" && v.vr == first + i as u32 => {
+                    if what == "state" {
+                        state_indices.push(v.index)
+                    } else {
+                        derivative_indices.push(v.index)
+                    }
+                }
+                _ => errors.push(format!("the Rust side needs local Real {name} with valueReference {}", first + i as u32)),
+            }
+        }
+    }
+    let known_names: HashSet<&str> =
+        known_names.into_iter().chain(vars.iter().filter(|v| v.causality == "local").map(|v| v.name.as_str())).collect();
     for v in &vars {
         if !known_names.contains(v.name.as_str()) {
             errors.push(format!("variable {} is not known to the Rust side (add it to build.rs and src/fmi2)", v.name));
@@ -243,11 +289,16 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
 
     // ModelStructure: Outputs and InitialUnknowns list exactly the outputs, by index, in order.
     let outputs: Vec<usize> = vars.iter().filter(|v| v.causality == "output").map(|v| v.index).collect();
+    let initial_unknowns: Vec<usize> = outputs.iter().chain(&state_indices).chain(&derivative_indices).copied().collect();
     let n_vars = vars.len();
     match child("ModelStructure") {
         None => errors.push("the ModelStructure element is missing".into()),
         Some(ms) => {
-            for (section, what) in [("Outputs", "outputs"), ("InitialUnknowns", "initial unknowns (the outputs)")] {
+            for (section, what, expected) in [
+                ("Outputs", "outputs", &outputs),
+                ("Derivatives", "state derivatives", &derivative_indices),
+                ("InitialUnknowns", "initial unknowns (outputs, states, derivatives)", &initial_unknowns),
+            ] {
                 let listed: Vec<(usize, Option<String>)> = ms
                     .children()
                     .find(|n| n.has_tag_name(section))
@@ -264,9 +315,9 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
                     })
                     .unwrap_or_default();
                 let indices: Vec<usize> = listed.iter().map(|l| l.0).collect();
-                if indices != outputs {
+                if indices != *expected {
                     errors.push(format!(
-                        "ModelStructure/{section} must list the {what} by index in order: expected {outputs:?}, found {indices:?}"
+                        "ModelStructure/{section} must list the {what} by index in order: expected {expected:?}, found {indices:?}"
                     ));
                 }
                 for (idx, deps) in &listed {
@@ -274,14 +325,15 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
                         match d.parse::<usize>() {
                             Ok(j) if (1..=n_vars).contains(&j) => {
                                 let dv = &vars[j - 1];
-                                let allowed = if section == "Outputs" {
-                                    dv.causality == "input"
+                                let is_state = state_indices.contains(&j);
+                                let allowed = if section == "Outputs" || section == "Derivatives" {
+                                    dv.causality == "input" || is_state
                                 } else {
                                     dv.causality == "input" || dv.causality == "parameter"
                                 };
                                 if !allowed {
                                     errors.push(format!(
-                                        "ModelStructure/{section}: unknown {idx} depends on {} ({}), which is not an input",
+                                        "ModelStructure/{section}: unknown {idx} depends on {} ({}), which is not an input or a state",
                                         dv.name, dv.causality
                                     ));
                                 }
@@ -309,6 +361,10 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
     let _ = writeln!(w, "pub const LOG_CATEGORIES: [&str; {}] = {categories:?};", categories.len());
     let _ = writeln!(w, "/// Number of centreline points of shape_x / shape_y.");
     let _ = writeln!(w, "pub const SHAPE_POINTS: usize = {SHAPE_POINTS};");
+    let _ = writeln!(w, "/// N of this build (MAGPIPE_MODES, default 3): Model Exchange has 2 N continuous states.");
+    let _ = writeln!(w, "pub const ME_MODES: usize = {modes};");
+    let _ = writeln!(w, "/// The model description of this build (the expanded template).");
+    let _ = writeln!(w, "pub const MODEL_DESCRIPTION: &str = {text:?};");
     let _ = writeln!(w, "/// Every variable of the XML, in ModelVariables order (index = position + 1).");
     let _ = writeln!(w, "pub const VARIABLES: [VariableInfo; {}] = [", vars.len());
     for v in &vars {
@@ -335,6 +391,12 @@ fn generate(text: &str) -> Result<String, Vec<String>> {
     for (array, first) in &shape_first {
         let _ = writeln!(w, "    /// Value reference of {array}[0]; {array}[k] is this plus k.");
         let _ = writeln!(w, "    pub const {}_FIRST: u32 = {first};", ident(array));
+    }
+    for (name, first) in
+        [("Q", expand::Q_VR_FIRST), ("P", expand::P_VR_FIRST), ("DER_Q", expand::DER_Q_VR_FIRST), ("DER_P", expand::DER_P_VR_FIRST)]
+    {
+        let _ = writeln!(w, "    /// Value reference of the first of the N variables {name} (the others follow).");
+        let _ = writeln!(w, "    pub const {name}_FIRST: u32 = {first};");
     }
     let _ = writeln!(w, "}}");
     let _ = writeln!(w, "/// Start values of the inputs and parameters, typed.");

@@ -1,6 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- The one list of MagPipe's variables. build.rs reads this file, checks it and generates the
-     Rust table of value references (src/fmi2/variables.rs); cargo xtask fmu copies it into the FMU.
+<!-- The one list of MagPipe's variables, as a template for N modes (modelDescription/expand.rs
+     fills in the @ markers: the continuous states q, p and their derivatives for the build's N,
+     MAGPIPE_MODES, default 3). build.rs expands and checks it and generates the Rust table of
+     value references (src/fmi2/variables.rs); cargo xtask fmu with option modes N ships the expansion.
      Edit here only; see docs/fmu.md. -->
 <fmiModelDescription
   fmiVersion="2.0"
@@ -11,6 +13,16 @@
   generationTool="magpipe (hand-written modelDescription, checked by build.rs)"
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
+
+  <ModelExchange
+    modelIdentifier="MagPipe"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="true"/>
 
   <CoSimulation
     modelIdentifier="MagPipe"
@@ -23,7 +35,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
+    providesDirectionalDerivative="true"/>
 
   <UnitDefinitions>
     <Unit name="1">
@@ -36,6 +48,9 @@
     <Unit name="s">
       <BaseUnit s="1"/>
       <DisplayUnit name="ms" factor="1000"/>
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1"/>
     </Unit>
     <Unit name="rad">
       <BaseUnit rad="1"/>
@@ -99,7 +114,7 @@
     <!-- 8 -->
     <ScalarVariable name="N" valueReference="21" causality="parameter" variability="fixed" initial="exact"
       description="Number of Galerkin modes (structural: fixes the size of the state; set before initialisation)">
-      <Integer start="3" min="1" max="32"/>
+      <Integer start="@MODES" min="1" max="32"/>
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="P_per_Ba" valueReference="13" causality="parameter" variability="fixed" initial="exact"
@@ -406,60 +421,62 @@
       description="Coil time constant: the applied field (Ba, alpha) follows its command as an exact first-order lag with this time constant; 0 = no lag (the field jumps with the command). Co-simulation only (Model Exchange requires 0)">
       <Real start="0" unit="s" displayUnit="ms" min="0"/>
     </ScalarVariable>
+    <!-- @STATES -->
   </ModelVariables>
 
   <ModelStructure>
     <Outputs>
-      <Unknown index="20" dependencies=""/>
-      <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies=""/>
-      <Unknown index="23" dependencies=""/>
-      <Unknown index="24" dependencies=""/>
+      <Unknown index="20" dependencies="@q"/>
+      <Unknown index="21" dependencies="@q"/>
+      <Unknown index="22" dependencies="@q"/>
+      <Unknown index="23" dependencies="@q"/>
+      <Unknown index="24" dependencies="@q"/>
       <Unknown index="25" dependencies="2 3"/>
       <Unknown index="26" dependencies="1 2 3"/>
-      <Unknown index="27" dependencies=""/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
-      <Unknown index="30" dependencies=""/>
-      <Unknown index="31" dependencies=""/>
-      <Unknown index="32" dependencies=""/>
-      <Unknown index="33" dependencies=""/>
-      <Unknown index="34" dependencies=""/>
-      <Unknown index="35" dependencies=""/>
-      <Unknown index="36" dependencies=""/>
-      <Unknown index="37" dependencies=""/>
-      <Unknown index="38" dependencies=""/>
-      <Unknown index="39" dependencies=""/>
-      <Unknown index="40" dependencies=""/>
-      <Unknown index="41" dependencies=""/>
-      <Unknown index="42" dependencies=""/>
-      <Unknown index="43" dependencies=""/>
-      <Unknown index="44" dependencies=""/>
-      <Unknown index="45" dependencies=""/>
-      <Unknown index="46" dependencies=""/>
-      <Unknown index="47" dependencies=""/>
-      <Unknown index="48" dependencies=""/>
-      <Unknown index="49" dependencies=""/>
-      <Unknown index="50" dependencies=""/>
-      <Unknown index="51" dependencies=""/>
-      <Unknown index="52" dependencies=""/>
-      <Unknown index="53" dependencies=""/>
-      <Unknown index="54" dependencies=""/>
-      <Unknown index="55" dependencies=""/>
-      <Unknown index="56" dependencies=""/>
-      <Unknown index="57" dependencies=""/>
-      <Unknown index="58" dependencies=""/>
-      <Unknown index="59" dependencies=""/>
-      <Unknown index="60" dependencies=""/>
-      <Unknown index="61" dependencies=""/>
-      <Unknown index="62" dependencies=""/>
-      <Unknown index="63" dependencies=""/>
-      <Unknown index="64" dependencies=""/>
-      <Unknown index="65" dependencies=""/>
-      <Unknown index="66" dependencies=""/>
-      <Unknown index="67" dependencies=""/>
-      <Unknown index="68" dependencies=""/>
+      <Unknown index="27" dependencies="@q"/>
+      <Unknown index="28" dependencies="@q"/>
+      <Unknown index="29" dependencies="@q"/>
+      <Unknown index="30" dependencies="@q"/>
+      <Unknown index="31" dependencies="@q"/>
+      <Unknown index="32" dependencies="@q"/>
+      <Unknown index="33" dependencies="@q"/>
+      <Unknown index="34" dependencies="@q"/>
+      <Unknown index="35" dependencies="@q"/>
+      <Unknown index="36" dependencies="@q"/>
+      <Unknown index="37" dependencies="@q"/>
+      <Unknown index="38" dependencies="@q"/>
+      <Unknown index="39" dependencies="@q"/>
+      <Unknown index="40" dependencies="@q"/>
+      <Unknown index="41" dependencies="@q"/>
+      <Unknown index="42" dependencies="@q"/>
+      <Unknown index="43" dependencies="@q"/>
+      <Unknown index="44" dependencies="@q"/>
+      <Unknown index="45" dependencies="@q"/>
+      <Unknown index="46" dependencies="@q"/>
+      <Unknown index="47" dependencies="@q"/>
+      <Unknown index="48" dependencies="@q"/>
+      <Unknown index="49" dependencies="@q"/>
+      <Unknown index="50" dependencies="@q"/>
+      <Unknown index="51" dependencies="@q"/>
+      <Unknown index="52" dependencies="@q"/>
+      <Unknown index="53" dependencies="@q"/>
+      <Unknown index="54" dependencies="@q"/>
+      <Unknown index="55" dependencies="@q"/>
+      <Unknown index="56" dependencies="@q"/>
+      <Unknown index="57" dependencies="@q"/>
+      <Unknown index="58" dependencies="@q"/>
+      <Unknown index="59" dependencies="@q"/>
+      <Unknown index="60" dependencies="@q"/>
+      <Unknown index="61" dependencies="@q"/>
+      <Unknown index="62" dependencies="@q"/>
+      <Unknown index="63" dependencies="@q"/>
+      <Unknown index="64" dependencies="@q"/>
+      <Unknown index="65" dependencies="@q"/>
+      <Unknown index="66" dependencies="@q"/>
+      <Unknown index="67" dependencies="@q"/>
+      <Unknown index="68" dependencies="@q"/>
     </Outputs>
+    <!-- @DERIVATIVES -->
     <InitialUnknowns>
       <Unknown index="20"/>
       <Unknown index="21"/>
@@ -510,6 +527,7 @@
       <Unknown index="66"/>
       <Unknown index="67"/>
       <Unknown index="68"/>
+      <!-- @INITIAL_STATES -->
     </InitialUnknowns>
   </ModelStructure>
 

@@ -25,7 +25,11 @@ fn instantiate_checks_guid_type_and_accepts_null_callbacks() {
     unsafe {
         assert!(fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2CoSimulation, wrong.as_ptr(), ptr::null(), ptr::null(), 0, 0).is_null());
         assert!(fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2CoSimulation, ptr::null(), ptr::null(), ptr::null(), 0, 0).is_null());
-        assert!(fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2ModelExchange, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0).is_null());
+        // Model Exchange is offered too (tests/python/test_me*.py drive it).
+        let me = fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2ModelExchange, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0);
+        assert!(!me.is_null());
+        fmi2FreeInstance(me);
+        assert!(fmi2Instantiate(name.as_ptr(), 7, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0).is_null());
         assert!(fmi2Instantiate(ptr::null(), fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0).is_null());
         // Callbacks with every member NULL are accepted too.
         let cb = fmi2CallbackFunctions {
@@ -176,7 +180,7 @@ fn calls_out_of_order_are_errors_and_reset_recovers() {
     f.init();
     assert_eq!(f.get_real(&[12345]).0, ERROR);
     assert_eq!(f.reset(), OK);
-    // Model Exchange functions are exported but refused.
+    // Model Exchange functions are refused by a co-simulation instance.
     f.init();
     assert_eq!(unsafe { fmi2SetTime(f.raw(), 1.0) }, ERROR);
     assert_eq!(f.reset(), OK);

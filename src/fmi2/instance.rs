@@ -9,7 +9,7 @@ use thiserror::Error;
 
 use super::logging::{Category, Level, Logger};
 use super::state::{self, Snapshot, StateError};
-use super::variables::{lookup, start, vr, Causality, VarType, SHAPE_POINTS};
+use super::variables::{lookup, start, vr, Causality, VarType, ME_MODES, SHAPE_POINTS};
 use crate::model::kinematics::{ShapeSampler, Tip};
 use crate::model::{basis, quadrature, Discretisation, Fidelity, Loads, Params};
 use crate::simulation::{Reduction, SimConfig, SimError, Simulation};
@@ -28,10 +28,25 @@ pub enum Phase {
     StepFailed,
     /// After fmi2Terminate.
     Terminated,
+    /// Model Exchange: after fmi2ExitInitializationMode or fmi2EnterEventMode (the model has no
+    /// events: fmi2NewDiscreteStates reports nothing to do).
+    EventMode,
+    /// Model Exchange: after fmi2EnterContinuousTimeMode; the master integrates the states.
+    ContinuousTimeMode,
     /// A call returned fmi2Error: only fmi2Reset, fmi2SetFMUstate, fmi2FreeInstance and
     /// diagnostic reads are accepted.
     Error,
 }
+
+/// The interface an instance was created for (fmi2Instantiate's fmuType).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Interface {
+    ModelExchange,
+    CoSimulation,
+}
+
+/// Phases in which a simulation state exists.
+const INITIALISED: [Phase; 5] = [Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::EventMode, Phase::ContinuousTimeMode];
 
 /// The FMU's parameters (all `fixed`: set before initialisation).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -132,6 +147,8 @@ pub enum FmuError {
     State(#[from] StateError),
     #[error("{0}")]
     Unsupported(&'static str),
+    #[error("{function} is not part of the interface this instance was instantiated for ({interface:?})")]
+    WrongInterface { function: &'static str, interface: Interface },
 }
 
 impl FmuError {
@@ -199,11 +216,14 @@ pub struct Instance {
     warned_derivatives: bool,
     /// The quasistatic rung left its validity (warned once per excursion).
     warned_quasistatic: bool,
+    interface: Interface,
+    /// Model Exchange: derivatives of the current state for these loads.
+    derivatives: Option<(Loads, Vec<f64>)>,
 }
 
 impl Instance {
     /// A fresh instance (state Instantiated, start values everywhere).
-    pub fn new(logger: Logger) -> Instance {
+    pub fn new(logger: Logger, interface: Interface) -> Instance {
         Instance {
             logger,
             phase: Phase::Instantiated,
@@ -222,7 +242,14 @@ impl Instance {
             next_state_id: 1,
             warned_derivatives: false,
             warned_quasistatic: false,
+            interface,
+            derivatives: None,
         }
+    }
+
+    /// The interface this instance was created for.
+    pub fn interface(&self) -> Interface {
+        self.interface
     }
 
     /// The current phase.
@@ -322,7 +349,10 @@ impl Instance {
     pub fn exit_initialization_mode(&mut self) -> FmuResult {
         self.require(&[Phase::InitializationMode], "fmi2ExitInitializationMode must follow fmi2EnterInitializationMode")?;
         self.ensure_simulation()?;
-        self.phase = Phase::StepComplete;
+        self.phase = match self.interface {
+            Interface::CoSimulation => Phase::StepComplete,
+            Interface::ModelExchange => Phase::EventMode,
+        };
         self.last_successful_time = self.time;
         self.terminated = false;
         Ok(Outcome::Ok)
@@ -330,7 +360,10 @@ impl Instance {
 
     /// fmi2Terminate.
     pub fn terminate(&mut self) -> FmuResult {
-        self.require(&[Phase::StepComplete, Phase::StepFailed], "fmi2Terminate ends a simulation after initialisation")?;
+        self.require(
+            &[Phase::StepComplete, Phase::StepFailed, Phase::EventMode, Phase::ContinuousTimeMode],
+            "fmi2Terminate ends a simulation after initialisation",
+        )?;
         self.phase = Phase::Terminated;
         Ok(Outcome::Ok)
     }
@@ -351,6 +384,7 @@ impl Instance {
         self.analysis_failed_for = None;
         self.warned_derivatives = false;
         self.warned_quasistatic = false;
+        self.derivatives = None;
         self.logger.reset();
         Ok(Outcome::Ok)
     }
@@ -361,6 +395,9 @@ impl Instance {
             return Ok(());
         }
         let config = config_of(&self.params, &self.experiment)?;
+        if self.interface == Interface::ModelExchange {
+            check_model_exchange(&self.params)?;
+        }
         let init = |e: SimError| FmuError::Initialisation(e);
         let mut sim = Simulation::new(config).map_err(init)?;
         let i = self.inputs;
@@ -390,6 +427,7 @@ impl Instance {
         self.sim = Some(sim);
         self.sim_dirty = false;
         self.cache = OutputCache::default();
+        self.derivatives = None;
         self.analysis_failed_for = None;
         Ok(())
     }
@@ -399,7 +437,7 @@ impl Instance {
     /// fmi2SetReal: every value is checked before any is stored (all or nothing).
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
         self.require(
-            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete],
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::EventMode, Phase::ContinuousTimeMode],
             "values can be set from fmi2Instantiate until fmi2Terminate (parameters only before fmi2ExitInitializationMode)",
         )?;
         let (mut params, mut inputs) = (self.params, self.inputs);
@@ -469,7 +507,7 @@ impl Instance {
     /// fmi2SetString: MagPipe has no String variables.
     pub fn set_string(&mut self, vrs: &[u32]) -> FmuResult {
         self.require(
-            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete],
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::EventMode, Phase::ContinuousTimeMode],
             "values can only be set before fmi2Terminate",
         )?;
         match vrs.first() {
@@ -489,7 +527,7 @@ impl Instance {
 
     fn commit(&mut self, params: Parameters, inputs: Inputs) {
         if params != self.params || inputs != self.inputs {
-            if self.phase != Phase::StepComplete {
+            if matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) {
                 self.sim_dirty = true;
             }
             self.params = params;
@@ -501,6 +539,7 @@ impl Instance {
     /// step. The ramp of `v` enters the dynamics (its dv/dtau term); those of `Ba` and `alpha`
     /// are accepted but the inputs are held over the step (fmi2Warning, logged once).
     pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> FmuResult {
+        self.require_interface(Interface::CoSimulation, "fmi2SetRealInputDerivatives")?;
         self.require(
             &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete],
             "input derivatives can be set from fmi2Instantiate until fmi2Terminate",
@@ -569,7 +608,12 @@ impl Instance {
             vr::RK4_STEP => p.rk4_step,
             vr::INITIAL_PERTURBATION => p.initial_perturbation,
             vr::COIL_TIME_CONSTANT => p.coil_time_constant,
-            _ => return self.output(r),
+            _ => {
+                if let Some(x) = self.state_variable(r)? {
+                    return Ok((x, Outcome::Ok));
+                }
+                return self.output(r);
+            }
         };
         Ok((x, Outcome::Ok))
     }
@@ -712,7 +756,8 @@ impl Instance {
         if held.v != i.v || held.p != p || held.alpha != i.alpha {
             // A difference at the level of rounding (v set to the end of its own ramp) is no jump.
             let noise = 64.0 * f64::EPSILON * held.v.abs().max(i.v.abs()).max(1.0);
-            let impulse = self.params.flow_impulse && (i.v - held.v).abs() > noise;
+            // Model Exchange has no events: the flow impulse (a jump of p) is co-simulation only.
+            let impulse = self.interface == Interface::CoSimulation && self.params.flow_impulse && (i.v - held.v).abs() > noise;
             sim.set_loads(i.v, p, i.alpha, impulse)?;
             self.cache = OutputCache::default();
         }
@@ -831,7 +876,7 @@ impl Instance {
     // ----- FMU state -------------------------------------------------------------------------
 
     fn snapshot(&self) -> Snapshot {
-        let initialised = matches!(self.phase, Phase::StepComplete | Phase::StepFailed | Phase::Terminated);
+        let initialised = INITIALISED.contains(&self.phase);
         Snapshot {
             phase: self.phase,
             params: self.params,
@@ -847,7 +892,15 @@ impl Instance {
     /// fmi2GetFMUstate: a new state (handle None) or an update of an existing one.
     pub fn get_state(&mut self, handle: Option<u64>) -> Result<u64, FmuError> {
         self.require(
-            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated],
+            &[
+                Phase::Instantiated,
+                Phase::InitializationMode,
+                Phase::StepComplete,
+                Phase::StepFailed,
+                Phase::Terminated,
+                Phase::EventMode,
+                Phase::ContinuousTimeMode,
+            ],
             "an FMU state can be taken after fmi2Instantiate, but not after an error",
         )?;
         let snap = self.snapshot();
@@ -911,7 +964,15 @@ impl Instance {
         if !(s.time.is_finite() && s.last_successful_time.is_finite() && s.experiment.start_time.is_finite()) {
             return Err(bad("non-finite time".into()));
         }
-        let initialised = matches!(s.phase, Phase::StepComplete | Phase::StepFailed | Phase::Terminated);
+        let initialised = INITIALISED.contains(&s.phase);
+        let me_phase = matches!(s.phase, Phase::EventMode | Phase::ContinuousTimeMode);
+        let cs_phase = matches!(s.phase, Phase::StepComplete | Phase::StepFailed);
+        if (me_phase && self.interface != Interface::ModelExchange) || (cs_phase && self.interface != Interface::CoSimulation) {
+            return Err(bad(format!(
+                "a state in phase {:?} belongs to the other interface than this {:?} instance",
+                s.phase, self.interface
+            )));
+        }
         if initialised != s.sim.is_some() {
             return Err(bad(format!("phase {:?} and simulation state disagree", s.phase)));
         }
@@ -951,6 +1012,7 @@ impl Instance {
         self.last_successful_time = snap.last_successful_time;
         self.terminated = snap.terminated;
         self.cache = OutputCache::default();
+        self.derivatives = None;
         self.analysis_failed_for = None;
         Ok(())
     }
@@ -975,6 +1037,29 @@ fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuEr
         // describe the field the pipe feels now, which lags the inputs.
         coil_time_constant: p.coil_time_constant / p.t0,
     })
+}
+
+/// Model Exchange integrates the full model's states with the master's solver: the exact or
+/// cubic model, N of this build, and no coil lag (whose field would be two more states).
+fn check_model_exchange(p: &Parameters) -> Result<(), FmuError> {
+    if !matches!(p.model, 0 | 1) {
+        return Err(FmuError::bad("model", p.model, "Model Exchange integrates the full model: model must be 0 (exact) or 1 (cubic); the linear and quasistatic rungs (2, 3) are co-simulation only"));
+    }
+    if usize::try_from(p.modes).ok() != Some(ME_MODES) {
+        return Err(FmuError::bad(
+            "N",
+            p.modes,
+            format!("in Model Exchange N is fixed by modelDescription.xml: this FMU has {ME_MODES} modes (2N = {} states); build another with `cargo xtask fmu --modes N`", 2 * ME_MODES),
+        ));
+    }
+    if p.coil_time_constant != 0.0 {
+        return Err(FmuError::bad(
+            "coil_time_constant",
+            p.coil_time_constant,
+            "Model Exchange has no coil lag: it must be 0 (use co-simulation for a lagged coil)",
+        ));
+    }
+    Ok(())
 }
 
 /// The rung of the model ladder selected by the `model` parameter.
@@ -1082,4 +1167,376 @@ fn check_all(p: &Parameters, i: &Inputs) -> Result<(), FmuError> {
         }
     }
     Ok(())
+}
+
+// ----- Model Exchange ------------------------------------------------------------------------
+//
+// The continuous states are x = (q, p) of the core (p = dq/dtau); the master's time is the FMU
+// time t = T0 tau, so dx/dt = (p, a(q, p)) / T0 with a = Model::acceleration. The model has no
+// events: no event indicators, no time events, fmi2NewDiscreteStates has nothing to do.
+
+/// What a value reference of a directional derivative names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Seed {
+    /// x[j] (q then p), j < 2N.
+    State(usize),
+    /// v, Ba or alpha (0, 1, 2).
+    Input(usize),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Unknown {
+    /// dx[i]/dt, i < 2N.
+    Derivative(usize),
+    /// zeta1, eta1, theta1, tip_x, tip_y (0..5).
+    Tip(usize),
+}
+
+impl Instance {
+    fn require_interface(&self, interface: Interface, function: &'static str) -> Result<(), FmuError> {
+        if self.interface == interface {
+            Ok(())
+        } else {
+            Err(FmuError::WrongInterface { function, interface: self.interface })
+        }
+    }
+
+    fn require_me(&self, function: &'static str, allowed: &[Phase], hint: &'static str) -> Result<(), FmuError> {
+        self.require_interface(Interface::ModelExchange, function)?;
+        self.require(allowed, hint)
+    }
+
+    /// The simulation for reading the state (built provisionally in initialisation mode).
+    fn state_sim(&mut self) -> Result<&mut Simulation, FmuError> {
+        match self.phase {
+            Phase::Instantiated => {
+                return Err(FmuError::IllegalCall { phase: self.phase, hint: "states exist from fmi2EnterInitializationMode on" })
+            }
+            Phase::InitializationMode => self.ensure_simulation()?,
+            _ => {}
+        }
+        self.sim.as_mut().ok_or(FmuError::IllegalCall { phase: self.phase, hint: "no simulation state" })
+    }
+
+    fn n_states(&self) -> usize {
+        2 * self.sim.as_ref().map_or(ME_MODES, |s| s.modes())
+    }
+
+    fn check_len(&self, what: &str, n: usize) -> Result<(), FmuError> {
+        let expected = self.n_states();
+        if n != expected {
+            return Err(FmuError::BadArgument(format!("{what}: {n} values, but this FMU has {expected} continuous states (2N)")));
+        }
+        Ok(())
+    }
+
+    /// fmi2EnterEventMode (nothing happens at an event of this model).
+    pub fn enter_event_mode(&mut self) -> FmuResult {
+        self.require_me(
+            "fmi2EnterEventMode",
+            &[Phase::EventMode, Phase::ContinuousTimeMode],
+            "fmi2EnterEventMode follows initialisation or continuous-time mode",
+        )?;
+        self.phase = Phase::EventMode;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2NewDiscreteStates: no discrete states, no next time event.
+    pub fn new_discrete_states(&mut self) -> FmuResult {
+        self.require_me("fmi2NewDiscreteStates", &[Phase::EventMode], "fmi2NewDiscreteStates is called in event mode")?;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2EnterContinuousTimeMode.
+    pub fn enter_continuous_time_mode(&mut self) -> FmuResult {
+        self.require_me("fmi2EnterContinuousTimeMode", &[Phase::EventMode], "fmi2EnterContinuousTimeMode follows event mode")?;
+        self.phase = Phase::ContinuousTimeMode;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2CompletedIntegratorStep: never asks for an event or to terminate.
+    pub fn completed_integrator_step(&mut self) -> FmuResult {
+        self.require_me(
+            "fmi2CompletedIntegratorStep",
+            &[Phase::ContinuousTimeMode],
+            "fmi2CompletedIntegratorStep is called in continuous-time mode",
+        )?;
+        self.last_successful_time = self.time;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2SetTime (s). The model is autonomous: time only labels the state.
+    pub fn set_time(&mut self, t: f64) -> FmuResult {
+        self.require_me(
+            "fmi2SetTime",
+            &[Phase::EventMode, Phase::ContinuousTimeMode],
+            "fmi2SetTime is called in event or continuous-time mode",
+        )?;
+        if !t.is_finite() {
+            return Err(FmuError::bad("time", t, "must be finite"));
+        }
+        self.time = t;
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2SetContinuousStates: x = (q, p); all or nothing.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> FmuResult {
+        self.require_me(
+            "fmi2SetContinuousStates",
+            &[Phase::ContinuousTimeMode],
+            "fmi2SetContinuousStates is called in continuous-time mode",
+        )?;
+        self.check_len("fmi2SetContinuousStates", x.len())?;
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(FmuError::bad("x", x[k], format!("state {k} is not a finite number")));
+        }
+        let n = x.len() / 2;
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        if sim.state().y != x {
+            sim.set_coordinates(&x[..n], &x[n..]).map_err(|e| FmuError::BadArgument(e.to_string()))?;
+            self.cache.tip = None;
+            self.cache.shape = None;
+            self.derivatives = None;
+        }
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2GetContinuousStates.
+    pub fn get_continuous_states(&mut self, out: &mut [f64]) -> FmuResult {
+        self.require_me(
+            "fmi2GetContinuousStates",
+            &[Phase::InitializationMode, Phase::EventMode, Phase::ContinuousTimeMode, Phase::Terminated],
+            "states can be read from fmi2EnterInitializationMode on",
+        )?;
+        let y = self.state_sim()?.state().y.clone();
+        self.check_len("fmi2GetContinuousStates", out.len())?;
+        out.copy_from_slice(&y);
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2GetNominalsOfContinuousStates: q and p are O(1) (angles in radians, per tau).
+    pub fn get_nominals(&mut self, out: &mut [f64]) -> FmuResult {
+        self.require_interface(Interface::ModelExchange, "fmi2GetNominalsOfContinuousStates")?;
+        self.require(
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::EventMode, Phase::ContinuousTimeMode, Phase::Terminated],
+            "nominals can be read after fmi2Instantiate",
+        )?;
+        self.check_len("fmi2GetNominalsOfContinuousStates", out.len())?;
+        out.iter_mut().for_each(|x| *x = 1.0);
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2GetEventIndicators: the model has none.
+    pub fn get_event_indicators(&mut self, n: usize) -> FmuResult {
+        self.require_me(
+            "fmi2GetEventIndicators",
+            &[Phase::InitializationMode, Phase::EventMode, Phase::ContinuousTimeMode, Phase::Terminated],
+            "event indicators can be read from fmi2EnterInitializationMode on",
+        )?;
+        if n != 0 {
+            return Err(FmuError::BadArgument(format!("{n} event indicators requested; numberOfEventIndicators = 0")));
+        }
+        Ok(Outcome::Ok)
+    }
+
+    /// fmi2GetDerivatives: dx/dt = (p, a) / T0.
+    pub fn get_derivatives(&mut self, out: &mut [f64]) -> FmuResult {
+        self.require_me(
+            "fmi2GetDerivatives",
+            &[Phase::InitializationMode, Phase::EventMode, Phase::ContinuousTimeMode, Phase::Terminated],
+            "derivatives can be read from fmi2EnterInitializationMode on",
+        )?;
+        self.check_len("fmi2GetDerivatives", out.len())?;
+        let d = self.derivative_vector()?;
+        out.copy_from_slice(d);
+        Ok(Outcome::Ok)
+    }
+
+    /// The loads of the right-hand side: the inputs as handed to the simulation, as the pipe
+    /// feels them (with a coil lag in co-simulation: the lagged field), without the ramp of v.
+    fn rhs_loads(&mut self) -> Result<Loads, FmuError> {
+        self.state_sim()?;
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
+        Ok(Loads { v_rate: 0.0, ..sim.effective_loads() })
+    }
+
+    fn derivative_vector(&mut self) -> Result<&[f64], FmuError> {
+        let loads = self.rhs_loads()?;
+        if !self.derivatives.as_ref().is_some_and(|(l, _)| *l == loads) {
+            let t0 = self.params.t0;
+            let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+            let n = sim.modes();
+            let y = sim.state().y.clone();
+            let mut d = vec![0.0; 2 * n];
+            sim.model()
+                .acceleration(&y[..n], &y[n..], &loads, &mut d[n..])
+                .map_err(|e| FmuError::BadArgument(format!("derivatives at t = {} s: {e}", self.time)))?;
+            d[..n].copy_from_slice(&y[n..]);
+            d.iter_mut().for_each(|x| *x /= t0);
+            self.derivatives = Some((loads, d));
+        }
+        Ok(&self.derivatives.as_ref().expect("filled above").1)
+    }
+
+    /// q[i], p[i], der(q[i]), der(p[i]) by value reference (None: not a state variable).
+    fn state_variable(&mut self, r: u32) -> Result<Option<f64>, FmuError> {
+        let n = ME_MODES as u32;
+        let at = |first: u32| (first..first + n).contains(&r).then(|| (r - first) as usize);
+        if let Some(k) = at(vr::Q_FIRST).or(at(vr::P_FIRST).map(|k| k + ME_MODES)) {
+            let sim = self.state_sim()?;
+            return sim
+                .state()
+                .y
+                .get(k)
+                .copied()
+                .map(Some)
+                .ok_or_else(|| FmuError::BadArgument(format!("state {k} of N = {} modes", sim.modes())));
+        }
+        if let Some(k) = at(vr::DER_Q_FIRST).or(at(vr::DER_P_FIRST).map(|k| k + ME_MODES)) {
+            self.state_sim()?;
+            if self.n_states() != 2 * ME_MODES {
+                return Err(FmuError::BadArgument(format!(
+                    "derivatives of this build's N = {ME_MODES} modes, but the instance has N = {}",
+                    self.params.modes
+                )));
+            }
+            return Ok(Some(self.derivative_vector()?[k]));
+        }
+        Ok(None)
+    }
+
+    fn seed(&self, r: u32) -> Result<Seed, FmuError> {
+        let n = self.n_states() / 2;
+        let at = |first: u32| (first..first + n as u32).contains(&r).then(|| (r - first) as usize);
+        match r {
+            vr::V => Ok(Seed::Input(0)),
+            vr::BA => Ok(Seed::Input(1)),
+            vr::ALPHA => Ok(Seed::Input(2)),
+            _ => at(vr::Q_FIRST).or(at(vr::P_FIRST).map(|k| k + n)).map(Seed::State).ok_or_else(|| {
+                FmuError::BadArgument(format!(
+                    "value reference {r}: directional derivatives are taken with respect to the states q, p and the inputs v, Ba, alpha"
+                ))
+            }),
+        }
+    }
+
+    fn unknown(&self, r: u32) -> Result<Unknown, FmuError> {
+        let n = self.n_states() / 2;
+        let at = |first: u32| (first..first + n as u32).contains(&r).then(|| (r - first) as usize);
+        let tip = [vr::ZETA1, vr::ETA1, vr::THETA1, vr::TIP_X, vr::TIP_Y];
+        if let Some(k) = tip.iter().position(|&t| t == r) {
+            return Ok(Unknown::Tip(k));
+        }
+        at(vr::DER_Q_FIRST).or(at(vr::DER_P_FIRST).map(|k| k + n)).map(Unknown::Derivative).ok_or_else(|| {
+            FmuError::BadArgument(format!(
+                "value reference {r}: directional derivatives are provided for der(q), der(p) and the tip outputs zeta1, eta1, theta1, tip_x, tip_y"
+            ))
+        })
+    }
+
+    /// fmi2GetDirectionalDerivative: `dvUnknown = J dvKnown` with J the exact Jacobian of the
+    /// derivatives with respect to states and inputs (analytic for the exact model, central
+    /// differences of the acceleration for the cubic one) and of the tip outputs with respect
+    /// to the states (analytic).
+    pub fn directional_derivative(&mut self, unknowns: &[u32], knowns: &[u32], dv: &[f64], out: &mut [f64]) -> FmuResult {
+        self.require(
+            &[Phase::InitializationMode, Phase::EventMode, Phase::ContinuousTimeMode, Phase::StepComplete, Phase::Terminated],
+            "directional derivatives are available from fmi2EnterInitializationMode on",
+        )?;
+        self.state_sim()?;
+        let seeds = knowns.iter().map(|&r| self.seed(r)).collect::<Result<Vec<_>, _>>()?;
+        let rows = unknowns.iter().map(|&r| self.unknown(r)).collect::<Result<Vec<_>, _>>()?;
+        if let Some(x) = dv.iter().find(|x| !x.is_finite()) {
+            return Err(FmuError::bad("dvKnown", x, "must be finite"));
+        }
+        let n = self.n_states() / 2;
+        let jf = if rows.iter().any(|u| matches!(u, Unknown::Derivative(_))) { Some(self.derivative_jacobian()?) } else { None };
+        let jy = if rows.iter().any(|u| matches!(u, Unknown::Tip(_))) {
+            let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+            let q = sim.q().to_vec();
+            Some(sim.model().output_jacobian(&q).map_err(|e| FmuError::BadArgument(format!("output Jacobian: {e}")))?.0)
+        } else {
+            None
+        };
+        let length = self.params.length;
+        for (o, u) in out.iter_mut().zip(&rows) {
+            let mut acc = 0.0;
+            for (s, &d) in seeds.iter().zip(dv) {
+                let col = match *s {
+                    Seed::State(j) => j,
+                    Seed::Input(k) => 2 * n + k,
+                };
+                acc += d * match *u {
+                    Unknown::Derivative(i) => jf.as_ref().map_or(0.0, |j| j[(i, col)]),
+                    Unknown::Tip(k) => match (*s, &jy) {
+                        (Seed::State(j), Some(c)) if j < n => {
+                            let row = if k >= 3 { k - 3 } else { k };
+                            c[(row, j)] * if k >= 3 { length } else { 1.0 }
+                        }
+                        _ => 0.0,
+                    },
+                };
+            }
+            *o = acc;
+        }
+        Ok(Outcome::Ok)
+    }
+
+    /// d(dx/dt)/d(x, v, Ba, alpha): 2N x (2N + 3), per second.
+    fn derivative_jacobian(&mut self) -> Result<nalgebra::DMatrix<f64>, FmuError> {
+        let loads = self.rhs_loads()?;
+        let (t0, p_per_ba, time) = (self.params.t0, self.params.p_per_ba, self.time);
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let n = sim.modes();
+        let y = sim.state().y.clone();
+        let (q, p) = (&y[..n], &y[n..]);
+        let model = sim.model();
+        let err = |e: crate::model::ModelError| FmuError::BadArgument(format!("Jacobian at t = {time} s: {e}"));
+        let mut j = nalgebra::DMatrix::zeros(2 * n, 2 * n + 3);
+        for i in 0..n {
+            j[(i, n + i)] = 1.0;
+        }
+        match model.acceleration_jacobian(q, p, &loads).map_err(err)? {
+            Some(aj) => {
+                j.view_mut((n, 0), (n, n)).copy_from(&aj.d_dq);
+                j.view_mut((n, n), (n, n)).copy_from(&aj.d_dp);
+            }
+            None => {
+                // Cubic model: central differences of the acceleration (relative step 1e-6).
+                let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+                for c in 0..2 * n {
+                    let h = 1e-6 * y[c].abs().max(1.0);
+                    let mut yp = y.clone();
+                    yp[c] += h;
+                    model.acceleration(&yp[..n], &yp[n..], &loads, &mut plus).map_err(err)?;
+                    yp[c] -= 2.0 * h;
+                    model.acceleration(&yp[..n], &yp[n..], &loads, &mut minus).map_err(err)?;
+                    for i in 0..n {
+                        j[(n + i, c)] = (plus[i] - minus[i]) / (2.0 * h);
+                    }
+                }
+            }
+        }
+        // Inputs, as in Model::state_space but at the current (q, p): N is quadratic in v
+        // (central difference of step 1 is exact), affine in P (exact difference); alpha by a
+        // central difference of step 1e-5. da/du = -M^-1 dN/du.
+        let mut force = |l: Loads| model.generalized_forces(q, p, &l).map_err(err);
+        let dn_dv = (force(Loads { v: loads.v + 1.0, ..loads })? - force(Loads { v: loads.v - 1.0, ..loads })?) * 0.5;
+        let dn_dp = force(Loads { p: loads.p + 1.0, ..loads })? - force(loads)?;
+        let h = 1e-5;
+        let dn_da = (force(Loads { alpha: loads.alpha + h, ..loads })? - force(Loads { alpha: loads.alpha - h, ..loads })?) / (2.0 * h);
+        let chol = model
+            .mass_matrix(q)
+            .map_err(err)?
+            .cholesky()
+            .ok_or_else(|| FmuError::BadArgument(format!("Jacobian at t = {time} s: mass matrix not positive definite")))?;
+        for (k, (dn, scale)) in [(dn_dv, 1.0), (dn_dp, p_per_ba), (dn_da, 1.0)].into_iter().enumerate() {
+            let da = chol.solve(&dn);
+            for i in 0..n {
+                j[(n + i, 2 * n + k)] = -da[i] * scale;
+            }
+        }
+        Ok(j / t0)
+    }
 }

@@ -1,11 +1,12 @@
-//! The FMI 2.0 co-simulation interface: the only `unsafe` code and the only `extern "C"`
-//! functions of the crate.
+//! The FMI 2.0 co-simulation and Model Exchange interfaces: the only `unsafe` code and the only
+//! `extern "C"` functions of the crate.
 //!
-//! Every function of the FMI 2.0 common and co-simulation API is exported unmangled; each one
+//! Every function of the FMI 2.0 common, co-simulation and Model Exchange APIs is exported
+//! unmangled; each one
 //! checks its pointers, runs the safe [`instance::Instance`] method inside
 //! `std::panic::catch_unwind` (no panic crosses the C boundary) and maps the outcome to an
-//! `fmi2Status`. The Model Exchange functions are exported too, as stubs that log and return
-//! fmi2Error, so that importers which look every symbol up do not fail. Several instances
+//! `fmi2Status`. A function of the other interface than the instance's returns fmi2Error with
+//! a logged reason. Several instances
 //! are independent (no global mutable state) and may be used from different threads.
 
 #![allow(non_snake_case)]
@@ -21,7 +22,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use fmi_sys::fmi2::*;
 
-use instance::{FmuError, FmuResult, Instance, Outcome};
+use instance::{FmuError, FmuResult, Instance, Interface, Outcome};
 use logging::{Category, Level, Logger};
 
 /// Marks a live instance (checked on every call; cleared by fmi2FreeInstance).
@@ -200,15 +201,17 @@ pub unsafe extern "C" fn fmi2Instantiate(
         if name.is_none() {
             return refuse("instanceName is NULL or not UTF-8".into());
         }
-        if fmuType != fmi2Type_fmi2CoSimulation {
-            return refuse(format!("fmuType {fmuType} requested, but MagPipe is a co-simulation FMU only (fmi2CoSimulation)"));
-        }
+        let interface = match fmuType {
+            t if t == fmi2Type_fmi2CoSimulation => Interface::CoSimulation,
+            t if t == fmi2Type_fmi2ModelExchange => Interface::ModelExchange,
+            t => return refuse(format!("fmuType {t}: must be fmi2ModelExchange (0) or fmi2CoSimulation (1)")),
+        };
         // SAFETY: as above.
         match unsafe { c_str(fmuGUID) } {
             Some(g) if g == variables::GUID => {}
             g => return refuse(format!("GUID {g:?} does not match this FMU's {}", variables::GUID)),
         }
-        let inst = Instance::new(logger);
+        let inst = Instance::new(logger, interface);
         trace(&inst, || format!("fmi2Instantiate({:?}): instantiated", inst.logger.instance_name()));
         Box::into_raw(Box::new(Component { magic: MAGIC, instance: inst })) as fmi2Component
     }));
@@ -505,16 +508,21 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
-    _vUnknown_ref: *const fmi2ValueReference,
-    _nUnknown: usize,
-    _vKnown_ref: *const fmi2ValueReference,
-    _nKnown: usize,
-    _dvKnown: *const fmi2Real,
-    _dvUnknown: *mut fmi2Real,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2GetDirectionalDerivative", |_| {
-            Err(FmuError::Unsupported("directional derivatives are not provided (providesDirectionalDerivative = false)"))
+        call(c, "fmi2GetDirectionalDerivative", |inst| {
+            let unknowns = slice(vUnknown_ref, nUnknown, "vUnknown_ref")?;
+            let knowns = slice(vKnown_ref, nKnown, "vKnown_ref")?;
+            let dv = slice(dvKnown, nKnown, "dvKnown")?;
+            let out = slice_mut(dvUnknown, nUnknown, "dvUnknown")?;
+            trace(inst, || format!("fmi2GetDirectionalDerivative({unknowns:?}, {knowns:?}, {dv:?})"));
+            inst.directional_derivative(unknowns, knowns, dv, out)
         })
     }
 }
@@ -628,31 +636,96 @@ pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, _s: fmi2StatusKin
     unsafe { call(c, "fmi2GetStringStatus", |inst| inst.no_status("fmi2GetStringStatus")) }
 }
 
-// ----- Model Exchange: not supported, exported so that lookups succeed -----------------------
+// ----- Model Exchange ----------------------------------------------------------------------
 
-const NO_ME: &str = "MagPipe is a co-simulation FMU; Model Exchange functions are not supported";
-
-macro_rules! model_exchange_stubs {
-    ($($name:ident($($arg:ident: $ty:ty),*);)*) => {$(
-        #[no_mangle]
-        pub unsafe extern "C" fn $name(c: fmi2Component $(, $arg: $ty)*) -> fmi2Status {
-            $(let _ = $arg;)*
-            unsafe { call(c, stringify!($name), |_| Err(FmuError::Unsupported(NO_ME))) }
-        }
-    )*};
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    unsafe { call(c, "fmi2EnterEventMode", |inst| inst.enter_event_mode()) }
 }
 
-model_exchange_stubs! {
-    fmi2EnterEventMode();
-    fmi2NewDiscreteStates(_event_info: *mut fmi2EventInfo);
-    fmi2EnterContinuousTimeMode();
-    fmi2CompletedIntegratorStep(_no_set_prior: fmi2Boolean, _enter_event_mode: *mut fmi2Boolean, _terminate: *mut fmi2Boolean);
-    fmi2SetTime(_time: fmi2Real);
-    fmi2SetContinuousStates(_x: *const fmi2Real, _nx: usize);
-    fmi2GetDerivatives(_derivatives: *mut fmi2Real, _nx: usize);
-    fmi2GetEventIndicators(_indicators: *mut fmi2Real, _ni: usize);
-    fmi2GetContinuousStates(_x: *mut fmi2Real, _nx: usize);
-    fmi2GetNominalsOfContinuousStates(_x_nominal: *mut fmi2Real, _nx: usize);
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, eventInfo: *mut fmi2EventInfo) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2NewDiscreteStates", |inst| {
+            let info = out_ptr(eventInfo, "fmi2EventInfo")?;
+            let outcome = inst.new_discrete_states()?;
+            // No events: nothing changed, no next time event.
+            *info = fmi2EventInfo {
+                newDiscreteStatesNeeded: 0,
+                terminateSimulation: 0,
+                nominalsOfContinuousStatesChanged: 0,
+                valuesOfContinuousStatesChanged: 0,
+                nextEventTimeDefined: 0,
+                nextEventTime: 0.0,
+            };
+            Ok(outcome)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+    unsafe { call(c, "fmi2EnterContinuousTimeMode", |inst| inst.enter_continuous_time_mode()) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: fmi2Component,
+    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+    enterEventMode: *mut fmi2Boolean,
+    terminateSimulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2CompletedIntegratorStep", |inst| {
+            let enter = out_ptr(enterEventMode, "enterEventMode")?;
+            let terminate = out_ptr(terminateSimulation, "terminateSimulation")?;
+            let outcome = inst.completed_integrator_step()?;
+            *enter = 0;
+            *terminate = 0;
+            Ok(outcome)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetTime", |inst| {
+            trace(inst, || format!("fmi2SetTime({time})"));
+            inst.set_time(time)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const fmi2Real, nx: usize) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetContinuousStates", |inst| {
+            let x = slice(x, nx, "x")?;
+            trace(inst, || format!("fmi2SetContinuousStates({x:?})"));
+            inst.set_continuous_states(x)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, derivatives: *mut fmi2Real, nx: usize) -> fmi2Status {
+    unsafe { call(c, "fmi2GetDerivatives", |inst| inst.get_derivatives(slice_mut(derivatives, nx, "derivatives")?)) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _eventIndicators: *mut fmi2Real, ni: usize) -> fmi2Status {
+    unsafe { call(c, "fmi2GetEventIndicators", |inst| inst.get_event_indicators(ni)) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut fmi2Real, nx: usize) -> fmi2Status {
+    unsafe { call(c, "fmi2GetContinuousStates", |inst| inst.get_continuous_states(slice_mut(x, nx, "x")?)) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x_nominal: *mut fmi2Real, nx: usize) -> fmi2Status {
+    unsafe { call(c, "fmi2GetNominalsOfContinuousStates", |inst| inst.get_nominals(slice_mut(x_nominal, nx, "x_nominal")?)) }
 }
 
 // The exported functions have exactly the signatures of the FMI 2.0 headers (checked here at

@@ -76,13 +76,13 @@ def test_out_of_order_calls(slave):
     s.fmu.terminate()
     expect(ERROR, lambda: s.step(0.1))
     usable(s)
-    # A Model Exchange function on this co-simulation FMU: exported, but refused.
+    # A Model Exchange function on a co-simulation instance: refused.
     s.fmu.reset()
     s.init()
     set_time = s.fmu.dll.fmi2SetTime
     set_time.argtypes, set_time.restype = [c_void_p, c_double], c_uint
     assert set_time(s.fmu.component, 1.0) == ERROR
-    assert "Model Exchange functions are not supported" in s.text()
+    assert "fmi2SetTime is not part of the interface this instance was instantiated for (CoSimulation)" in s.text()
     # Mismatched communication point (beyond rounding noise).
     s.fmu.reset()
     s.init()

@@ -9,6 +9,7 @@ INPUTS = {"v": "1", "Ba": "T", "alpha": "rad"}
 PARAMETERS = [
     "beta", "gamma", "mu", "S", "N", "P_per_Ba", "T0", "L", "model", "solver", "tolerance",
     "rk4_step", "nodes_per_panel", "initial_state", "initial_perturbation", "flow_impulse",
+    "coil_time_constant",
 ]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
@@ -24,9 +25,15 @@ def test_archive_layout(fmu_path):
     assert "binaries/linux64/MagPipe.so" in names
 
 
+def states(md):
+    n = int(next(v for v in md.modelVariables if v.name == "N").start)
+    return [f"q[{i}]" for i in range(1, n + 1)] + [f"p[{i}]" for i in range(1, n + 1)]
+
+
 def test_variables_causality_and_units(md):
     by_name = {v.name: v for v in md.modelVariables}
-    assert set(by_name) == set(INPUTS) | set(PARAMETERS) | set(OUTPUTS)
+    x = states(md)
+    assert set(by_name) == set(INPUTS) | set(PARAMETERS) | set(OUTPUTS) | set(x) | {f"der({s})" for s in x}
     for name, unit in INPUTS.items():
         v = by_name[name]
         assert (v.causality, v.variability, v.type, v.unit) == ("input", "continuous", "Real", unit)
@@ -51,17 +58,28 @@ def test_variables_causality_and_units(md):
 
 def test_model_structure_and_capabilities(md):
     outputs = [v for v in md.modelVariables if v.causality == "output"]
+    by_name = {v.name: v for v in md.modelVariables}
+    x = states(md)
+    n = len(x) // 2
     assert [u.variable for u in md.outputs] == outputs
-    assert [u.variable for u in md.initialUnknowns] == outputs
+    assert [u.variable.name for u in md.derivatives] == [f"der({s})" for s in x]
+    assert all(u.variable.derivative is by_name[s] for u, s in zip(md.derivatives, x))
+    assert [u.variable for u in md.initialUnknowns] == outputs + [by_name[s] for s in x] + [u.variable for u in md.derivatives]
     deps = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
-    assert deps["eta1"] == [] and deps["shape_y[20]"] == []
+    # The shape depends on q only; der(q) on p, der(p) on every state and input.
+    assert deps["eta1"] == x[:n] and deps["shape_y[20]"] == x[:n]
+    dd = {u.variable.name: [d.name for d in u.dependencies] for u in md.derivatives}
+    assert dd["der(q[1])"] == ["p[1]"] and dd["der(p[1])"] == x + ["v", "Ba", "alpha"]
     assert deps["critical_velocity"] == ["Ba", "alpha"]
     assert deps["stability_margin"] == ["v", "Ba", "alpha"]
     cs = md.coSimulation
     assert cs.modelIdentifier == "MagPipe"
     assert cs.canHandleVariableCommunicationStepSize and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert cs.canInterpolateInputs and cs.maxOutputDerivativeOrder == 0
-    assert md.modelExchange is None
+    me = md.modelExchange
+    assert me.modelIdentifier == "MagPipe" and me.providesDirectionalDerivative
+    assert me.canGetAndSetFMUstate and me.canSerializeFMUstate
+    assert md.numberOfEventIndicators == 0
     assert md.defaultExperiment.stopTime is not None and md.defaultExperiment.stepSize is not None
     assert {"logStatusError", "logStatusWarning", "logSolver", "logAll"} <= {c.name for c in md.logCategories}
 

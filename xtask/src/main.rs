@@ -22,17 +22,21 @@ const REQUIREMENTS: &str = "tests/python/requirements.txt";
 
 type Result<T> = std::result::Result<T, String>;
 
+#[path = "../../modelDescription/expand.rs"]
+#[allow(dead_code)]
+mod expand;
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("fmu") => fmu().map(|p| println!("xtask: wrote {}", p.display())),
+        Some("fmu") => fmu_modes(&args[1..]).and_then(fmu_for).map(|p| println!("xtask: wrote {}", p.display())),
         Some("test") => test(&args[1..]),
         Some("demo") => demo(&args[1..]),
         Some("bench") => bench(),
         Some("linearise") => linearise::run(&args[1..]),
         Some("figures") => figures::run(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu | test [pytest args] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>"
+            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>"
                 .into())
         }
     };
@@ -83,17 +87,43 @@ fn platform() -> Result<(&'static str, &'static str, &'static str)> {
     }
 }
 
-/// Release build of the library, zipped with the model description into target/fmu/MagPipe.fmu.
+/// `--modes N` of `cargo xtask fmu` (default 3).
+fn fmu_modes(args: &[String]) -> Result<usize> {
+    match args {
+        [] => Ok(expand::DEFAULT_MODES),
+        [flag, n] if flag == "--modes" => n.parse().map_err(|e| format!("--modes {n}: {e}")),
+        _ => Err("usage: cargo xtask fmu [--modes N]".into()),
+    }
+}
+
+/// The default FMU (N = 3): target/fmu/MagPipe.fmu.
 fn fmu() -> Result<PathBuf> {
-    run(cargo().args(["build", "--release", "-p", "magpipe", "--lib"]))?;
+    fmu_for(expand::DEFAULT_MODES)
+}
+
+/// Release build of the library for N modes (MAGPIPE_MODES; Model Exchange has 2N states),
+/// zipped with the model description expanded for N: target/fmu/MagPipe.fmu for the default
+/// N = 3, target/fmu/N<N>/MagPipe.fmu otherwise.
+fn fmu_for(modes: usize) -> Result<PathBuf> {
+    let mut build = cargo();
+    build.args(["build", "--release", "-p", "magpipe", "--lib"]);
+    if modes == expand::DEFAULT_MODES {
+        build.env_remove("MAGPIPE_MODES");
+    } else {
+        build.env("MAGPIPE_MODES", modes.to_string());
+    }
+    let template = fs::read_to_string(root().join("modelDescription/modelDescription.xml"))
+        .map_err(|e| format!("cannot read the model description: {e}"))?;
+    let xml_text = expand::expand(&template, modes)?;
+    run(&mut build)?;
     let (plat, built, name) = platform()?;
     let lib = target_dir().join("release").join(built);
-    let xml = root().join("modelDescription/modelDescription.xml");
-    let out_dir = target_dir().join("fmu");
+    let out_dir =
+        if modes == expand::DEFAULT_MODES { target_dir().join("fmu") } else { target_dir().join("fmu").join(format!("N{modes}")) };
     fs::create_dir_all(&out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let out = out_dir.join("MagPipe.fmu");
     let read = |p: &Path| fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
-    let (lib_bytes, xml_bytes) = (read(&lib)?, read(&xml)?);
+    let (lib_bytes, xml_bytes) = (read(&lib)?, xml_text.into_bytes());
     let tmp = out_dir.join("MagPipe.fmu.part");
     let file = fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
