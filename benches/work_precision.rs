@@ -8,7 +8,8 @@
 //! at rtol 1e-13, checked against Radau IIA at rtol 1e-12 (their disagreement is printed).
 //! CPU time is this thread's CPU clock (best of a few repeats for the cheap runs).
 //!
-//! Run: `cargo bench --bench work_precision [-- --quick] [-- --scenes ab] [-- --no-scipy]`.
+//! Run: `cargo bench --bench work_precision [-- --quick] [-- --scenes abcdfe] [-- --no-scipy]`
+//! (scenes a-d; f = model-fidelity axis, e = energy drift; default all).
 //! Writes target/bench/work_precision.csv, fidelity.csv, energy.csv, reference_b.csv; runs
 //! examples/scipy_reference.py with .venv/bin/python when present (target/bench/scipy.csv);
 //! then examples/plot_work_precision.py draws docs/work_precision*.png.
@@ -156,10 +157,11 @@ struct Args {
     scenes: String,
     scipy: bool,
     plots: bool,
+    all: bool,
 }
 
 fn parse_args() -> Args {
-    let mut a = Args { quick: false, scenes: "abcd".into(), scipy: true, plots: true };
+    let mut a = Args { quick: false, scenes: "abcdfe".into(), scipy: true, plots: true, all: true };
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
     while i < argv.len() {
@@ -170,6 +172,7 @@ fn parse_args() -> Args {
             "--scenes" => {
                 i += 1;
                 a.scenes = argv.get(i).cloned().unwrap_or_default();
+                a.all = false;
             }
             _ => {} // cargo passes --bench
         }
@@ -222,7 +225,7 @@ fn main() {
         }
         let stiff = scene.modes >= 12;
         let tols: Vec<f64> = if args.quick { vec![1e-3, 1e-5, 1e-7, 1e-9] } else { vec![1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] };
-        let steps: Vec<f64> = if stiff { vec![2.5e-4, 1.25e-4] } else { vec![0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125] };
+        let steps: Vec<f64> = if stiff { vec![2.5e-4, 1.25e-4] } else { vec![0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625] };
         let mut per_method: Vec<(&str, Vec<(f64, f64)>)> = vec![];
         for name in ["rk4", "dopri5", "dop853", "radau5", "auto"] {
             let settings: Vec<f64> = match (name, stiff) {
@@ -322,22 +325,42 @@ fn main() {
             r.stiff
         );
     }
-    fs::write(out.join("work_precision.csv"), &csv).unwrap();
+    // One file per scene, so that a rerun of some scenes keeps the others; the combined
+    // file is rebuilt from all of them.
+    let header = csv.lines().next().unwrap().to_string();
+    for scene in SCENES.iter().filter(|s| args.scenes.contains(s.name)) {
+        let mut part = format!("{header}\n");
+        for line in csv.lines().skip(1).filter(|l| l.starts_with(scene.name)) {
+            part += line;
+            part.push('\n');
+        }
+        fs::write(out.join(format!("work_precision_{}.csv", scene.name)), part).unwrap();
+    }
+    let mut all = format!("{header}\n");
+    for scene in SCENES.iter() {
+        if let Ok(part) = fs::read_to_string(out.join(format!("work_precision_{}.csv", scene.name))) {
+            for line in part.lines().skip(1) {
+                all += line;
+                all.push('\n');
+            }
+        }
+    }
+    fs::write(out.join("work_precision.csv"), &all).unwrap();
     let cpu_of = |c: char| default_cpu.iter().find(|x| x.0 == c).map(|x| x.1);
     if let (Some(b), Some(c)) = (cpu_of('b'), cpu_of('c')) {
         let _ = writeln!(ratios, "default method: scene c (N = 12) CPU / scene b (N = 3) CPU = {:.1}", c / b);
     }
 
-    if args.scenes.contains('f') || args.scenes == "abcd" {
+    if args.scenes.contains('f') || args.all {
         fidelity(&out, &mut summary, args.quick);
     }
-    if args.scenes.contains('e') || args.scenes == "abcd" {
+    if args.scenes.contains('e') || args.all {
         energy(&out, &mut summary);
     }
     let _ = disc3;
 
-    if args.scipy && args.scenes.contains('b') {
-        scipy(&out, &mut ratios);
+    if args.scenes.contains('b') {
+        scipy(&out, &mut ratios, args.scipy);
     }
     println!("\n== summary\n{summary}{ratios}");
     fs::write(out.join("summary.txt"), format!("{summary}{ratios}")).unwrap();
@@ -491,17 +514,21 @@ fn energy(out: &Path, summary: &mut String) {
 
 /// SciPy side by side: runs examples/scipy_reference.py (which checks its model against our
 /// reference trace first) and prints the CPU ratio of our default to SciPy's best at 1e-6.
-fn scipy(out: &Path, ratios: &mut String) {
+/// With `run` false, the ratio is taken from an existing target/bench/scipy.csv.
+fn scipy(out: &Path, ratios: &mut String, run: bool) {
     let py = Path::new(".venv/bin/python");
-    if !py.exists() {
+    if !run {
+        println!("\n== SciPy: not run (--no-scipy); using target/bench/scipy.csv if present");
+    } else if !py.exists() {
         println!("scipy comparison skipped: .venv/bin/python not found");
         return;
+    } else {
+        println!("\n== SciPy solve_ivp on scene (b) (examples/scipy_reference.py)");
+        let st = Command::new(py)
+            .args(["examples/scipy_reference.py", "--reference", "target/bench/reference_b.csv", "--out", "target/bench/scipy.csv"])
+            .status();
+        println!("scipy: {st:?}");
     }
-    println!("\n== SciPy solve_ivp on scene (b) (examples/scipy_reference.py)");
-    let st = Command::new(py)
-        .args(["examples/scipy_reference.py", "--reference", "target/bench/reference_b.csv", "--out", "target/bench/scipy.csv"])
-        .status();
-    println!("scipy: {st:?}");
     let Ok(text) = fs::read_to_string(out.join("scipy.csv")) else { return };
     let mut best: Option<(String, f64)> = None;
     let mut by_method: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();

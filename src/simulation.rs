@@ -53,7 +53,7 @@ impl Default for SimConfig {
 }
 
 /// The default integrator (see docs/integrators.md for the measurements behind it).
-pub const DEFAULT_METHOD: Method = Method::Dopri5 { rtol: 1e-6, atol: 1e-8 };
+pub const DEFAULT_METHOD: Method = Method::Auto { rtol: 1e-3, atol: 1e-5 };
 
 /// Why a simulation step failed.
 #[derive(Debug, Error)]
