@@ -200,5 +200,7 @@ fn bench() -> Result<()> {
     ]))?;
     let fmu = fmu()?;
     let python = venv()?;
-    run(Command::new(python).current_dir(root()).arg("examples/bench_fmpy.py").arg("--fmu").arg(&fmu))
+    run(Command::new(&python).current_dir(root()).arg("examples/bench_fmpy.py").arg("--fmu").arg(&fmu))?;
+    // Model Exchange (FMPy + CVODE) against the co-simulation integrator at equal accuracy.
+    run(Command::new(&python).current_dir(root()).arg("examples/bench_me.py").arg("--fmu").arg(&fmu))
 }
