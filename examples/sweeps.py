@@ -227,6 +227,14 @@ class Sweep:
         self.close()
 
 
+def timed(fmu, task_name: str, **kw):
+    """(result of the named task, its wall time in s, its process CPU time in s) (for timings)."""
+    func = globals()[task_name]
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = func(fmu, **kw)
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
 def bifurcation_tasks(S, vs, P=10.0, alpha=math.pi / 3, **kw):
     return [dict(S=S, v=float(v), P=P, alpha=alpha, **kw) for v in vs]
 
@@ -240,22 +248,32 @@ def main(argv=None):
     args = ap.parse_args(argv)
     bif = bifurcation_tasks(1, np.arange(5.0, 12.01, 0.25)) + bifurcation_tasks(2, np.arange(5.0, 12.01, 0.25))
     vcr = [dict(S=s, alpha=a, P=list(np.arange(0, 15.1, 0.5))) for s in (1, 2, 3, 4) for a in (0.0, math.pi / 3)]
+    tasks = [dict(task_name="bifurcation_task", **t) for t in bif] + [dict(task_name="vcr_task", **t) for t in vcr]
+    # Run as a script this file is __main__; the workers need the functions by module name.
+    import sweeps as mod
+
+    def report(name, wall, timed_results):
+        busy = sum(r[1] for r in timed_results)
+        cpu = sum(r[2] for r in timed_results)
+        print(f"{name}: {wall:.1f} s wall; tasks {busy:.1f} s wall / {cpu:.1f} s CPU in total "
+              f"(parallelism {busy / wall:.2f}, CPU share of the tasks' wall time {cpu / busy:.2f})")
+
     t0 = time.perf_counter()
-    with Sweep("serial", fmu=args.fmu) as sw:
-        serial = (sw.map(bifurcation_task, bif), sw.map(vcr_task, vcr))
+    with mod.Sweep("serial", fmu=args.fmu) as sw:
+        serial = sw.map(mod.timed, tasks)
     t_serial = time.perf_counter() - t0
+    print(f"{len(bif)} bifurcation points (S = 1, 2; v = 5..12) + {len(vcr)} v_cr curves of 31 P values")
+    report("serial", t_serial, serial)
     if args.serial_only:
-        print(f"serial: {t_serial:.1f} s")
         return
     t0 = time.perf_counter()
-    with Sweep("dask", scheduler=args.scheduler, workers=args.workers, fmu=args.fmu) as sw:
+    with mod.Sweep("dask", scheduler=args.scheduler, workers=args.workers, fmu=args.fmu) as sw:
         t_up = time.perf_counter() - t0
-        dask = (sw.map(bifurcation_task, bif), sw.map(vcr_task, vcr))
-    t_dask = time.perf_counter() - t0
-    print(f"{len(bif)} bifurcation points (S = 1, 2; v = 5..12) + {len(vcr)} v_cr curves of 31 P values")
-    print(f"serial: {t_serial:.1f} s; dask ({args.scheduler or f'LocalCluster, {args.workers} workers'}): {t_dask:.1f} s "
-          f"(of which {t_up:.1f} s cluster start-up); results equal: {serial == dask}")
-
+        t1 = time.perf_counter()
+        dask = sw.map(mod.timed, tasks)
+        t_dask = time.perf_counter() - t1
+    report(f"dask ({args.scheduler or f'LocalCluster, {args.workers} workers'}; start-up {t_up:.1f} s not included)", t_dask, dask)
+    print(f"results equal: {[r[0] for r in serial] == [r[0] for r in dask]}")
 
 if __name__ == "__main__":
     main()
