@@ -59,7 +59,7 @@ def work_precision(rows, scipy_rows, xkey, xlabel, out):
             pts = [(x, e, s) for x, e, s in pts if x and e]
             if not pts:
                 continue
-            pts.sort()
+            pts.sort(key=lambda p: -float(p[2]))  # ladder order: loosest tolerance / largest step first
             ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker=marker, color=color, label=method,
                       linestyle="--" if method == "auto" else "-")
         for r in rows:
