@@ -105,7 +105,9 @@ def run(fmu: str | None = None, coil_tau: float = 0.0, t_on: float = T_ON, t_end
         t = k * H
         if t >= T_FLOW - 1e-12 and pipe.inputs["v"] != V_FLOW:
             pipe.set(v=V_FLOW)  # a step of the flow (the FMU applies its impulse)
-        eta1, theta1, vcr, margin = pipe.get("eta1", "theta1", "critical_velocity", "stability_margin")
+        eta1, theta1 = pipe.get("eta1", "theta1")
+        if k % 10 == 0:  # the plant's own analyses, for the record (each new field costs a v_cr scan)
+            vcr, margin = pipe.get("critical_velocity", "stability_margin")
         command = sup.update(t, pipe.inputs["v"], active=t >= t_on - 1e-12)
         if command is not None and emulator is not None:
             pipe.set(**dict(zip(("Ba", "alpha"), emulator(command[0], command[1], H))))
