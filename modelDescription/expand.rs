@@ -5,6 +5,7 @@
 //!
 //! Markers in the template:
 //! - `@MODES`: the N of this build (start value of the parameter N);
+//! - `@GUIDN`: N as two hex digits, the end of the GUID (each N has its own model description);
 //! - `dependencies="@q"`: the indices of q[1..N] (outputs that depend on the shape only);
 //! - `<!-- @STATES -->` (in ModelVariables, last): q[i], p[i], der(q[i]), der(p[i]);
 //! - `<!-- @DERIVATIVES -->` (in ModelStructure, after Outputs): the Derivatives element;
@@ -101,6 +102,7 @@ pub fn expand(template: &str, modes: usize) -> Result<String, String> {
         initial.push_str(&format!("<Unknown index=\"{i}\"/>\n      "));
     }
     Ok(template
+        .replace("@GUIDN", &format!("{n:02x}"))
         .replace("@MODES", &n.to_string())
         .replace("dependencies=\"@q\"", &format!("dependencies=\"{}\"", join(&q_index, 0..n)))
         .replace("<!-- @STATES -->", vars.trim_end())

@@ -7,7 +7,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="MagPipe"
-  guid="{3f9a1c52-7d4e-4b8a-9c61-2e5d8a7b4f10}"
+  guid="{4b1e7c63-8e5f-4c9b-8d72-3f6e9b8c50@GUIDN}"
   description="Geometrically exact model of a cantilevered hard-magnetic soft (HMS) pipe conveying fluid in a uniform magnetic field (Chen, Wang and Peng), Galerkin discretised; time in seconds, t = T0 tau"
   version="0.1.0"
   generationTool="magpipe (hand-written modelDescription, checked by build.rs)"

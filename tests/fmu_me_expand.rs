@@ -12,7 +12,11 @@ fn template_expands_for_every_n() {
     let base = TEMPLATE.matches("<ScalarVariable").count();
     for n in 1..=expand::MAX_BUILD_MODES {
         let xml = expand::expand(TEMPLATE, n).unwrap();
-        assert!(!xml.contains("@MODES") && !xml.contains("\"@q\"") && !xml.contains("<!-- @"), "N = {n}: markers left");
+        assert!(xml.contains(&format!("8c50{n:02x}}}\"")), "N = {n}: GUID");
+        assert!(
+            !xml.contains("@GUIDN") && !xml.contains("@MODES") && !xml.contains("\"@q\"") && !xml.contains("<!-- @"),
+            "N = {n}: markers left"
+        );
         assert_eq!(xml.matches("<ScalarVariable").count(), base + 4 * n);
         assert_eq!(xml.matches("derivative=\"").count(), 2 * n);
         for i in 1..=n {

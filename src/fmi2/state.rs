@@ -27,8 +27,8 @@ use crate::simulation::SimState;
 
 /// The first bytes of every serialized MagPipe state.
 pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
-/// The current format version.
-pub const VERSION: u32 = 1;
+/// The current format version (2: coil_time_constant and the Model Exchange phases).
+pub const VERSION: u32 = 2;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
 
@@ -175,8 +175,8 @@ mod tests {
         assert!(matches!(decode(&b), Err(StateError::OtherModel(g)) if g == "{another-guid}"));
         // A future version.
         let mut v2 = encode(&sample()).unwrap();
-        v2[8] = 2;
-        assert!(matches!(decode(&v2), Err(StateError::Version { found: 2 })));
+        v2[8] = (VERSION + 1) as u8;
+        assert!(matches!(decode(&v2), Err(StateError::Version { found }) if found == VERSION + 1));
         // A correct checksum over garbage is still rejected by the decoder.
         let garbage = vec![0xffu8; 40];
         let mut g = MAGIC.to_vec();
