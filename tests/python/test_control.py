@@ -13,7 +13,7 @@ the limit-cycle amplitude in at most 4 s (measured 1.5 s).
 
 With a coil lag (the FMU's coil time-constant parameter when it has one, else the same lag
 emulated between the steps): tracking with 0.2 s (designed with the lag in the model) still
-settles within 2.5 s and the disturbance peak stays below 0.05 (measured 1.3-1.4 s, 0.034);
+settles within 2.5 s and the disturbance peak stays below 0.05 (measured 1.3-1.4 s, 0.033);
 flutter suppression with 0.5 s still decays by 1000 within 5 s, within 1 % in 4 s (measured
 1e6, 2.1 s).
 """
