@@ -158,3 +158,33 @@ def test_model_exchange_rejects_what_it_cannot_integrate(fmu_path, start, messag
         simulate_fmu(fmu_path, fmi_type="ModelExchange", start_values=start, stop_time=0.1, debug_logging=False,
                      logger=lambda *a: print(a[-1].decode() if isinstance(a[-1], bytes) else a[-1]))
     assert message in capsys.readouterr().out
+
+
+def test_fmu_state_round_trip_and_interface_checks(md, unzipped, Ba10):
+    fmu, vr = _model(md, unzipped, v=5.0, Ba=Ba10, alpha=ALPHA)
+    try:
+        nx = md.numberOfContinuousStates
+        x0 = np.linspace(-0.2, 0.3, nx)
+        _set_x(fmu, x0)
+        d0 = _get(fmu.getDerivatives, nx)
+        state = fmu.getFMUstate()
+        blob = fmu.serializeFMUstate(state)
+        _set_x(fmu, x0 + 0.1)
+        assert not np.allclose(_get(fmu.getDerivatives, nx), d0)
+        fmu.setFMUstate(state)
+        assert np.array_equal(_get(fmu.getContinuousStates, nx), x0)
+        assert np.array_equal(_get(fmu.getDerivatives, nx), d0)
+        _set_x(fmu, x0 + 0.1)
+        restored = fmu.deSerializeFMUstate(blob)
+        fmu.setFMUstate(restored)
+        assert np.array_equal(_get(fmu.getContinuousStates, nx), x0)
+        fmu.freeFMUstate(state)
+        fmu.freeFMUstate(restored)
+        # A co-simulation function on a Model Exchange instance is refused.
+        do_step = fmu.dll.fmi2DoStep
+        from ctypes import c_double as d, c_int, c_uint, c_void_p
+
+        do_step.argtypes, do_step.restype = [c_void_p, d, d, c_int], c_uint
+        assert do_step(fmu.component, 0.0, 0.1, 1) == 3  # fmi2Error
+    finally:
+        fmu.freeInstance()
