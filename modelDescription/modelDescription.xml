@@ -138,7 +138,7 @@
     </ScalarVariable>
     <!-- 13 -->
     <ScalarVariable name="solver" valueReference="23" causality="parameter" variability="fixed" initial="exact"
-      description="Time integrator: 0 = automatic (DOPRI5, switching to Radau IIA 5 when stiffness is detected), 1 = RK4 with fixed step rk4_step, 2 = DOPRI5, 3 = Radau IIA 5 (implicit), 4 = DOP853; the adaptive ones use relative tolerance 'tolerance'">
+      description="Time integrator: 0 = automatic (DOP853, switching once to Radau IIA 5 when its steps are limited by stability), 1 = RK4 with fixed step rk4_step, 2 = DOPRI5, 3 = Radau IIA 5 (implicit), 4 = DOP853; the adaptive ones use relative tolerance 'tolerance'">
       <Integer start="0" min="0" max="4"/>
     </ScalarVariable>
     <!-- 14 -->
