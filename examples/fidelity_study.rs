@@ -1,6 +1,6 @@
 //! Model-fidelity studies behind the defaults and docs (writes CSV into target/study/):
-//! 1. quadrature: relative error of the acceleration versus panels x nodes, and its cost;
-//! 2. exact versus cubic-Taylor: tip amplitude of eta1 versus v at P = 0, mu = 0 (paper Fig. 9).
+//! quadrature (relative error of the acceleration versus panels x nodes, and its cost) and
+//! exact versus cubic-Taylor (tip amplitude of eta1 versus v at P = 0, mu = 0: paper Fig. 9).
 //! Run: `cargo run --release --example fidelity_study`; plot with examples/plot_fidelity.py.
 
 use std::fmt::Write as _;

@@ -16,7 +16,7 @@ fn state_space_matches_finite_differences() {
         let n = q.len();
         let zero = vec![0.0; n];
         let h = 1e-6;
-        let mut acc = |m: &mut Model, l: Loads| {
+        let acc = |m: &mut Model, l: Loads| {
             let mut a = vec![0.0; n];
             m.acceleration(&q, &zero, &l, &mut a).unwrap();
             a

@@ -17,7 +17,7 @@ fn sim(reduction: Reduction) -> Simulation {
 fn linear_rung_is_the_first_order_model() {
     let mut gaps = vec![];
     for amp in [2e-3, 1e-3] {
-        let mut run = |r: Reduction| {
+        let run = |r: Reduction| {
             let mut s = sim(r);
             s.set_loads(4.0, 10.0, PI / 3.0, false).unwrap();
             s.start_at_equilibrium().unwrap();
