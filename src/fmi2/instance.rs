@@ -976,6 +976,28 @@ impl Instance {
         if initialised != s.sim.is_some() {
             return Err(bad(format!("phase {:?} and simulation state disagree", s.phase)));
         }
+        if let Some(sim) = &s.sim {
+            // The checks of `Simulation::restore`, made here so that fmi2DeSerializeFMUstate
+            // refuses such a buffer instead of a later fmi2SetFMUstate (found by
+            // tests/fmu_fuzz_calls.rs).
+            let n = usize::try_from(s.params.modes).unwrap_or(0);
+            if sim.y.len() != 2 * n {
+                return Err(bad(format!("{} state entries for N = {n} modes (expected {})", sim.y.len(), 2 * n)));
+            }
+            let i = &sim.integrator;
+            let finite = sim.tau.is_finite()
+                && sim.y.iter().all(|x| x.is_finite())
+                && [i.h_next, i.err_prev, i.h_prev].iter().all(|x| x.is_finite() && *x >= 0.0)
+                && sim.analysis.static_q.iter().all(|x| x.is_finite());
+            if !finite {
+                return Err(bad("non-finite or negative values in the simulation state".into()));
+            }
+            if !(sim.analysis.static_q.is_empty() || sim.analysis.static_q.len() == n) {
+                return Err(bad(format!("a static equilibrium of {} entries for N = {n} modes", sim.analysis.static_q.len())));
+            }
+            sim.loads.validate().map_err(|e| bad(format!("held loads: {e}")))?;
+            Loads { p: sim.field.0, alpha: sim.field.1, ..sim.loads }.validate().map_err(|e| bad(format!("field: {e}")))?;
+        }
         Ok(())
     }
 

@@ -8,6 +8,8 @@
 //! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
 //!   limit cycle through FMPy (examples/bench_fmpy.py), Model Exchange with CVODE against
 //!   co-simulation at equal accuracy (examples/bench_me.py)
+//! - `memcheck` valgrind memcheck over the release build of examples/memcheck_cycles.rs (1000
+//!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
 //! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
 //! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
 
@@ -35,10 +37,11 @@ fn main() -> ExitCode {
         Some("test") => test(&args[1..]),
         Some("demo") => demo(&args[1..]),
         Some("bench") => bench(),
+        Some("memcheck") => memcheck(&args[1..]),
         Some("linearise") => linearise::run(&args[1..]),
         Some("figures") => figures::run(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>"
+            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>"
                 .into())
         }
     };
@@ -174,6 +177,23 @@ fn test(pytest_args: &[String]) -> Result<()> {
         .args(pytest_args)
         .env("MAGPIPE_FMU", &fmu);
     run(&mut cmd)
+}
+
+/// valgrind memcheck over examples/memcheck_cycles.rs (release): exit code 1 on any error or a
+/// definite or indirect leak.
+fn memcheck(args: &[String]) -> Result<()> {
+    let cycles = match args {
+        [] => "1000".to_string(),
+        [n] if n.parse::<usize>().is_ok() => n.clone(),
+        _ => return Err("usage: cargo xtask memcheck [CYCLES (default 1000)]".into()),
+    };
+    run(cargo().args(["build", "--release", "-p", "magpipe", "--example", "memcheck_cycles"]))?;
+    let exe = target_dir().join("release/examples").join(format!("memcheck_cycles{}", std::env::consts::EXE_SUFFIX));
+    run(Command::new("valgrind")
+        .args(["--error-exitcode=1", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect"])
+        .arg(&exe)
+        .arg(&cycles))
+    .map_err(|e| format!("{e}\n(valgrind is in the Debian/Ubuntu package valgrind)"))
 }
 
 fn demo(args: &[String]) -> Result<()> {
