@@ -738,7 +738,7 @@ fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
 
 #[test]
 fn thousands_of_random_call_sequences_keep_every_invariant() {
-    let seed = env_or("MAGPIPE_FUZZ_SEED", 0x6d61_6770_6970_65u64);
+    let seed = env_or("MAGPIPE_FUZZ_SEED", 0x006d_6167_7069_7065_u64);
     let sequences = env_or("MAGPIPE_FUZZ_SEQUENCES", 800usize);
     let start = std::time::Instant::now();
     let stats = run_sequences(seed, sequences, 40);
