@@ -954,7 +954,9 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetTime on a co-simulation instance", true, Box::new(|c| unsafe { fmi2SetTime(c, 0.0) })),
         ("NULL component (fmi2DoStep)", false, Box::new(|_| unsafe { fmi2DoStep(ptr::null_mut(), 0.0, 0.01, 0) })),
         ("foreign component pointer (fmi2DoStep)", false, Box::new(|_| unsafe {
-            let mut junk = [0x5au64; 8];
+            // Heap memory that is not a component (a stack array here trips ASan's
+            // stack-use-after-return detection through the test's own closure frames).
+            let mut junk = Box::new([0x5au64; 8]);
             fmi2DoStep(junk.as_mut_ptr() as fmi2Component, 0.0, 0.01, 0)
         })),
     ];

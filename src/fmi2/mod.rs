@@ -28,11 +28,16 @@ use logging::{Category, Level, Logger};
 /// Marks a live instance (checked on every call; cleared by fmi2FreeInstance).
 const MAGIC: u64 = 0x4d61_6750_6970_6532; // "MagPipe2"
 
-/// What an `fmi2Component` points to.
+/// What an `fmi2Component` points to. `repr(C)` puts `magic` at offset 0, so the check of a
+/// foreign pointer reads its first 8 bytes only (with Rust's layout `magic` sat after the
+/// instance, 2.7 KB past the pointer: found by tests/fmu_fuzz_calls.rs under AddressSanitizer).
+#[repr(C)]
 struct Component {
     magic: u64,
     instance: Instance,
 }
+
+const _: () = assert!(std::mem::offset_of!(Component, magic) == 0);
 
 fn status(outcome: Outcome) -> fmi2Status {
     match outcome {
