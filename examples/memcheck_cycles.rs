@@ -41,7 +41,8 @@ fn cycle(steps: usize) -> Result<f64, String> {
             return Err("fmi2Instantiate returned NULL".into());
         }
         let r = (|| {
-            let (vrs, vals) = ([vr::V, vr::BA, vr::ALPHA, vr::INITIAL_PERTURBATION], [10.0, 10.0 / 241.358611401, 1.0471975511965976, 1e-2]);
+            let (vrs, vals) =
+                ([vr::V, vr::BA, vr::ALPHA, vr::INITIAL_PERTURBATION], [10.0, 10.0 / 241.358611401, 1.0471975511965976, 1e-2]);
             ok("fmi2SetReal", fmi2SetReal(c, vrs.as_ptr(), vrs.len(), vals.as_ptr()))?;
             ok("fmi2SetupExperiment", fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0))?;
             ok("fmi2EnterInitializationMode", fmi2EnterInitializationMode(c))?;

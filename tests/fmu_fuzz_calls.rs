@@ -317,7 +317,18 @@ fn crafted(rng: &mut Rng, good: &[u8]) -> Vec<u8> {
         2 => s.inputs.v = x,
         3 => s.inputs.dv_dt = x,
         4 => s.params.t0 = x,
-        5 => s.phase = rng.pick(&[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::EventMode, Phase::ContinuousTimeMode, Phase::Error]),
+        5 => {
+            s.phase = rng.pick(&[
+                Phase::Instantiated,
+                Phase::InitializationMode,
+                Phase::StepComplete,
+                Phase::StepFailed,
+                Phase::Terminated,
+                Phase::EventMode,
+                Phase::ContinuousTimeMode,
+                Phase::Error,
+            ])
+        }
         _ => {
             if let Some(sim) = s.sim.as_mut() {
                 match rng.below(8) {
@@ -438,7 +449,8 @@ impl Fuzzer {
                     let name = CString::new("fuzz").unwrap();
                     let guid = CString::new(GUID).unwrap();
                     let bad_guid = CString::new("{not-the-guid}").unwrap();
-                    let ty = self.rng.pick(&[fmi2Type_fmi2CoSimulation, fmi2Type_fmi2CoSimulation, fmi2Type_fmi2ModelExchange, 2, u32::MAX]);
+                    let ty =
+                        self.rng.pick(&[fmi2Type_fmi2CoSimulation, fmi2Type_fmi2CoSimulation, fmi2Type_fmi2ModelExchange, 2, u32::MAX]);
                     let g = self.rng.pick(&[guid.as_ptr(), guid.as_ptr(), bad_guid.as_ptr(), ptr::null()]);
                     let n = if self.rng.chance(8) { ptr::null() } else { name.as_ptr() };
                     let new = fmi2Instantiate(n, ty, g, ptr::null(), ptr::null(), self.rng.below(2) as i32, self.rng.below(2) as i32);
@@ -494,8 +506,10 @@ impl Fuzzer {
                     let all = real_vrs();
                     let n = self.rng.below(5);
                     let vrs: Vec<u32> = (0..n).map(|_| self.rng.pick(&all)).collect();
-                    let vals: Vec<f64> =
-                        vrs.iter().map(|&r| if self.rng.chance(3) { weird_real(&mut self.rng) } else { plausible_real(&mut self.rng, r) }).collect();
+                    let vals: Vec<f64> = vrs
+                        .iter()
+                        .map(|&r| if self.rng.chance(3) { weird_real(&mut self.rng) } else { plausible_real(&mut self.rng, r) })
+                        .collect();
                     let (vp, xp) = self.arrays(&vrs, &vals);
                     let s = fmi2SetReal(c, vp, n, xp);
                     self.status(format!("fmi2SetReal({vrs:?}, {vals:?}) [vr {vp:?}, value {xp:?}]"), s, p);
@@ -897,68 +911,120 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2ExitInitializationMode without Enter", false, Box::new(|c| unsafe { fmi2ExitInitializationMode(c) })),
         ("fmi2Terminate before initialisation", false, Box::new(|c| unsafe { fmi2Terminate(c) })),
         ("fmi2SetFMUstate(NULL)", true, Box::new(|c| unsafe { fmi2SetFMUstate(c, ptr::null_mut()) })),
-        ("fmi2SetFMUstate(foreign handle 0xdeadbeef)", true, Box::new(|c| unsafe { fmi2SetFMUstate(c, 0xdead_beef_usize as fmi2FMUstate) })),
+        (
+            "fmi2SetFMUstate(foreign handle 0xdeadbeef)",
+            true,
+            Box::new(|c| unsafe { fmi2SetFMUstate(c, 0xdead_beef_usize as fmi2FMUstate) }),
+        ),
         ("fmi2FreeFMUstate(NULL)", true, Box::new(|c| unsafe { fmi2FreeFMUstate(c, ptr::null_mut()) })),
         ("fmi2GetFMUstate(NULL)", true, Box::new(|c| unsafe { fmi2GetFMUstate(c, ptr::null_mut()) })),
-        ("fmi2SerializedFMUstateSize(size = NULL)", true, Box::new(|c| unsafe {
-            let mut s = ptr::null_mut();
-            fmi2GetFMUstate(c, &mut s);
-            fmi2SerializedFMUstateSize(c, s, ptr::null_mut())
-        })),
-        ("fmi2SerializeFMUstate(buffer 1 byte too short)", true, Box::new(|c| unsafe {
-            let mut s = ptr::null_mut();
-            fmi2GetFMUstate(c, &mut s);
-            let mut n = 0;
-            fmi2SerializedFMUstateSize(c, s, &mut n);
-            let mut buf = vec![0 as fmi2Byte; n];
-            fmi2SerializeFMUstate(c, s, buf.as_mut_ptr(), n - 1)
-        })),
-        ("fmi2DeSerializeFMUstate(0 bytes)", true, Box::new(|c| unsafe { fmi2DeSerializeFMUstate(c, ptr::null(), 0, &mut ptr::null_mut()) })),
-        ("fmi2DeSerializeFMUstate(random bytes)", true, Box::new(|c| unsafe {
-            let b = b"PK\x03\x04 not an FMU state at all, 40 bytes";
-            fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
-        })),
-        ("fmi2DeSerializeFMUstate(truncated by 1 byte)", true, Box::new(move |c| unsafe {
-            fmi2DeSerializeFMUstate(c, g1.as_ptr() as *const fmi2Byte, g1.len() - 1, &mut ptr::null_mut())
-        })),
-        ("fmi2DeSerializeFMUstate(one payload byte flipped)", true, Box::new(move |c| unsafe {
-            let mut b = g2.clone();
-            let i = b.len() - 5;
-            b[i] ^= 0x40;
-            fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
-        })),
-        ("fmi2DeSerializeFMUstate(declared length u64::MAX)", true, Box::new(move |c| unsafe {
-            let mut b = g3[..HEADER_LEN].to_vec();
-            b[12..20].copy_from_slice(&u64::MAX.to_le_bytes());
-            fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
-        })),
-        ("fmi2DeSerializeFMUstate(checksummed state with q1 = NaN)", true, Box::new(move |c| unsafe {
-            let mut s = state::decode(&g4).unwrap();
-            s.sim.as_mut().unwrap().y[0] = f64::NAN;
-            let b = state::encode(&s).unwrap();
-            fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
-        })),
-        ("fmi2DeSerializeFMUstate(serializedState = NULL, size 100)", true, Box::new(|c| unsafe {
-            fmi2DeSerializeFMUstate(c, ptr::null(), 100, &mut ptr::null_mut())
-        })),
-        ("fmi2GetRealStatus(value = NULL)", true, Box::new(|c| unsafe { fmi2GetRealStatus(c, fmi2StatusKind_fmi2LastSuccessfulTime, ptr::null_mut()) })),
+        (
+            "fmi2SerializedFMUstateSize(size = NULL)",
+            true,
+            Box::new(|c| unsafe {
+                let mut s = ptr::null_mut();
+                fmi2GetFMUstate(c, &mut s);
+                fmi2SerializedFMUstateSize(c, s, ptr::null_mut())
+            }),
+        ),
+        (
+            "fmi2SerializeFMUstate(buffer 1 byte too short)",
+            true,
+            Box::new(|c| unsafe {
+                let mut s = ptr::null_mut();
+                fmi2GetFMUstate(c, &mut s);
+                let mut n = 0;
+                fmi2SerializedFMUstateSize(c, s, &mut n);
+                let mut buf = vec![0 as fmi2Byte; n];
+                fmi2SerializeFMUstate(c, s, buf.as_mut_ptr(), n - 1)
+            }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(0 bytes)",
+            true,
+            Box::new(|c| unsafe { fmi2DeSerializeFMUstate(c, ptr::null(), 0, &mut ptr::null_mut()) }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(random bytes)",
+            true,
+            Box::new(|c| unsafe {
+                let b = b"PK\x03\x04 not an FMU state at all, 40 bytes";
+                fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
+            }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(truncated by 1 byte)",
+            true,
+            Box::new(move |c| unsafe { fmi2DeSerializeFMUstate(c, g1.as_ptr() as *const fmi2Byte, g1.len() - 1, &mut ptr::null_mut()) }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(one payload byte flipped)",
+            true,
+            Box::new(move |c| unsafe {
+                let mut b = g2.clone();
+                let i = b.len() - 5;
+                b[i] ^= 0x40;
+                fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
+            }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(declared length u64::MAX)",
+            true,
+            Box::new(move |c| unsafe {
+                let mut b = g3[..HEADER_LEN].to_vec();
+                b[12..20].copy_from_slice(&u64::MAX.to_le_bytes());
+                fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
+            }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(checksummed state with q1 = NaN)",
+            true,
+            Box::new(move |c| unsafe {
+                let mut s = state::decode(&g4).unwrap();
+                s.sim.as_mut().unwrap().y[0] = f64::NAN;
+                let b = state::encode(&s).unwrap();
+                fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
+            }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(serializedState = NULL, size 100)",
+            true,
+            Box::new(|c| unsafe { fmi2DeSerializeFMUstate(c, ptr::null(), 100, &mut ptr::null_mut()) }),
+        ),
+        (
+            "fmi2GetRealStatus(value = NULL)",
+            true,
+            Box::new(|c| unsafe { fmi2GetRealStatus(c, fmi2StatusKind_fmi2LastSuccessfulTime, ptr::null_mut()) }),
+        ),
         ("fmi2SetRealInputDerivatives(order 2)", true, Box::new(|c| unsafe { fmi2SetRealInputDerivatives(c, &vr::V, 1, &2, &1.0) })),
-        ("fmi2DoStep in the Error state (after a bad fmi2SetReal)", true, Box::new(move |c| unsafe {
-            fmi2SetReal(c, &vr::V, 1, &nan);
-            fmi2DoStep(c, 0.0, 0.01, 0)
-        })),
-        ("fmi2Reset in the Error state", true, Box::new(move |c| unsafe {
-            fmi2SetReal(c, &vr::V, 1, &nan);
-            fmi2Reset(c)
-        })),
+        (
+            "fmi2DoStep in the Error state (after a bad fmi2SetReal)",
+            true,
+            Box::new(move |c| unsafe {
+                fmi2SetReal(c, &vr::V, 1, &nan);
+                fmi2DoStep(c, 0.0, 0.01, 0)
+            }),
+        ),
+        (
+            "fmi2Reset in the Error state",
+            true,
+            Box::new(move |c| unsafe {
+                fmi2SetReal(c, &vr::V, 1, &nan);
+                fmi2Reset(c)
+            }),
+        ),
         ("fmi2SetTime on a co-simulation instance", true, Box::new(|c| unsafe { fmi2SetTime(c, 0.0) })),
         ("NULL component (fmi2DoStep)", false, Box::new(|_| unsafe { fmi2DoStep(ptr::null_mut(), 0.0, 0.01, 0) })),
-        ("foreign component pointer (fmi2DoStep)", false, Box::new(|_| unsafe {
-            // Heap memory that is not a component (a stack array here trips ASan's
-            // stack-use-after-return detection through the test's own closure frames).
-            let mut junk = Box::new([0x5au64; 8]);
-            fmi2DoStep(junk.as_mut_ptr() as fmi2Component, 0.0, 0.01, 0)
-        })),
+        (
+            "foreign component pointer (fmi2DoStep)",
+            false,
+            Box::new(|_| unsafe {
+                // Heap memory that is not a component (a stack array here trips ASan's
+                // stack-use-after-return detection through the test's own closure frames).
+                let mut junk = Box::new([0x5au64; 8]);
+                fmi2DoStep(junk.as_mut_ptr() as fmi2Component, 0.0, 0.01, 0)
+            }),
+        ),
     ];
     for (input, initialised, f) in cases {
         unsafe {
