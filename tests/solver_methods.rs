@@ -4,6 +4,9 @@
 
 use magpipe::solver::{Integrator, Method, OdeSystem, SolverError, SystemError};
 
+mod common;
+use common::VanDerPol;
+
 /// x'' = -w^2 x as y = [x, x'].
 struct Harmonic {
     w: f64,
@@ -23,22 +26,6 @@ impl OdeSystem for Harmonic {
         jac[(0, 1)] = 1.0;
         jac[(1, 0)] = -self.w * self.w;
         Ok(true)
-    }
-}
-
-/// Van der Pol x'' = eps (1 - x^2) x' - x.
-struct VanDerPol {
-    eps: f64,
-}
-
-impl OdeSystem for VanDerPol {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
-        dy[0] = y[1];
-        dy[1] = self.eps * (1.0 - y[0] * y[0]) * y[1] - y[0];
-        Ok(())
     }
 }
 

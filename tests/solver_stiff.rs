@@ -5,6 +5,9 @@
 
 use magpipe::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, SystemError};
 
+mod common;
+use common::VanDerPol;
+
 /// y' = A y with A = R diag(-1, -lambda) R^T, R a rotation by 0.6 rad:
 /// y(t) = R diag(e^-t, e^(-lambda t)) R^T y0.
 struct LinearStiff {
@@ -34,21 +37,6 @@ impl OdeSystem for LinearStiff {
         let a = self.matrix();
         dy[0] = a[0][0] * y[0] + a[0][1] * y[1];
         dy[1] = a[1][0] * y[0] + a[1][1] * y[1];
-        Ok(())
-    }
-}
-
-struct VanDerPol {
-    eps: f64,
-}
-
-impl OdeSystem for VanDerPol {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
-        dy[0] = y[1];
-        dy[1] = self.eps * (1.0 - y[0] * y[0]) * y[1] - y[0];
         Ok(())
     }
 }
