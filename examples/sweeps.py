@@ -2,7 +2,7 @@
 
 Each task loads the FMU on the worker that runs it (the FMU travels as bytes, scattered once to
 every worker and written to the worker's temporary folder, so a remote cluster needs no shared
-file system; the modules travel with `Client.upload_file`). Tasks are deterministic, so a Dask
+file system; on a remote cluster the modules travel with `Client.upload_file`). Tasks are deterministic, so a Dask
 sweep returns exactly what the serial sweep returns.
 
     from sweeps import Sweep, vcr_task, bifurcation_task
@@ -184,13 +184,16 @@ class Sweep:
 
         if scheduler:
             self.client = Client(scheduler)
+            for module in ("magpipe_fmu.py", "sweeps.py"):
+                self.client.upload_file(str(HERE / module))
         else:
-            # Worker processes import these modules from examples/ (inherited environment).
+            # Worker processes import these modules from examples/ (inherited environment). No
+            # upload_file here: with a LocalCluster the scheduler lives in this process, and the
+            # upload replaced this process's magpipe_fmu by a copy in Dask's scratch folder, so
+            # magpipe_fmu.ROOT (and default_fmu()) pointed there for every later caller.
             os.environ["PYTHONPATH"] = os.pathsep.join([str(HERE)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
             self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
             self.client = Client(self.cluster)
-        for module in ("magpipe_fmu.py", "sweeps.py"):
-            self.client.upload_file(str(HERE / module))
         self.fmu = self.client.scatter(FmuBlob(self.fmu_path), broadcast=True)
 
     def map(self, func, tasks: list[dict], desc: str | None = None) -> list:

@@ -1,6 +1,7 @@
 //! How the quadrature error falls with the number of nodes, and that the default rule meets its
-//! target (relative error of the acceleration below 1e-8 in a severe state: tip angle 3.4-3.9 rad,
-//! large rates). The numbers behind the default are in docs/quadrature.md.
+//! target (relative error of the acceleration below 1e-6 in a severe state: tip angle 3.4-3.9 rad,
+//! large rates; below 1e-9 in a limit-cycle-like state). The numbers behind the default are in
+//! docs/integrators.md ("Model fidelity").
 
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
 
@@ -44,17 +45,36 @@ fn error_falls_spectrally_with_nodes() {
     }
 }
 
-/// The default rule keeps the relative error below 1e-8 for N = 3, 6, 12 and S = 1, 2.
+/// The default rule keeps the relative error below 1e-6 in the severe state for every
+/// N in 1..=32 and S = 1, 2, 3, and below 1e-9 in a state like the limit cycle's (tip angle
+/// about 0.6 rad, rates of a few 1/tau) for N = 3, 6, 12.
 #[test]
 fn default_rule_meets_its_target() {
-    for n in [3usize, 6, 12] {
-        for s in [1u32, 2] {
+    let mild = |n: usize| -> (Vec<f64>, Vec<f64>) {
+        let q = (1..=n).map(|r| 0.6 * (-0.2f64).powi(r as i32 - 1)).collect();
+        let p = (1..=n).map(|r| 3.0 * (-0.3f64).powi(r as i32 - 1)).collect();
+        (q, p)
+    };
+    let mut worst = (0.0f64, 0.0f64);
+    for n in 1..=32usize {
+        for s in [1u32, 2, 3] {
             let params = Params { segments: s, ..Params::PAPER };
+            let fine = Discretisation { modes: n, nodes_per_panel: 40, panels_per_segment: 8 };
             let (q, p) = severe_state(n);
-            let reference = acceleration(params, Discretisation { modes: n, nodes_per_panel: 40, panels_per_segment: 8 }, &q, &p).unwrap();
-            let a = acceleration(params, Discretisation::for_modes(n), &q, &p).unwrap();
-            let e = rel_err(&reference, &a);
-            assert!(e < 1e-8, "N = {n}, S = {s}: error {e:.1e}");
+            let e =
+                rel_err(&acceleration(params, fine, &q, &p).unwrap(), &acceleration(params, Discretisation::for_modes(n), &q, &p).unwrap());
+            assert!(e < 1e-6, "severe state, N = {n}, S = {s}: error {e:.1e}");
+            worst.0 = worst.0.max(e);
+            if [3, 6, 12].contains(&n) {
+                let (q, p) = mild(n);
+                let e = rel_err(
+                    &acceleration(params, fine, &q, &p).unwrap(),
+                    &acceleration(params, Discretisation::for_modes(n), &q, &p).unwrap(),
+                );
+                assert!(e < 1e-9, "mild state, N = {n}, S = {s}: error {e:.1e}");
+                worst.1 = worst.1.max(e);
+            }
         }
     }
+    eprintln!("default rule: worst relative acceleration error {:.1e} (severe), {:.1e} (mild)", worst.0, worst.1);
 }

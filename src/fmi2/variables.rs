@@ -81,7 +81,7 @@ mod tests {
         let p = crate::model::Params::PAPER;
         assert_eq!((start::BETA, start::GAMMA, start::MU, start::S as u32), (p.beta, p.gamma, p.mu, p.segments));
         assert_eq!(start::N, 3);
-        // nodes_per_panel = 0 selects default_nodes_per_panel(N).
+        // nodes_per_panel = 0 selects crate::model::default_nodes_per_panel.
         assert_eq!(start::NODES_PER_PANEL, 0);
         // The default solver settings are valid: 0 = the core's measured automatic choice.
         assert_eq!(start::SOLVER, 0);

@@ -59,37 +59,51 @@ impl Model {
         // Coefficients of dPhi^s_ij and dPhi^c_ij (the force's and the inertia's, unweighted).
         let ks: Vec<f64> = (0..nq).map(|k| psi_c[k] + cor * w[k] * s[k] - jerk * c[k] + g_s[k]).collect();
         let kc: Vec<f64> = (0..nq).map(|k| -psi_s[k] + cor * w[k] * c[k] + jerk * s[k] + g_c[k]).collect();
-        let int = |x: &[f64], y: &[f64]| -> f64 { (0..nq).map(|k| wts[k] * x[k] * y[k]).sum() };
+        // Every nested integral Int W y (C f) is Int f (C^T W y): one transposed cumulative
+        // per coefficient vector instead of one cumulative per (i, j) pair.
+        let ct = |x: &[f64]| {
+            let mut out = vec![0.0; nq];
+            self.quad.cumulative_transpose(x, &mut out);
+            out
+        };
+        // Pair term: sum over (i, j) of Int ks C(phi_i phi_j cos) - Int kc C(phi_i phi_j sin).
+        let tks = ct(&(0..nq).map(|k| wts[k] * ks[k]).collect::<Vec<_>>());
+        let tkc = ct(&(0..nq).map(|k| wts[k] * kc[k]).collect::<Vec<_>>());
+        let g: Vec<f64> = (0..nq).map(|k| c[k] * tks[k] - s[k] * tkc[k]).collect();
         for i in 0..n {
+            let pi = &phi[i * nq..(i + 1) * nq];
             for j in 0..=i {
-                let pij: Vec<f64> = (0..nq).map(|k| phi[i * nq + k] * phi[j * nq + k]).collect();
-                let d_phis = cum(&(0..nq).map(|k| pij[k] * c[k]).collect::<Vec<_>>());
-                let d_phic = cum(&(0..nq).map(|k| -pij[k] * s[k]).collect::<Vec<_>>());
-                let v = int(&d_phis, &ks) + int(&d_phic, &kc);
+                let pj = &phi[j * nq..(j + 1) * nq];
+                let v: f64 = (0..nq).map(|k| pi[k] * pj[k] * g[k]).sum();
                 jq[(i, j)] += v;
                 if i != j {
                     jq[(j, i)] += v;
                 }
             }
         }
+        // Terms through Psi^c, Psi^s, the Coriolis and jerk terms and the inertia (dN/dp and the
+        // rest of dN/dq): row i is sum_m phi_j(xi_m) x_m resp. y_m.
         let mut dp = DMatrix::zeros(n, n);
-        for j in 0..n {
-            let pj = &phi[j * nq..(j + 1) * nq];
-            let d_psic = cum(&(0..nq).map(|k| -w[k] * w[k] * s[k] * pj[k]).collect::<Vec<_>>());
-            let d_psis = cum(&(0..nq).map(|k| w[k] * w[k] * c[k] * pj[k]).collect::<Vec<_>>());
-            let d_gs = cum(&(0..nq).map(|k| th_tt[k] * c[k] * pj[k]).collect::<Vec<_>>());
-            let d_gc = cum(&(0..nq).map(|k| -th_tt[k] * s[k] * pj[k]).collect::<Vec<_>>());
-            let hs: Vec<f64> = (0..nq).map(|k| d_psic[k] + cor * w[k] * c[k] * pj[k] + jerk * s[k] * pj[k] + d_gs[k]).collect();
-            let hc: Vec<f64> = (0..nq).map(|k| -d_psis[k] - cor * w[k] * s[k] * pj[k] + jerk * c[k] * pj[k] + d_gc[k]).collect();
-            // dN/dp_j: Psi^c, Psi^s are quadratic in p; Coriolis and damping linear.
-            let e_c = cum(&(0..nq).map(|k| 2.0 * w[k] * c[k] * pj[k]).collect::<Vec<_>>());
-            let e_s = cum(&(0..nq).map(|k| 2.0 * w[k] * s[k] * pj[k]).collect::<Vec<_>>());
-            for i in 0..n {
-                let (fc, fs) = (&phic[i * nq..(i + 1) * nq], &phis[i * nq..(i + 1) * nq]);
-                jq[(i, j)] += int(fs, &hs) + int(fc, &hc);
-                let cori: f64 = (0..nq).map(|k| wts[k] * pj[k] * (fs[k] * s[k] + fc[k] * c[k])).sum();
-                dp[(i, j)] = int(fs, &e_c) - int(fc, &e_s) + cor * cori;
+        let (mut x, mut y) = (vec![0.0; nq], vec![0.0; nq]);
+        for i in 0..n {
+            let (fc, fs) = (&phic[i * nq..(i + 1) * nq], &phis[i * nq..(i + 1) * nq]);
+            let fbs = ct(&(0..nq).map(|k| wts[k] * fs[k]).collect::<Vec<_>>());
+            let fbc = ct(&(0..nq).map(|k| wts[k] * fc[k]).collect::<Vec<_>>());
+            for k in 0..nq {
+                let w2 = w[k] * w[k];
+                x[k] = (-w2 * s[k] + th_tt[k] * c[k]) * fbs[k]
+                    + (-w2 * c[k] - th_tt[k] * s[k]) * fbc[k]
+                    + wts[k] * fs[k] * (cor * w[k] * c[k] + jerk * s[k])
+                    + wts[k] * fc[k] * (-cor * w[k] * s[k] + jerk * c[k]);
+                y[k] = 2.0 * w[k] * (c[k] * fbs[k] - s[k] * fbc[k]) + cor * wts[k] * (fs[k] * s[k] + fc[k] * c[k]);
             }
+            for j in 0..n {
+                let pj = &phi[j * nq..(j + 1) * nq];
+                jq[(i, j)] += super::dynamics::dot2(pj, &x);
+                dp[(i, j)] = super::dynamics::dot2(pj, &y);
+            }
+        }
+        for j in 0..n {
             dp[(j, j)] += self.params.mu * self.half_lambda_sq[j];
         }
         let chol = Cholesky::new(mass).ok_or(ModelError::MassNotPositiveDefinite { max_q: f64::NAN })?;

@@ -105,7 +105,9 @@ mod tests {
         s.sample(&mut m, &q, &mut x, &mut y).unwrap();
         let tip = m.tip_displacement(&q).unwrap();
         assert!((x[20] - 1.0 - tip.zeta1).abs() < 1e-13 && (y[20] - tip.eta1).abs() < 1e-13);
-        // Midpoint rule on 200,000 cells up to xi = 0.35 (a point inside a panel).
+        // Midpoint rule on 200,000 cells up to xi = 0.35 (a point inside a panel: interpolated
+        // with the panel's polynomial, so less accurate than at the nodes; 8e-8 with the
+        // default single panel of 17 nodes at this large deflection, tip angle 1.7 rad).
         let cells = 200_000;
         let (mut xr, mut yr) = (0.0, 0.0);
         for c in 0..cells {
@@ -117,6 +119,6 @@ mod tests {
         let one = ShapeSampler::new(&m, &[0.35]);
         let (mut a, mut b) = ([0.0], [0.0]);
         one.sample(&mut m, &q, &mut a, &mut b).unwrap();
-        assert!((a[0] - xr).abs() < 2e-8 && (b[0] - yr).abs() < 2e-8, "{} vs {xr}, {} vs {yr}", a[0], b[0]);
+        assert!((a[0] - xr).abs() < 2e-7 && (b[0] - yr).abs() < 2e-7, "{} vs {xr}, {} vs {yr}", a[0], b[0]);
     }
 }

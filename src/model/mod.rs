@@ -51,24 +51,35 @@ impl Discretisation {
 
     /// Replace the zeros ("default") by the measured defaults for S segments.
     pub fn resolved(&self, segments: u32) -> Discretisation {
-        let panels = default_panels(self.modes);
+        let segments = segments.max(1) as usize;
         let per_segment =
-            if self.panels_per_segment == 0 { panels.div_ceil(segments.max(1) as usize).max(1) } else { self.panels_per_segment };
-        let nodes = if self.nodes_per_panel == 0 { default_nodes_per_panel(self.modes) } else { self.nodes_per_panel };
+            if self.panels_per_segment == 0 { default_panels(self.modes).div_ceil(segments).max(1) } else { self.panels_per_segment };
+        let nodes =
+            if self.nodes_per_panel == 0 { default_nodes_per_panel(self.modes, segments * per_segment) } else { self.nodes_per_panel };
         Discretisation { modes: self.modes, nodes_per_panel: nodes, panels_per_segment: per_segment }
     }
 }
 
-/// Default number of panels on [0, 1] for N modes: `2 ceil(N / 6)` (docs/quadrature.md).
+/// Default number of panels on [0, 1] for N modes with one segment: `ceil(N / 4)`.
 pub fn default_panels(modes: usize) -> usize {
-    2 * modes.max(1).div_ceil(6)
+    modes.max(1).div_ceil(4)
 }
 
-/// Default Gauss nodes per panel for N modes: `ceil((5N + 5) / panels)`, the cheapest rule
-/// measured to keep the relative error of the acceleration below 1e-8 at tip angles of
-/// 3.4-3.9 rad with large rates (`tests/quadrature_convergence.rs`, docs/quadrature.md).
-pub fn default_nodes_per_panel(modes: usize) -> usize {
-    (5 * modes + 5).div_ceil(default_panels(modes)).min(quadrature::MAX_NODES_PER_PANEL)
+/// Default total number of Gauss nodes on [0, 1] for N modes: `ceil((7N + 12) / 2)`, about
+/// 3.5 per mode; the cheapest rule measured to keep the relative error of the acceleration
+/// below 1e-6 for every N in 1..=32 in a severe state (tip angle 3.4-3.9 rad with large
+/// rates; in the limit-cycle scenes the trace error is below 1e-10), docs/integrators.md,
+/// `tests/quadrature_convergence.rs`.
+pub fn default_total_nodes(modes: usize) -> usize {
+    (7 * modes.max(1) + 12).div_ceil(2)
+}
+
+/// Default Gauss nodes per panel for N modes on `panels` panels in all: the default total
+/// spread evenly, plus 2 per panel when the S segments force more panels than
+/// [`default_panels`] (shorter panels of lower degree; measured for S = 2, 3).
+pub fn default_nodes_per_panel(modes: usize, panels: usize) -> usize {
+    let extra = if panels > default_panels(modes) { 2 } else { 0 };
+    (default_total_nodes(modes).div_ceil(panels.max(1)) + extra).clamp(4, quadrature::MAX_NODES_PER_PANEL)
 }
 
 /// Errors of the physics core.

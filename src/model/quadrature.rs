@@ -215,6 +215,25 @@ impl Quadrature {
         }
     }
 
+    /// `out = C^T x`, the adjoint of [`Quadrature::cumulative`] (`sum_k x_k (C f)_k =
+    /// sum_j f_j out_j`): swaps the order of a nested integral, `Int_0^1 x(s) Int_0^s f =
+    /// Int_0^1 f(s) Int_s^1 x`, so a sum of many weighted cumulative integrals costs one
+    /// transposed cumulative (used by the Jacobian, src/model/jacobian.rs).
+    pub fn cumulative_transpose(&self, x: &[f64], out: &mut [f64]) {
+        let n = self.per_panel;
+        let panels = self.edges.len() - 1;
+        // Sum of x over the nodes of the panels after the current one.
+        let mut later = 0.0;
+        for p in (0..panels).rev() {
+            let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
+            let (xp, op) = (&x[p * n..(p + 1) * n], &mut out[p * n..(p + 1) * n]);
+            for ((o, col), wj) in op.iter_mut().zip(self.reference_cumulative.chunks_exact(n)).zip(&self.ref_weights) {
+                *o = h * (super::dynamics::dot2(col, xp) + wj * later);
+            }
+            later += xp.iter().sum::<f64>();
+        }
+    }
+
     /// Dense matrix R (rows = `points`, columns = nodes, row-major) with
     /// `Int_0^{x} f ~ sum_k R[x][k] f(xi_k)` for arbitrary points x in [0, 1].
     pub fn integration_matrix(&self, points: &[f64]) -> Vec<f64> {
@@ -280,6 +299,25 @@ mod tests {
         q.cumulative(&f, &mut out);
         for (x, o) in q.nodes.iter().zip(&out) {
             assert!((o - (3.0 * x).sin() / 3.0).abs() < 1e-11, "{x}: {o}");
+        }
+    }
+
+    #[test]
+    fn cumulative_transpose_is_the_adjoint() {
+        let q = Quadrature::new(2, 3, 7).unwrap();
+        let f: Vec<f64> = q.nodes.iter().map(|x| (2.0 * x).sin() + x).collect();
+        let x: Vec<f64> = q.nodes.iter().map(|x| (5.0 * x).cos() - x * x).collect();
+        let (mut cf, mut ctx) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+        q.cumulative(&f, &mut cf);
+        q.cumulative_transpose(&x, &mut ctx);
+        let lhs: f64 = x.iter().zip(&cf).map(|(a, b)| a * b).sum();
+        let rhs: f64 = f.iter().zip(&ctx).map(|(a, b)| a * b).sum();
+        assert!((lhs - rhs).abs() < 1e-14 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
+        // With W x = w: Int_s^1 of a constant 1 is 1 - s at the nodes.
+        let ones: Vec<f64> = q.weights.clone();
+        q.cumulative_transpose(&ones, &mut ctx);
+        for ((o, w), s) in ctx.iter().zip(&q.weights).zip(&q.nodes) {
+            assert!((o / w - (1.0 - s)).abs() < 1e-13, "{s}: {}", o / w);
         }
     }
 

@@ -149,7 +149,10 @@ fn norm3(v: &[Vec<f64>; 3], scale: &[f64]) -> f64 {
 }
 
 /// Simplified Newton iterations for the stage increments Z (start in `ws.z`); returns
-/// (converged, iterations, rate).
+/// (converged, iterations, rate). `faccon` is Hairer's contraction factor `theta / (1 - theta)`
+/// carried from the previous step, so that a step whose first increment is already small
+/// enough converges after one iteration (RADAU5); it is updated here.
+#[allow(clippy::too_many_arguments)]
 fn solve_collocation(
     sys: &mut dyn OdeSystem,
     t: f64,
@@ -157,6 +160,7 @@ fn solve_collocation(
     h: f64,
     scale: &[f64],
     tol: f64,
+    faccon: &mut f64,
     ws: &mut Workspace,
     state: &mut IntegratorState,
 ) -> Result<(bool, usize, f64), SolverError> {
@@ -170,6 +174,7 @@ fn solve_collocation(
     let mut dw: [Vec<f64>; 3] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     let mut dw_norm_old: Option<f64> = None;
     let mut rate = f64::NAN;
+    let mut thq_old = f64::NAN;
     for k in 0..NEWTON_MAXITER {
         for s in 0..3 {
             for i in 0..n {
@@ -199,8 +204,14 @@ fn solve_collocation(
             return Ok((false, k + 1, rate));
         }
         if let (Some(old), false) = (dw_norm_old, dw_norm < 1e-3 * tol) {
-            rate = dw_norm / old;
-            if rate >= 1.0 || rate.powi((NEWTON_MAXITER - k) as i32) / (1.0 - rate) * dw_norm > tol {
+            let thq = dw_norm / old;
+            rate = if k == 1 || !(thq_old > 0.0) { thq } else { (thq * thq_old).sqrt() };
+            thq_old = thq;
+            if rate >= 0.99 {
+                return Ok((false, k + 1, rate));
+            }
+            *faccon = rate / (1.0 - rate);
+            if *faccon * dw_norm * rate.powi((NEWTON_MAXITER - 1 - k) as i32) > tol {
                 return Ok((false, k + 1, rate));
             }
         }
@@ -216,7 +227,7 @@ fn solve_collocation(
         }
         // Converged when the predicted remaining error is below tol, or when the increment is
         // already three orders below it (round-off level: the rate is then meaningless).
-        if dw_norm < 1e-3 * tol || (rate.is_finite() && rate / (1.0 - rate) * dw_norm < tol) {
+        if dw_norm < 1e-3 * tol || *faccon * dw_norm <= tol {
             return Ok((true, k + 1, rate));
         }
         dw_norm_old = Some(dw_norm);
@@ -274,6 +285,8 @@ pub fn advance(
     let mut err_v = vec![0.0; n];
     let mut steps = 0u64;
     let mut first = true;
+    // Hairer's Newton contraction estimate, 1 at the start of each call (RADAU5's FACCON).
+    let mut faccon = 1.0f64;
     loop {
         let remaining = t_end - *t;
         if at_end(remaining, t_end) {
@@ -315,7 +328,8 @@ pub fn advance(
                 if ws.lu_real.is_none() || ws.lu_h != h_step {
                     factor(ws, h_step, *t, state)?;
                 }
-                let r = solve_collocation(sys, *t, y, h_step, &scale, newton_tol, ws, state)?;
+                faccon = faccon.max(f64::EPSILON).powf(0.8);
+                let r = solve_collocation(sys, *t, y, h_step, &scale, newton_tol, &mut faccon, ws, state)?;
                 if r.0 || current_jac {
                     break r;
                 }
@@ -377,6 +391,17 @@ pub fn advance(
                 rejected = true;
                 continue;
             }
+            // The right-hand side at the new point (the next step's f0): a step whose end the
+            // model cannot evaluate (NaN, outside its domain) is rejected, never accepted.
+            let t_new = if hit_end { t_end } else { *t + h_step };
+            eval(sys, t_new, &ws.ynew, &mut ws.ftmp, state)?;
+            if ws.ftmp.iter().any(|v| !v.is_finite()) {
+                state.stats.rejected += 1;
+                h = 0.5 * h_step;
+                rejected = true;
+                have_poly = false;
+                continue;
+            }
             break (h_step, hit_end, err, n_iter, rate);
         };
         first = false;
@@ -410,7 +435,7 @@ pub fn advance(
             *t = t_end;
             return Ok(());
         }
-        eval(sys, *t, y, &mut ws.f0, state)?;
+        std::mem::swap(&mut ws.f0, &mut ws.ftmp);
         if recompute_jac {
             jacobian(sys, *t, y, ws, state)?;
             current_jac = true;
