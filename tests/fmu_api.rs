@@ -32,13 +32,7 @@ fn instantiate_checks_guid_type_and_accepts_null_callbacks() {
         assert!(fmi2Instantiate(name.as_ptr(), 7, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0).is_null());
         assert!(fmi2Instantiate(ptr::null(), fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0).is_null());
         // Callbacks with every member NULL are accepted too.
-        let cb = fmi2CallbackFunctions {
-            logger: None,
-            allocateMemory: None,
-            freeMemory: None,
-            stepFinished: None,
-            componentEnvironment: ptr::null_mut(),
-        };
+        let cb = null_callbacks();
         let c = fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), &cb, 1, 1);
         assert!(!c.is_null());
         fmi2FreeInstance(c);
@@ -359,12 +353,7 @@ fn instances_in_threads_match_the_same_instances_alone() {
         assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA, vr::INITIAL_PERTURBATION], &[v, 10.0 / start::P_PER_BA, PI / 3.0, 1e-2]), OK);
         assert_eq!(f.set_integer(&[vr::S], &[segments]), OK);
         f.init();
-        let mut out = Vec::new();
-        for _ in 0..200 {
-            assert_eq!(f.step(0.02), OK);
-            out.extend(f.outputs().iter().map(|x| x.to_bits()));
-        }
-        out
+        f.run_bits(200, 0.02)
     };
     let scenes = [(1, 10.0), (2, 10.0), (1, 5.0), (3, 8.0)];
     let alone: Vec<Vec<u64>> = scenes.iter().map(|&(s, v)| run(s, v)).collect();

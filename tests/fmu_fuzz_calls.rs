@@ -16,8 +16,8 @@
 
 mod fmu_common;
 
-use std::cell::{Cell, RefCell};
-use std::ffi::{c_char, c_void, CStr, CString};
+use std::cell::Cell;
+use std::ffi::CString;
 use std::ptr;
 
 use fmi_sys::fmi2::*;
@@ -81,52 +81,6 @@ fn install_panic_counter() {
 
 fn panics() -> usize {
     PANICS.with(|p| p.get())
-}
-
-// ----- logger capture ----------------------------------------------------------------------------
-
-/// The last messages an instance logged (its componentEnvironment).
-#[derive(Default)]
-struct Log {
-    messages: RefCell<Vec<(fmi2Status, String)>>,
-}
-
-/// A non-variadic stand-in for the variadic logger: the FMU always calls it with the format
-/// "%s" and one string argument, which the x86-64 System V convention passes in the sixth
-/// integer register whether the callee is variadic or not.
-#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-unsafe extern "C" fn capture(
-    env: fmi2ComponentEnvironment,
-    _name: fmi2String,
-    status: fmi2Status,
-    _category: fmi2String,
-    format: fmi2String,
-    arg: *const c_char,
-) {
-    let log = unsafe { &*(env as *const Log) };
-    let format = unsafe { CStr::from_ptr(format) }.to_string_lossy();
-    let text = if format == "%s" { unsafe { CStr::from_ptr(arg) }.to_string_lossy().into_owned() } else { format.into_owned() };
-    log.messages.borrow_mut().push((status, text));
-}
-
-fn callbacks(log: &Log) -> fmi2CallbackFunctions {
-    #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-    // SAFETY: see `capture`; the FMU passes exactly one vararg, a C string.
-    let logger: fmi2CallbackLogger = Some(unsafe {
-        std::mem::transmute::<
-            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, *const c_char),
-            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
-        >(capture)
-    });
-    #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
-    let logger: fmi2CallbackLogger = None;
-    fmi2CallbackFunctions {
-        logger,
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: log as *const Log as *mut c_void,
-    }
 }
 
 // ----- the fuzzed instance ---------------------------------------------------------------------

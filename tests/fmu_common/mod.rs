@@ -2,7 +2,8 @@
 //! importer loads from MagPipe.so, called in-process through the rlib).
 #![allow(dead_code)]
 
-use std::ffi::{c_void, CString};
+use std::cell::RefCell;
+use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr;
 
 use fmi_sys::fmi2::*;
@@ -22,10 +23,67 @@ pub fn output_vrs() -> Vec<u32> {
     v
 }
 
+/// The messages an instance logged: the componentEnvironment of [`callbacks`].
+#[derive(Default)]
+pub struct Log {
+    pub messages: RefCell<Vec<(fmi2Status, String)>>,
+}
+
+/// A non-variadic stand-in for the variadic logger: the FMU always calls it with the format
+/// "%s" and one string argument, which the x86-64 System V convention passes in the sixth
+/// integer register whether the callee is variadic or not.
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+pub unsafe extern "C" fn capture(
+    env: fmi2ComponentEnvironment,
+    _name: fmi2String,
+    status: fmi2Status,
+    _category: fmi2String,
+    format: fmi2String,
+    arg: *const c_char,
+) {
+    let log = unsafe { &*(env as *const Log) };
+    let format = unsafe { CStr::from_ptr(format) }.to_string_lossy();
+    let text = if format == "%s" { unsafe { CStr::from_ptr(arg) }.to_string_lossy().into_owned() } else { format.into_owned() };
+    log.messages.borrow_mut().push((status, text));
+}
+
+pub fn callbacks(log: &Log) -> fmi2CallbackFunctions {
+    #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+    // SAFETY: see `capture`; the FMU passes exactly one vararg, a C string.
+    let logger: fmi2CallbackLogger = Some(unsafe {
+        std::mem::transmute::<
+            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, *const c_char),
+            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
+        >(capture)
+    });
+    #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
+    let logger: fmi2CallbackLogger = None;
+    fmi2CallbackFunctions {
+        logger,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: log as *const Log as *mut c_void,
+    }
+}
+
+/// Callbacks with every member NULL (a logger of None included).
+pub fn null_callbacks() -> fmi2CallbackFunctions {
+    fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: ptr::null_mut(),
+    }
+}
+
 /// One instance; freed on drop.
 pub struct Fmu {
     pub c: fmi2Component,
     pub time: f64,
+    /// The messages of an instance made by [`Fmu::logged`] (freed after the instance).
+    log: Option<Box<Log>>,
 }
 
 // The component pointer is owned by this value and used from one thread at a time.
@@ -34,11 +92,29 @@ unsafe impl Send for Fmu {}
 impl Fmu {
     /// Instantiate with NULL callbacks and NULL resource location.
     pub fn new(name: &str) -> Fmu {
+        Fmu::with_callbacks(name, None, None)
+    }
+
+    /// Instantiate with these callbacks (NULL if None); `log` is kept alive with the instance.
+    pub fn with_callbacks(name: &str, callbacks: Option<&fmi2CallbackFunctions>, log: Option<Box<Log>>) -> Fmu {
         let name = CString::new(name).unwrap();
         let guid = CString::new(GUID).unwrap();
-        let c = unsafe { fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), ptr::null(), 0, 0) };
+        let cb = callbacks.map_or(ptr::null(), |c| c as *const _);
+        let c = unsafe { fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), cb, 0, 0) };
         assert!(!c.is_null(), "fmi2Instantiate returned NULL");
-        Fmu { c, time: 0.0 }
+        Fmu { c, time: 0.0, log }
+    }
+
+    /// Instantiate with a logger that records every message (see [`Fmu::messages`]).
+    pub fn logged(name: &str) -> Fmu {
+        let log = Box::new(Log::default());
+        let cb = callbacks(&log);
+        Fmu::with_callbacks(name, Some(&cb), Some(log))
+    }
+
+    /// The messages logged so far (an instance made by [`Fmu::logged`]), and forget them.
+    pub fn take_messages(&mut self) -> Vec<(fmi2Status, String)> {
+        self.log.as_ref().map(|l| l.messages.take()).unwrap_or_default()
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> fmi2Status {
@@ -92,6 +168,15 @@ impl Fmu {
             self.time += h;
         }
         s
+    }
+    /// `steps` steps of `h`, all fmi2OK: every output after every step, as bits.
+    pub fn run_bits(&mut self, steps: usize, h: f64) -> Vec<u64> {
+        let mut bits = Vec::new();
+        for n in 0..steps {
+            assert_eq!(self.step(h), OK, "step {n}");
+            bits.extend(self.outputs().iter().map(|x| x.to_bits()));
+        }
+        bits
     }
     pub fn reset(&mut self) -> fmi2Status {
         self.time = 0.0;
