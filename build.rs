@@ -39,6 +39,7 @@ const REQUIRED: &[(&str, &str, &str)] = &[
     ("initial_perturbation", "Real", "parameter"),
     ("flow_impulse", "Boolean", "parameter"),
     ("coil_time_constant", "Real", "parameter"),
+    ("max_rhs_per_step", "Integer", "parameter"),
     ("zeta1", "Real", "output"),
     ("eta1", "Real", "output"),
     ("theta1", "Real", "output"),

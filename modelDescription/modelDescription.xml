@@ -421,6 +421,11 @@
       description="Coil time constant: the applied field (Ba, alpha) follows its command as an exact first-order lag with this time constant; 0 = no lag (the field jumps with the command). Co-simulation only (Model Exchange requires 0)">
       <Real start="0" unit="s" displayUnit="ms" min="0"/>
     </ScalarVariable>
+    <!-- 70 -->
+    <ScalarVariable name="max_rhs_per_step" valueReference="26" causality="parameter" variability="fixed" initial="exact"
+      description="Work limit of one fmi2DoStep: at most this many right-hand-side evaluations (an analytic Jacobian counts as 20); beyond it the step returns fmi2Discard with a message. 0 = automatic: 5e7 / (N x quadrature nodes), a few seconds per step at every N">
+      <Integer start="0" min="0"/>
+    </ScalarVariable>
     <!-- @STATES -->
   </ModelVariables>
 

@@ -10,7 +10,7 @@ use crate::model::kinematics::{ShapeSampler, Tip};
 use crate::model::stability::{CriticalOptions, StabilityError};
 use crate::model::statics::StaticsError;
 use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
-use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats};
+use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats, SystemError};
 
 /// The rung of the model ladder: how much of the dynamics a scene pays for (issue 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -37,7 +37,32 @@ pub struct SimConfig {
     /// Time constant (tau units) of the coil: the applied field (P, alpha) follows its command
     /// as a first-order lag; 0 = no lag (the field jumps with the command).
     pub coil_time_constant: f64,
+    /// The most work one [`Simulation::advance`] may do (bounds the time of one FMI call).
+    pub work_limit: WorkLimit,
 }
+
+/// A deterministic bound on the work of one [`Simulation::advance`], counted in right-hand-side
+/// evaluations (an analytic Jacobian counts as [`JACOBIAN_COST`] of them). Beyond it the call
+/// fails with [`SimError::WorkLimit`] and leaves the state as it was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum WorkLimit {
+    /// No bound beyond the integrators' own step limit (`solver::MAX_STEPS_PER_CALL`).
+    #[default]
+    Unlimited,
+    /// [`AUTO_WORK`] / (N Q) evaluations for N modes and Q quadrature nodes: the cost of one
+    /// right-hand side grows like N Q, so this is about the same time at every size (1.5-4 s
+    /// on the 2-core development machine, docs/hardening.md).
+    Auto,
+    /// At most this many evaluations.
+    Rhs(u64),
+}
+
+/// Mode-node products (N Q per right-hand side) that [`WorkLimit::Auto`] allows one advance.
+pub const AUTO_WORK: u64 = 50_000_000;
+
+/// What one analytic Jacobian counts in the work limit, in right-hand sides (measured: 12 at
+/// N = 3, 17-23 at N = 32).
+pub const JACOBIAN_COST: u64 = 20;
 
 impl Default for SimConfig {
     fn default() -> Self {
@@ -48,6 +73,7 @@ impl Default for SimConfig {
             method: DEFAULT_METHOD,
             reduction: Reduction::Full,
             coil_time_constant: 0.0,
+            work_limit: WorkLimit::Unlimited,
         }
     }
 }
@@ -68,6 +94,8 @@ pub enum SimError {
     Stability(#[from] StabilityError),
     #[error("invalid state: {0}")]
     InvalidState(String),
+    #[error("work limit reached at tau = {tau} on the way to tau = {tau_end}: more than {limit} right-hand-side evaluations in one step (an analytic Jacobian counts as {JACOBIAN_COST})")]
+    WorkLimit { limit: u64, tau: f64, tau_end: f64 },
 }
 
 /// The evolving state: plain data, serialisable, restored bit-identically.
@@ -213,6 +241,45 @@ impl OdeSystem for LinearOde<'_> {
     }
 }
 
+/// Another system with its work counted against a limit: once an evaluation would exceed it,
+/// the evaluation fails (and `exceeded` tells `advance` why the integrator stopped).
+struct Metered<'a> {
+    inner: &'a mut dyn OdeSystem,
+    used: u64,
+    limit: u64,
+    exceeded: bool,
+}
+
+impl Metered<'_> {
+    fn charge(&mut self, cost: u64) -> Result<(), SystemError> {
+        if self.used.saturating_add(cost) > self.limit {
+            self.exceeded = true;
+            return Err(format!("work limit of {} right-hand-side evaluations reached", self.limit).into());
+        }
+        self.used += cost;
+        Ok(())
+    }
+}
+
+impl OdeSystem for Metered<'_> {
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
+        self.charge(1)?;
+        self.inner.rhs(t, y, dy)
+    }
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> Result<bool, SystemError> {
+        self.charge(JACOBIAN_COST)?;
+        let provided = self.inner.jacobian(t, y, jac)?;
+        if !provided {
+            // The solver differentiates numerically: those evaluations are counted one by one.
+            self.used -= JACOBIAN_COST;
+        }
+        Ok(provided)
+    }
+}
+
 /// State matrix and equilibrium of the linear rung, derived from the loads (not state: it is
 /// recomputed deterministically from `loads` and the cached static equilibrium).
 #[derive(Debug, Clone)]
@@ -259,6 +326,16 @@ impl Simulation {
     /// The configuration.
     pub fn config(&self) -> &SimConfig {
         &self.config
+    }
+
+    /// The right-hand-side evaluations one [`Simulation::advance`] may make (None: unlimited),
+    /// with [`WorkLimit::Auto`] resolved for this model's N and quadrature.
+    pub fn rhs_limit(&self) -> Option<u64> {
+        match self.config.work_limit {
+            WorkLimit::Unlimited => None,
+            WorkLimit::Auto => Some((AUTO_WORK / (self.model.modes() * self.model.quadrature().len()).max(1) as u64).max(1)),
+            WorkLimit::Rhs(n) => Some(n),
+        }
     }
 
     /// The model (for analyses at the current state).
@@ -363,17 +440,26 @@ impl Simulation {
         let mut tau = self.state.tau;
         let t_end = tau + dtau;
         self.integrator.state = self.state.integrator;
+        let limit = self.rhs_limit().unwrap_or(u64::MAX);
+        let metered = |integrator: &mut Integrator, ode: &mut dyn OdeSystem, tau: &mut f64, y: &mut [f64]| {
+            let mut sys = Metered { inner: ode, used: 0, limit, exceeded: false };
+            let result = integrator.advance(&mut sys, tau, y, t_end);
+            match result {
+                Err(SolverError::System { t, .. }) if sys.exceeded => Err(SimError::WorkLimit { limit, tau: t, tau_end: t_end }),
+                r => Ok(r?),
+            }
+        };
         let stats = match self.config.reduction {
             Reduction::Full => {
                 let lag = self.lag();
                 let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau, lag };
-                self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?
+                metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?
             }
             Reduction::Linear => {
                 self.update_linearisation()?;
                 let lin = self.linear.as_ref().expect("update_linearisation fills the cache");
                 let mut ode = LinearOde { a: &lin.a, y_s: &lin.y_s };
-                self.integrator.advance(&mut ode, &mut tau, &mut y, t_end)?
+                metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?
             }
             Reduction::Quasistatic => {
                 let n = self.modes();

@@ -11,8 +11,9 @@ use super::logging::{Category, Level, Logger};
 use super::state::{self, Snapshot, StateError};
 use super::variables::{lookup, start, vr, Causality, VarType, ME_MODES, SHAPE_POINTS};
 use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::params::Num;
 use crate::model::{basis, quadrature, Discretisation, Fidelity, Loads, Params};
-use crate::simulation::{Reduction, SimConfig, SimError, Simulation};
+use crate::simulation::{Reduction, SimConfig, SimError, Simulation, WorkLimit};
 use crate::solver::Method;
 
 /// The FMI 2.0 co-simulation states an instance can be in (FMI 2.0.4, section 4.2.4).
@@ -69,6 +70,8 @@ pub struct Parameters {
     pub flow_impulse: bool,
     /// Coil time constant (s); 0 = no lag.
     pub coil_time_constant: f64,
+    /// Right-hand-side evaluations one fmi2DoStep may make; 0 = automatic (`WorkLimit::Auto`).
+    pub max_rhs_per_step: i32,
 }
 
 impl Default for Parameters {
@@ -91,6 +94,7 @@ impl Default for Parameters {
             initial_perturbation: start::INITIAL_PERTURBATION,
             flow_impulse: start::FLOW_IMPULSE,
             coil_time_constant: start::COIL_TIME_CONSTANT,
+            max_rhs_per_step: start::MAX_RHS_PER_STEP,
         }
     }
 }
@@ -141,8 +145,12 @@ pub enum FmuError {
     BadArgument(String),
     #[error("initialisation failed: {0}")]
     Initialisation(SimError),
-    #[error("the step from t = {time} s over {h} s failed: {source}; the FMU stays at t = {time} s and asks to terminate")]
-    StepFailed { time: f64, h: f64, source: SimError },
+    /// `tau`: the simulation's dimensionless time at the start of the step (the reason counts in tau).
+    #[error(
+        "the step from t = {time} s (tau = {tau}) over {h} s failed: {source}{}; the FMU stays at t = {time} s and asks to terminate",
+        step_hint(source)
+    )]
+    StepFailed { time: f64, tau: f64, h: f64, source: SimError },
     #[error(transparent)]
     State(#[from] StateError),
     #[error("{0}")]
@@ -152,8 +160,39 @@ pub enum FmuError {
 }
 
 impl FmuError {
-    fn bad(name: &'static str, value: impl std::fmt::Display, why: impl std::fmt::Display) -> FmuError {
-        FmuError::BadValue { name, value: value.to_string(), why: why.to_string() }
+    fn bad(name: &'static str, value: impl Shown, why: impl std::fmt::Display) -> FmuError {
+        FmuError::BadValue { name, value: value.shown(), why: why.to_string() }
+    }
+}
+
+/// What a failed step's message suggests beyond the reason.
+fn step_hint(source: &SimError) -> &'static str {
+    match source {
+        SimError::WorkLimit { .. } => ": use shorter communication steps or raise the parameter max_rhs_per_step",
+        _ => "",
+    }
+}
+
+/// A rejected value as a message shows it (huge and tiny numbers in exponent form).
+trait Shown {
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        Num(*self).to_string()
+    }
+}
+
+impl Shown for &f64 {
+    fn shown(&self) -> String {
+        Num(**self).to_string()
+    }
+}
+
+impl Shown for i32 {
+    fn shown(&self) -> String {
+        self.to_string()
     }
 }
 
@@ -416,11 +455,12 @@ impl Instance {
         self.log(Level::Ok, Category::Solver, || {
             let c = sim.config();
             format!(
-                "initial state: N = {} modes, {nodes} quadrature nodes, {:?} {:?}, {:?}, q = {:?}",
+                "initial state: N = {} modes, {nodes} quadrature nodes, {:?} {:?}, {:?}, at most {} right-hand sides per step, q = {:?}",
                 sim.modes(),
                 c.fidelity,
                 c.reduction,
                 c.method,
+                sim.rhs_limit().map_or("unlimited".into(), |n| n.to_string()),
                 sim.q()
             )
         });
@@ -480,6 +520,7 @@ impl Instance {
                 vr::SOLVER => params.solver = x,
                 vr::NODES_PER_PANEL => params.nodes_per_panel = x,
                 vr::INITIAL_STATE => params.initial_state = x,
+                vr::MAX_RHS_PER_STEP => params.max_rhs_per_step = x,
                 _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Integer }),
             }
             check_integer(info.name, x, &params)?;
@@ -719,6 +760,7 @@ impl Instance {
                 vr::SOLVER => p.solver,
                 vr::NODES_PER_PANEL => p.nodes_per_panel,
                 vr::INITIAL_STATE => p.initial_state,
+                vr::MAX_RHS_PER_STEP => p.max_rhs_per_step,
                 _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Integer }),
             };
         }
@@ -817,7 +859,8 @@ impl Instance {
                 self.time = current;
                 self.last_successful_time = current;
                 self.cache = OutputCache::default();
-                Err(FmuError::StepFailed { time: current, h, source })
+                let tau = self.sim.as_ref().map_or(0.0, |s| s.state().tau);
+                Err(FmuError::StepFailed { time: current, tau, h, source })
             }
         }
     }
@@ -1058,6 +1101,11 @@ fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuEr
         // Seconds to tau. With a lag the core's analyses (critical_velocity, stability_margin)
         // describe the field the pipe feels now, which lags the inputs.
         coil_time_constant: p.coil_time_constant / p.t0,
+        work_limit: match u64::try_from(p.max_rhs_per_step) {
+            Ok(0) => WorkLimit::Auto,
+            Ok(n) => WorkLimit::Rhs(n),
+            Err(_) => return Err(FmuError::bad("max_rhs_per_step", p.max_rhs_per_step, "must be >= 0")),
+        },
     })
 }
 
@@ -1150,6 +1198,7 @@ fn check_integer(name: &'static str, x: i32, params: &Parameters) -> Result<(), 
         "solver" => range(0, 4, "0 auto, 1 rk4, 2 dopri5, 3 radau5, 4 dop853"),
         "nodes_per_panel" => range(0, quadrature::MAX_NODES_PER_PANEL as i32, "0 selects the default for N"),
         "initial_state" => range(0, 1, "0 straight at rest, 1 static equilibrium"),
+        "max_rhs_per_step" => range(0, i32::MAX, "0 selects the automatic work limit"),
         _ => Ok(()),
     }
 }
@@ -1180,6 +1229,7 @@ fn check_all(p: &Parameters, i: &Inputs) -> Result<(), FmuError> {
         ("solver", p.solver),
         ("nodes_per_panel", p.nodes_per_panel),
         ("initial_state", p.initial_state),
+        ("max_rhs_per_step", p.max_rhs_per_step),
     ] {
         check_integer(name, x, p)?;
     }

@@ -9,7 +9,7 @@
 //! | bytes | content |
 //! |---|---|
 //! | 0..8 | magic `MAGPIPE` + `\0` |
-//! | 8..12 | format version (u32), currently 1 |
+//! | 8..12 | format version (u32), currently [`VERSION`] |
 //! | 12..20 | payload length (u64) |
 //! | 20..28 | FNV-1a 64 checksum of the payload |
 //! | 28.. | payload: postcard encoding of `(GUID, Snapshot)` |
@@ -27,8 +27,9 @@ use crate::simulation::SimState;
 
 /// The first bytes of every serialized MagPipe state.
 pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
-/// The current format version (2: coil_time_constant and the Model Exchange phases).
-pub const VERSION: u32 = 2;
+/// The current format version (2: coil_time_constant and the Model Exchange phases; 3:
+/// max_rhs_per_step).
+pub const VERSION: u32 = 3;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
 

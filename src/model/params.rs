@@ -8,11 +8,27 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ParamError {
     /// The value is NaN or infinite.
-    #[error("{name} = {value} is not a finite number")]
+    #[error("{name} = {} is not a finite number", Num(*value))]
     NotFinite { name: &'static str, value: f64 },
     /// The value is finite but outside its allowed range.
-    #[error("{name} = {value} is outside its allowed range {range}")]
+    #[error("{name} = {} is outside its allowed range {range}", Num(*value))]
     OutOfRange { name: &'static str, value: f64, range: &'static str },
+}
+
+/// A number for a message: as `Display` prints it, except that magnitudes from 1e15 on and
+/// below 1e-5 are printed in exponent form (`1e300`, not a 301-digit integer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-5..1e15).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
 }
 
 /// Check that `value` is finite and lies in `[lo, hi]`.
@@ -232,6 +248,17 @@ mod tests {
         assert!(e.to_string().contains("S = 0"), "{e}");
         let l = Loads { v: 1e9, ..Default::default() };
         assert!(matches!(l.validate(), Err(ParamError::OutOfRange { name: "v", .. })));
+        assert_eq!(
+            Loads { v: 1e300, ..Default::default() }.validate().unwrap_err().to_string(),
+            "v = 1e300 is outside its allowed range [-100, 100]"
+        );
+    }
+
+    #[test]
+    fn numbers_in_messages_stay_short() {
+        let shown: Vec<String> =
+            [1e300, -2.5e15, 1e-300, 3e-6, 0.0, -1.5, 123456.75, 1e-5, f64::NAN, f64::INFINITY].map(|x| Num(x).to_string()).into();
+        assert_eq!(shown, ["1e300", "-2.5e15", "1e-300", "3e-6", "0", "-1.5", "123456.75", "0.00001", "NaN", "inf"]);
     }
 
     #[test]

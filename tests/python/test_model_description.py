@@ -9,7 +9,7 @@ INPUTS = {"v": "1", "Ba": "T", "alpha": "rad"}
 PARAMETERS = [
     "beta", "gamma", "mu", "S", "N", "P_per_Ba", "T0", "L", "model", "solver", "tolerance",
     "rk4_step", "nodes_per_panel", "initial_state", "initial_perturbation", "flow_impulse",
-    "coil_time_constant",
+    "coil_time_constant", "max_rhs_per_step",
 ]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
