@@ -50,7 +50,7 @@ pub enum WorkLimit {
     #[default]
     Unlimited,
     /// [`AUTO_WORK`] / (N Q) evaluations for N modes and Q quadrature nodes: the cost of one
-    /// right-hand side grows like N Q, so this is about the same time at every size (1.5-4 s
+    /// right-hand side grows like N Q, so this is about the same time at every size (1-3.5 s
     /// on the 2-core development machine, docs/hardening.md).
     Auto,
     /// At most this many evaluations.
@@ -60,8 +60,9 @@ pub enum WorkLimit {
 /// Mode-node products (N Q per right-hand side) that [`WorkLimit::Auto`] allows one advance.
 pub const AUTO_WORK: u64 = 50_000_000;
 
-/// What one analytic Jacobian counts in the work limit, in right-hand sides (measured: 12 at
-/// N = 3, 17-23 at N = 32).
+/// What one analytic Jacobian counts in the work limit, in right-hand sides (measured: 4 to 11
+/// right-hand sides from N = 1 to 32; the margin also covers Radau's LU factorisations, which
+/// the count does not see).
 pub const JACOBIAN_COST: u64 = 20;
 
 impl Default for SimConfig {

@@ -252,11 +252,17 @@ fn after_an_error_only_reset_or_a_saved_state_bring_the_instance_back() {
     assert_eq!(reference_scene(&mut f), reference_scene(&mut Fmu::new("fresh")));
 }
 
+/// Quadrature nodes of the default rule for N modes (S = 1).
+fn default_nodes(modes: usize) -> usize {
+    let mut sim = Simulation::new(SimConfig { disc: Discretisation::for_modes(modes), ..SimConfig::default() }).unwrap();
+    sim.model().quadrature().len()
+}
+
 #[test]
 fn the_automatic_work_limit_bounds_one_step_and_leaves_normal_steps_alone() {
     // N = 32 (the largest), flutter, one communication step of 100 s (105 tau): without the
-    // limit it runs for minutes (measured: 10 s of it take 9 s); with the automatic limit
-    // (5e7 / (N Q) = 9300 evaluations) it returns fmi2Discard in about 2.5 s.
+    // limit it runs for minutes; with the automatic limit (5e7 / (N Q) evaluations, 13020 at
+    // the default Q = 120) it returns fmi2Discard in about 1-2.5 s.
     let mut f = Fmu::logged("limit");
     setup_ok(
         &mut f,
@@ -274,7 +280,8 @@ fn the_automatic_work_limit_bounds_one_step_and_leaves_normal_steps_alone() {
     assert_eq!(f.step(100.0), DISCARD);
     let took = started.elapsed().as_secs_f64();
     let text = f.take_messages().into_iter().map(|(_, m)| m).collect::<Vec<_>>().join("\n");
-    assert!(text.contains("more than 9300 right-hand-side evaluations"), "{text}");
+    let limit = AUTO_WORK / (32 * default_nodes(32) as u64);
+    assert!(text.contains(&format!("more than {limit} right-hand-side evaluations")), "{text}");
     // Deterministic bound, loosely timed (a loaded CI machine may be slower).
     assert!(took < 60.0, "the bounded step took {took:.1} s");
     // The FMU stays at the start of the failed step.
@@ -309,10 +316,9 @@ fn the_work_limit_of_the_core_fails_cleanly_and_is_deterministic() {
     let (b, _, rb) = run(WorkLimit::Rhs(10_000_000));
     assert_eq!(ra.unwrap(), rb.unwrap());
     assert_eq!(a.state(), b.state());
-    // Auto resolves to AUTO_WORK / (N Q): 168 nodes at N = 32.
-    let mut sim =
+    // Auto resolves to AUTO_WORK / (N Q).
+    let sim =
         Simulation::new(SimConfig { work_limit: WorkLimit::Auto, disc: Discretisation::for_modes(32), ..SimConfig::default() }).unwrap();
-    assert_eq!(sim.model().quadrature().len(), 168);
-    assert_eq!(sim.rhs_limit(), Some(AUTO_WORK / (32 * 168)));
+    assert_eq!(sim.rhs_limit(), Some(AUTO_WORK / (32 * default_nodes(32) as u64)));
     assert_eq!(Simulation::new(SimConfig::default()).unwrap().rhs_limit(), None, "the core is unlimited by default");
 }
