@@ -5,7 +5,10 @@
 //! (a) static deflection below v_cr, v = 5, N = 3, 50 tau; (b) limit cycle v = 10, N = 3,
 //! 100 tau; (c) the same at N = 12 (stiff); (d) v ramping 0 -> 10 through v_cr over 100 tau.
 //! Error: max over samples of |eta1 - eta1_ref| / (range of eta1_ref); the reference is DOP853
-//! at rtol 1e-13, checked against Radau IIA at rtol 1e-12 (their disagreement is printed).
+//! at rtol 1e-13, checked against Radau IIA at rtol 1e-12 (their disagreement is printed). In
+//! scene (d) only the samples before v passes v_cr count: after the Hopf point the flutter grows
+//! from a perturbation of round-off size (slow passage, delayed onset), so no double-precision
+//! trace converges there (the two references differ by O(1) of the range; printed).
 //! CPU time is this thread's CPU clock (best of a few repeats for the cheap runs).
 //!
 //! Run: `cargo bench --bench work_precision [-- --quick] [-- --scenes abcdfe] [-- --no-scipy]`
@@ -204,8 +207,30 @@ fn main() {
         let r1 = simulate(scene, disc, Fidelity::Exact, params, explicit_ref);
         let r2 = simulate(scene, disc, Fidelity::Exact, params, Method::Radau5 { rtol: 1e-12, atol: 1e-14 });
         assert!(r1.error.is_none() && r2.error.is_none(), "reference failed: {:?} {:?}", r1.error, r2.error);
-        let reference = r1.eta.clone();
-        let disagreement = rel_error(&r2.eta, &reference);
+        // Scene (d): score only the samples with v < v_cr (see the module comment).
+        let scored = if scene.v_rate > 0.0 {
+            let cv = Model::new(params, disc, Fidelity::Exact)
+                .unwrap()
+                .critical_velocity(10.0, ALPHA, Default::default())
+                .expect("v_cr of scene (d)");
+            let v_cr = cv.v_cr.expect("scene (d) passes a v_cr");
+            let k = ((v_cr - scene.v) / scene.v_rate / DT).floor() as usize;
+            let h = r1.eta.len() / 2;
+            println!(
+                "scene (d): v_cr = {v_cr:.4} reached at tau = {:.2}: scored samples 1..{k}; after onset the references differ by {:.2e} \
+                 of the range pointwise and by {:.2e} in the range of the last half",
+                (v_cr - scene.v) / scene.v_rate,
+                rel_error(&r2.eta, &r1.eta),
+                range_error(&r2.eta[h..], &r1.eta[h..])
+            );
+            k
+        } else {
+            r1.eta.len()
+        };
+        let reference = r1.eta[..scored].to_vec();
+        // The range column: eta1 range over the second half of the whole run (after onset in d).
+        let full_reference = r1.eta.clone();
+        let disagreement = rel_error(&r2.eta[..scored], &reference);
         println!(
             "reference: {:?} ({:.2} s, {} rhs) vs Radau5 rtol 1e-12 ({:.2} s, {} rhs): disagreement {disagreement:.2e} of the eta1 range {:.4}",
             explicit_ref,
@@ -243,7 +268,7 @@ fn main() {
                 let m = tol_method(name, setting);
                 let r = timed(scene, disc, Fidelity::Exact, params, m);
                 let err = if r.error.is_some() { f64::INFINITY } else { rel_error(&r.eta, &reference) };
-                let rerr = range_error(&r.eta, &reference);
+                let rerr = range_error(&r.eta, &full_reference);
                 let status = r.error.clone().unwrap_or_else(|| "ok".into()).replace(',', ";");
                 println!(
                     "  {name:7} {setting:9.2e}  err {err:9.2e}  range err {rerr:9.2e}  cpu {:8.4} s  rhs {:9}  steps {:8} rej {:6} jac {:5} lu {:6}{}  {}",
@@ -304,7 +329,7 @@ fn main() {
             DEFAULT_METHOD,
             r.cpu,
             r.stats.rhs_calls,
-            range_error(&r.eta, &reference),
+            range_error(&r.eta, &full_reference),
             r.error.map(|e| format!(" ERROR {e}")).unwrap_or_default()
         );
         println!("{line}");
@@ -315,7 +340,7 @@ fn main() {
             "{},default,{},{err:e},{:e},{:e},{},{},{},{},{},{},ok",
             scene.name,
             DEFAULT_METHOD.name(),
-            range_error(&r.eta, &reference),
+            range_error(&r.eta, &full_reference),
             r.cpu,
             r.stats.rhs_calls,
             r.stats.accepted,

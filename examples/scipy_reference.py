@@ -42,10 +42,17 @@ def panel_rule(n):
 
 
 class Pipe:
-    def __init__(self, modes=3, nodes_per_panel=None, panels_per_segment=1, segments=1,
+    def __init__(self, modes=3, nodes_per_panel=None, panels_per_segment=None, segments=1,
                  beta=0.142, gamma=18.9, mu=5e-3):
+        # The Rust defaults (src/model/mod.rs, Discretisation::resolved): ceil(N/4) panels,
+        # ceil((7N + 12)/2) nodes in all (+2 per panel when the segments force more panels).
+        default_panels = -(-modes // 4)
+        if panels_per_segment is None:
+            panels_per_segment = max(1, -(-default_panels // segments))
         if nodes_per_panel is None:
-            nodes_per_panel = 2 * modes + 10  # the Rust default (src/model/mod.rs)
+            total = -(-(7 * modes + 12) // 2)
+            all_panels = panels_per_segment * segments
+            nodes_per_panel = max(4, -(-total // all_panels) + (2 if all_panels > default_panels else 0))
         self.N = modes
         self.beta, self.gamma, self.mu = beta, gamma, mu
         x, w, R = panel_rule(nodes_per_panel)
