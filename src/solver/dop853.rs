@@ -2,8 +2,8 @@
 //! 5th/3rd-order error estimator (Hairer, Norsett & Wanner, Solving ODEs I, II.10; the
 //! DOP853 code), 12 stages with FSAL, for tight tolerances.
 
-use super::dopri5::Outcome;
-use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+use super::explicit::{EmbeddedPair, Outcome, StepBuffers};
+use super::{eval, IntegratorState, OdeSystem, SolverError};
 
 const S: usize = 12;
 /// PI exponent of the step-size controller (Hairer's beta).
@@ -184,8 +184,75 @@ const E5: [f64; S] = [
     -0.2235530786388629525884427845e-1,
 ];
 
-/// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol` (Hairer's
-/// combined estimator `err5^2 / sqrt(err5^2 + 0.01 err3^2)`, RMS norm).
+/// The Dormand-Prince 8(5,3) pair for the shared step loop of [`super::explicit`].
+pub(crate) struct Dop853;
+
+impl EmbeddedPair for Dop853 {
+    const STAGES: usize = S;
+    const STARTING_ORDER: f64 = 7.0;
+    const STIFF_H_RHO: f64 = STIFF_H_RHO;
+
+    /// Hairer's combined estimator `err5^2 / sqrt(err5^2 + 0.01 err3^2)`, RMS norm.
+    fn step(
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        h: f64,
+        rtol: f64,
+        atol: f64,
+        b: &mut StepBuffers,
+        state: &mut IntegratorState,
+    ) -> Result<f64, SolverError> {
+        let n = y.len();
+        for s in 1..S {
+            for i in 0..n {
+                let mut acc = 0.0;
+                for j in 0..s {
+                    acc += A[s][j] * b.k[j][i];
+                }
+                b.tmp[i] = y[i] + h * acc;
+            }
+            let (_, todo) = b.k.split_at_mut(s);
+            eval(sys, t + C[s] * h, b.tmp, &mut todo[0], state)?;
+        }
+        let (mut e5, mut e3) = (0.0, 0.0);
+        for i in 0..n {
+            let mut acc = 0.0;
+            let mut a5 = 0.0;
+            for s in 0..S {
+                acc += B[s] * b.k[s][i];
+                a5 += E5[s] * b.k[s][i];
+            }
+            let mut a3 = acc;
+            for &(s, bh) in &BHH {
+                a3 -= bh * b.k[s][i];
+            }
+            b.ynew[i] = y[i] + h * acc;
+            let sc = atol + rtol * y[i].abs().max(b.ynew[i].abs());
+            e5 += (a5 / sc).powi(2);
+            e3 += (a3 / sc).powi(2);
+        }
+        Ok(if e5 == 0.0 && e3 == 0.0 { 0.0 } else { h * e5 / (n as f64 * (e5 + 0.01 * e3)).sqrt() })
+    }
+
+    fn first_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &mut [Vec<f64>], state: &mut IntegratorState) -> Result<(), SolverError> {
+        // FSAL: f(t + h, y_new) is the first stage of the next step.
+        eval(sys, t, y, &mut k[0], state)
+    }
+
+    fn accept_factor(err: f64, err_prev: f64) -> f64 {
+        // PI controller with Hairer's beta = 0.04 (measured: fewer rejections and RHS calls on
+        // the limit cycle than the plain controller).
+        (0.9 * err.max(1e-12).powf(-1.0 / 8.0 + 0.2 * BETA) * err_prev.powf(BETA)).clamp(0.333, 6.0)
+    }
+
+    fn reject_factor(err: f64) -> f64 {
+        (0.9 * err.powf(-1.0 / 8.0)).max(0.333)
+    }
+}
+
+/// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol`; with
+/// `detect_stiffness` as in [`super::dopri5::advance`].
 #[allow(clippy::too_many_arguments)]
 pub fn advance(
     sys: &mut dyn OdeSystem,
@@ -198,95 +265,5 @@ pub fn advance(
     buf: &mut [Vec<f64>],
     state: &mut IntegratorState,
 ) -> Result<Outcome, SolverError> {
-    let n = y.len();
-    if t_end <= *t {
-        return Ok(Outcome::Done);
-    }
-    let (k, rest) = buf.split_at_mut(S);
-    let (tmp, rest) = rest.split_first_mut().unwrap();
-    let (ynew, rest) = rest.split_first_mut().unwrap();
-    eval(sys, *t, y, &mut k[0], state)?;
-    let mut h = state.h_next;
-    if !(h > 0.0 && h.is_finite()) {
-        h = initial_step(sys, *t, y, &k[0], 7.0, rtol, atol, rest, state)?;
-    }
-    let mut steps = 0u64;
-    let mut last_rejected = false;
-    loop {
-        let remaining = t_end - *t;
-        if at_end(remaining, t_end) {
-            *t = t_end;
-            return Ok(Outcome::Done);
-        }
-        steps += 1;
-        if steps > MAX_STEPS_PER_CALL {
-            return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
-        }
-        let (h_step, hit_end) = clip_step(h, remaining);
-        if h_step <= 1e-14 * t.abs().max(1.0) {
-            return Err(SolverError::StepUnderflow { t: *t, h: h_step });
-        }
-        for s in 1..S {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += A[s][j] * k[j][i];
-                }
-                tmp[i] = y[i] + h_step * acc;
-            }
-            let (_, todo) = k.split_at_mut(s);
-            eval(sys, *t + C[s] * h_step, tmp, &mut todo[0], state)?;
-        }
-        let (mut e5, mut e3) = (0.0, 0.0);
-        for i in 0..n {
-            let mut acc = 0.0;
-            let mut a5 = 0.0;
-            for s in 0..S {
-                acc += B[s] * k[s][i];
-                a5 += E5[s] * k[s][i];
-            }
-            let mut a3 = acc;
-            for &(s, b) in &BHH {
-                a3 -= b * k[s][i];
-            }
-            ynew[i] = y[i] + h_step * acc;
-            let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
-            e5 += (a5 / sc).powi(2);
-            e3 += (a3 / sc).powi(2);
-        }
-        let err = if e5 == 0.0 && e3 == 0.0 { 0.0 } else { h_step * e5 / (n as f64 * (e5 + 0.01 * e3)).sqrt() };
-        if !err.is_finite() {
-            state.stats.rejected += 1;
-            h = h_step * 0.1;
-            last_rejected = true;
-            continue;
-        }
-        if err <= 1.0 {
-            state.stats.accepted += 1;
-            *t = if hit_end { t_end } else { *t + h_step };
-            y.copy_from_slice(ynew);
-            // FSAL: f(t + h, y_new) is the first stage of the next step.
-            eval(sys, *t, y, &mut k[0], state)?;
-            let stiff = detect_stiffness && super::stiffness_check(sys, *t, y, &k[0], h_step, STIFF_H_RHO, rest, state)?;
-            // PI controller with Hairer's beta = 0.04 (measured: fewer rejections and RHS calls
-            // on the limit cycle than the plain controller).
-            let ep = if state.err_prev > 0.0 { state.err_prev } else { 1e-4 };
-            let mut fac = (0.9 * err.max(1e-12).powf(-1.0 / 8.0 + 0.2 * BETA) * ep.powf(BETA)).clamp(0.333, 6.0);
-            state.err_prev = err.max(1e-4);
-            if last_rejected {
-                fac = fac.min(1.0);
-            }
-            let h_new = h_step * fac;
-            h = if hit_end && h_step < h && fac >= 1.0 { h.max(h_new) } else { h_new };
-            last_rejected = false;
-            state.h_next = h;
-            if stiff && !at_end(t_end - *t, t_end) {
-                return Ok(Outcome::Stiff);
-            }
-        } else {
-            state.stats.rejected += 1;
-            h = h_step * (0.9 * err.powf(-1.0 / 8.0)).max(0.333);
-            last_rejected = true;
-        }
-    }
+    super::explicit::advance::<Dop853>(sys, t, y, t_end, rtol, atol, detect_stiffness, buf, state)
 }

@@ -2,7 +2,8 @@
 //! Wanner, Solving ODEs I, II.4-5) and optional stiffness detection (see
 //! [`super::stiffness_check`]).
 
-use super::{at_end, clip_step, error_norm, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+use super::explicit::{EmbeddedPair, StepBuffers};
+use super::{error_norm, eval, IntegratorState, OdeSystem, SolverError};
 
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
 const A: [[f64; 6]; 7] = [
@@ -24,13 +25,72 @@ const E: [f64; 7] = [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253
 /// 1.07, it never fires.)
 pub const STIFF_H_RHO: f64 = 1.5;
 
-/// How a call ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Outcome {
-    /// `t_end` reached.
-    Done,
-    /// Stiffness detected at the returned `t` (only when detection is on); `t < t_end`.
-    Stiff,
+pub use super::explicit::Outcome;
+
+/// The Dormand-Prince 5(4) pair for the shared step loop of [`super::explicit`].
+pub(crate) struct Dopri5;
+
+impl EmbeddedPair for Dopri5 {
+    const STAGES: usize = 7;
+    const STARTING_ORDER: f64 = 4.0;
+    const STIFF_H_RHO: f64 = STIFF_H_RHO;
+
+    fn step(
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        h: f64,
+        rtol: f64,
+        atol: f64,
+        b: &mut StepBuffers,
+        state: &mut IntegratorState,
+    ) -> Result<f64, SolverError> {
+        let n = y.len();
+        for s in 1..7 {
+            for i in 0..n {
+                let mut acc = 0.0;
+                for j in 0..s {
+                    acc += A[s][j] * b.k[j][i];
+                }
+                b.tmp[i] = y[i] + h * acc;
+            }
+            let (_, todo) = b.k.split_at_mut(s);
+            eval(sys, t + C[s] * h, b.tmp, &mut todo[0], state)?;
+            if s == 6 {
+                b.ynew.copy_from_slice(b.tmp);
+            }
+        }
+        for i in 0..n {
+            let mut e = 0.0;
+            for s in 0..7 {
+                e += E[s] * b.k[s][i];
+            }
+            b.err[i] = h * e;
+        }
+        Ok(error_norm(b.err, y, b.ynew, rtol, atol))
+    }
+
+    fn first_stage(
+        _sys: &mut dyn OdeSystem,
+        _t: f64,
+        _y: &[f64],
+        k: &mut [Vec<f64>],
+        _state: &mut IntegratorState,
+    ) -> Result<(), SolverError> {
+        // FSAL: the seventh stage was evaluated at (t + h, y_new).
+        let (first, rest) = k.split_at_mut(1);
+        first[0].copy_from_slice(&rest[5]);
+        Ok(())
+    }
+
+    fn accept_factor(err: f64, err_prev: f64) -> f64 {
+        // PI controller (Gustafsson), exponents 0.7/5 and 0.4/5.
+        (0.9 * err.max(1e-10).powf(-0.14) * err_prev.powf(0.08)).clamp(0.2, 5.0)
+    }
+
+    fn reject_factor(err: f64) -> f64 {
+        (0.9 * err.powf(-0.2)).max(0.2)
+    }
 }
 
 /// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol` (mixed, RMS norm).
@@ -48,92 +108,5 @@ pub fn advance(
     buf: &mut [Vec<f64>],
     state: &mut IntegratorState,
 ) -> Result<Outcome, SolverError> {
-    let n = y.len();
-    if t_end <= *t {
-        return Ok(Outcome::Done);
-    }
-    let (k, rest) = buf.split_at_mut(7);
-    let (tmp, rest) = rest.split_first_mut().unwrap();
-    let (ynew, rest) = rest.split_first_mut().unwrap();
-    let (err_v, rest) = rest.split_first_mut().unwrap();
-    eval(sys, *t, y, &mut k[0], state)?;
-    let mut h = state.h_next;
-    if !(h > 0.0 && h.is_finite()) {
-        h = initial_step(sys, *t, y, &k[0], 4.0, rtol, atol, rest, state)?;
-    }
-    let mut err_prev: f64 = if state.err_prev > 0.0 { state.err_prev } else { 1e-4 };
-    let mut steps = 0u64;
-    let mut last_rejected = false;
-    loop {
-        let remaining = t_end - *t;
-        if at_end(remaining, t_end) {
-            *t = t_end;
-            return Ok(Outcome::Done);
-        }
-        steps += 1;
-        if steps > MAX_STEPS_PER_CALL {
-            return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
-        }
-        let (h_step, hit_end) = clip_step(h, remaining);
-        if h_step <= 1e-14 * t.abs().max(1.0) {
-            return Err(SolverError::StepUnderflow { t: *t, h: h_step });
-        }
-        for s in 1..7 {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += A[s][j] * k[j][i];
-                }
-                tmp[i] = y[i] + h_step * acc;
-            }
-            let (_, todo) = k.split_at_mut(s);
-            eval(sys, *t + C[s] * h_step, tmp, &mut todo[0], state)?;
-            if s == 6 {
-                ynew.copy_from_slice(tmp);
-            }
-        }
-        for i in 0..n {
-            let mut e = 0.0;
-            for s in 0..7 {
-                e += E[s] * k[s][i];
-            }
-            err_v[i] = h_step * e;
-        }
-        let err = error_norm(err_v, y, ynew, rtol, atol);
-        if !err.is_finite() {
-            // A hard rejection: shrink strongly.
-            state.stats.rejected += 1;
-            h = h_step * 0.1;
-            last_rejected = true;
-            continue;
-        }
-        if err <= 1.0 {
-            state.stats.accepted += 1;
-            *t = if hit_end { t_end } else { *t + h_step };
-            y.copy_from_slice(ynew);
-            let (first, rest6) = k.split_at_mut(1);
-            first[0].copy_from_slice(&rest6[5]);
-            let stiff = detect_stiffness && super::stiffness_check(sys, *t, y, &k[0], h_step, STIFF_H_RHO, rest, state)?;
-            // PI controller (Gustafsson), exponents 0.7/5 and 0.4/5.
-            let mut fac = 0.9 * err.max(1e-10).powf(-0.14) * err_prev.powf(0.08);
-            fac = fac.clamp(0.2, 5.0);
-            if last_rejected {
-                fac = fac.min(1.0);
-            }
-            err_prev = err.max(1e-4);
-            let h_new = h_step * fac;
-            // Keep the natural step for the next call if this one was cut to hit t_end.
-            h = if hit_end && h_step < h && fac >= 1.0 { h.max(h_new) } else { h_new };
-            last_rejected = false;
-            state.h_next = h;
-            state.err_prev = err_prev;
-            if stiff && !at_end(t_end - *t, t_end) {
-                return Ok(Outcome::Stiff);
-            }
-        } else {
-            state.stats.rejected += 1;
-            h = h_step * (0.9 * err.powf(-0.2)).max(0.2);
-            last_rejected = true;
-        }
-    }
+    super::explicit::advance::<Dopri5>(sys, t, y, t_end, rtol, atol, detect_stiffness, buf, state)
 }

@@ -4,7 +4,8 @@
 //! Methods (one file each, docs/integrators.md has the measurements behind the choices):
 //! - [`rk4`]: classical fixed-step Runge-Kutta 4 (the paper's method), with a stability check;
 //! - [`dopri5`]: Dormand-Prince 5(4), PI step control, Hairer's stiffness detection;
-//! - [`dop853`]: Dormand-Prince 8(5,3) for tight tolerances;
+//! - [`dop853`]: Dormand-Prince 8(5,3) for tight tolerances (both pairs share the step loop
+//!   and PI controller of [`explicit`]);
 //! - [`radau5`]: Radau IIA order 5 (implicit, L-stable) with simplified Newton iterations on
 //!   an analytic or finite-difference Jacobian, LU reused across steps;
 //! - `Auto`: DOP853 until its steps are found limited by stability
@@ -18,6 +19,7 @@
 
 pub mod dop853;
 pub mod dopri5;
+pub mod explicit;
 pub mod radau5;
 pub mod rk4;
 
@@ -195,7 +197,7 @@ pub struct IntegratorState {
 }
 
 /// Scratch vectors of the explicit methods.
-const BUFFERS: usize = 18;
+const BUFFERS: usize = 19;
 
 /// Accepted steps between two stiffness checks of `Auto`'s explicit phase.
 pub const STIFF_CHECK_EVERY: u64 = 50;
