@@ -12,8 +12,11 @@
 //!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
 //! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
 //! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
+//! - `fuzz` the cargo-fuzz targets of fuzz/, 60 s each under ASan (nightly + cargo-fuzz;
+//!   xtask/src/fuzz.rs)
 
 mod figures;
+mod fuzz;
 mod linearise;
 
 use std::fs;
@@ -40,8 +43,9 @@ fn main() -> ExitCode {
         Some("memcheck") => memcheck(&args[1..]),
         Some("linearise") => linearise::run(&args[1..]),
         Some("figures") => figures::run(&args[1..]),
+        Some("fuzz") => fuzz::run_fuzz(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args]>"
+            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET]>"
                 .into())
         }
     };
