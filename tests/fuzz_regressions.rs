@@ -148,3 +148,20 @@ fn trivial_inputs_keep_every_invariant() {
         assert!(stats.calls < 8 * MAX_CALLS, "{stats:?}");
     }
 }
+
+/// Found by `deserialize_state` (fuzz/regressions/deserialize_state/timeout-c786b8b0...): a
+/// checksummed state with T0 = 2.9e-92 s was accepted although modelDescription.xml declares
+/// min = 1e-9 for T0, and a 0.01 s step from it (some 3e89 time units) ran past libFuzzer's
+/// 60 s timeout. T0 below its min is now refused by fmi2SetReal and fmi2DeSerializeFMUstate.
+#[test]
+fn t0_below_its_declared_min_is_refused() {
+    let bytes = fs::read(dir("regressions", "deserialize_state").join("timeout-c786b8b0ed3a0e9119d2e909a13b66cc742d812f")).unwrap();
+    let snapshot = magpipe::fmi2::state::decode(&state_bytes(&bytes)).expect("well-formed and checksummed");
+    assert!(snapshot.params.t0 > 0.0 && snapshot.params.t0 < 1e-90, "{}", snapshot.params.t0);
+    assert_eq!(deserialize_state(&bytes), ERROR);
+    let mut f = Fmu::new("t0");
+    for (t0, expect) in [(2.9e-92, ERROR), (5e-324, ERROR), (0.99e-9, ERROR), (1e-9, OK), (0.95, OK)] {
+        assert_eq!(f.reset(), OK);
+        assert_eq!(f.set_real(&[vr::T0], &[t0]), expect, "T0 = {t0}");
+    }
+}

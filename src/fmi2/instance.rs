@@ -1147,6 +1147,9 @@ fn loads_of(i: &Inputs, p: &Parameters, v_rate: f64) -> Loads {
     Loads { v: i.v, v_rate, p: p.p_per_ba * i.ba, alpha: i.alpha }
 }
 
+/// The smallest T0 (s), `min` of T0 in modelDescription.xml.
+pub const T0_MIN: f64 = 1e-9;
+
 /// Check a Real input or parameter after it was stored in `params` / `inputs`; the ranges are
 /// the core's own validation where it has one.
 fn check_real(name: &'static str, x: f64, params: &Parameters, inputs: &Inputs) -> Result<(), FmuError> {
@@ -1162,7 +1165,10 @@ fn check_real(name: &'static str, x: f64, params: &Parameters, inputs: &Inputs) 
             let p = Params { beta: params.beta, gamma: params.gamma, mu: params.mu, segments: params.segments.max(1) as u32 };
             p.validate().map_err(|e| bad(e.to_string()))?;
         }
+        // The modelDescription's min, not enforced before: cargo fuzz crafted a state with
+        // T0 = 2.9e-92 s, which fmi2DeSerializeFMUstate accepted.
         "T0" | "L" if x <= 0.0 => return Err(bad("must be > 0".into())),
+        "T0" if x < T0_MIN => return Err(bad(format!("must be >= {T0_MIN} s (the modelDescription's min)"))),
         "tolerance" => {
             Method::from_settings(2, x, 1.0).map_err(|e| bad(e.to_string()))?;
         }
