@@ -25,7 +25,7 @@ SCENES = {
     "a": "(a) static deflection, v = 5, N = 3",
     "b": "(b) limit cycle, v = 10, N = 3",
     "c": "(c) limit cycle, v = 10, N = 12 (stiff)",
-    "d": "(d) v ramp 0 -> 10, N = 3",
+    "d": "(d) v ramp 0 -> 10, N = 3 (scored up to v_cr)",
 }
 STYLE = {
     "rk4": ("tab:gray", "s"),
@@ -123,6 +123,59 @@ def fidelity(rows, out):
     print("wrote", out)
 
 
+def cost_at(points, target):
+    """Cost at error `target`, interpolated log-log between the two runs that bracket it
+    (points: (error, cost) of one method); None when no run reaches it."""
+    pts = sorted((e, c) for e, c in points if e is not None and c is not None)
+    for (e0, c0), (e1, c1) in zip(pts, pts[1:]):
+        if e0 <= target <= e1:
+            if e0 == e1:
+                return min(c0, c1)
+            w = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            return math.exp(math.log(c0) + w * (math.log(c1) - math.log(c0)))
+    if pts and pts[0][0] <= target:
+        # every run is more accurate than the target (stability-limited): the cheapest one
+        return min(c for _, c in pts)
+    return None
+
+
+def summary_table(rows, scipy_rows):
+    """Markdown table: CPU and RHS calls at error 1e-3 and 1e-6 per scene and method."""
+    lines = ["| scene | method | CPU at 1e-3 (ms) | RHS at 1e-3 | CPU at 1e-6 (ms) | RHS at 1e-6 |", "|---|---|---|---|---|---|"]
+    methods = list(STYLE) + ["scipy"]
+    for scene in SCENES:
+        for method in methods:
+            if method == "scipy":
+                if scene != "b" or not scipy_rows:
+                    continue
+                sel = scipy_rows
+                label = "SciPy (best of its methods)"
+            else:
+                sel = [r for r in rows if r["scene"] == scene and r["method"] == method]
+                label = method
+            if not sel:
+                continue
+            cells = []
+            for target in (1e-3, 1e-6):
+                if method == "scipy":
+                    best = None
+                    for m in sorted({r["method"] for r in sel}):
+                        mr = [r for r in sel if r["method"] == m]
+                        c = cost_at([(finite(r["error"]), finite(r["cpu_s"])) for r in mr], target)
+                        n = cost_at([(finite(r["error"]), finite(r["rhs_calls"])) for r in mr], target)
+                        if c is not None and (best is None or c < best[0]):
+                            best = (c, n, m)
+                    cpu, rhs = (best[0], best[1]) if best else (None, None)
+                    if best:
+                        label = f"SciPy {best[2]} (best)"
+                else:
+                    cpu = cost_at([(finite(r["error"]), finite(r["cpu_s"])) for r in sel], target)
+                    rhs = cost_at([(finite(r["error"]), finite(r["rhs_calls"])) for r in sel], target)
+                cells += [f"{cpu * 1e3:.1f}" if cpu else "-", f"{rhs:.0f}" if rhs else "-"]
+            lines.append(f"| {scene} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main():
     rows = read(os.path.join(BENCH, "work_precision.csv"))
     if not rows:
@@ -133,6 +186,10 @@ def main():
     work_precision(rows, scipy_rows, "cpu_s", "CPU time (s)", os.path.join(DOCS, "work_precision.png"))
     work_precision(rows, scipy_rows, "rhs_calls", "right-hand-side calls", os.path.join(DOCS, "work_precision_rhs.png"))
     fidelity(read(os.path.join(BENCH, "fidelity.csv")), os.path.join(DOCS, "model_fidelity.png"))
+    table = summary_table(rows, scipy_rows)
+    with open(os.path.join(BENCH, "summary_table.md"), "w") as fh:
+        fh.write(table + "\n")
+    print(table)
 
 
 if __name__ == "__main__":
