@@ -1,7 +1,7 @@
 //! The model ladder on slow field sweeps below v_cr (v = 3, P = 10, alpha 0 -> pi/3 as a
 //! smoothstep, 800 communication points): error in eta1 of each rung against the full model at
-//! rtol 1e-9, CPU time and work. Two sweeps: over 400 tau (communication step 0.5 tau) and over
-//! 4000 tau (5 tau). Run: `cargo run --release --example ladder_study`.
+//! rtol 1e-9, CPU time and work. Three sweeps: over 400 tau (communication step 0.5 tau), 4000 tau
+//! (5 tau) and 40000 tau (50 tau). Run: `cargo run --release --example ladder_study`.
 
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -32,7 +32,7 @@ fn run(cfg: SimConfig, dt: f64) -> (Vec<f64>, f64, Stats) {
 
 fn main() {
     let base = SimConfig::default();
-    for dt in [0.5, 5.0] {
+    for dt in [0.5, 5.0, 50.0] {
         println!("\nsweep over {} tau, communication step {dt} tau", 800.0 * dt);
         let (reference, _, _) = run(SimConfig { method: Method::Dop853 { rtol: 1e-9, atol: 1e-11 }, ..base }, dt);
         println!("{:<34} {:>12} {:>10} {:>9} {:>10} {:>8} {:>8}", "rung", "max |d eta1|", "CPU (ms)", "speed-up", "RHS", "Jac", "steps");
