@@ -2,7 +2,7 @@
 //! 5th/3rd-order error estimator (Hairer, Norsett & Wanner, Solving ODEs I, II.10; the
 //! DOP853 code), 12 stages with FSAL, for tight tolerances.
 
-use super::explicit::{EmbeddedPair, Outcome, StepBuffers};
+use super::explicit::{stage, EmbeddedPair, StepBuffers};
 use super::{eval, IntegratorState, OdeSystem, SolverError};
 
 const S: usize = 12;
@@ -205,15 +205,7 @@ impl EmbeddedPair for Dop853 {
     ) -> Result<f64, SolverError> {
         let n = y.len();
         for s in 1..S {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += A[s][j] * b.k[j][i];
-                }
-                b.tmp[i] = y[i] + h * acc;
-            }
-            let (_, todo) = b.k.split_at_mut(s);
-            eval(sys, t + C[s] * h, b.tmp, &mut todo[0], state)?;
+            stage(sys, t + C[s] * h, y, h, &A[s][..s], b, s, state)?;
         }
         let (mut e5, mut e3) = (0.0, 0.0);
         for i in 0..n {
@@ -249,21 +241,4 @@ impl EmbeddedPair for Dop853 {
     fn reject_factor(err: f64) -> f64 {
         (0.9 * err.powf(-1.0 / 8.0)).max(0.333)
     }
-}
-
-/// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol`; with
-/// `detect_stiffness` as in [`super::dopri5::advance`].
-#[allow(clippy::too_many_arguments)]
-pub fn advance(
-    sys: &mut dyn OdeSystem,
-    t: &mut f64,
-    y: &mut [f64],
-    t_end: f64,
-    rtol: f64,
-    atol: f64,
-    detect_stiffness: bool,
-    buf: &mut [Vec<f64>],
-    state: &mut IntegratorState,
-) -> Result<Outcome, SolverError> {
-    super::explicit::advance::<Dop853>(sys, t, y, t_end, rtol, atol, detect_stiffness, buf, state)
 }

@@ -2,8 +2,8 @@
 //! Wanner, Solving ODEs I, II.4-5) and optional stiffness detection (see
 //! [`super::stiffness_check`]).
 
-use super::explicit::{EmbeddedPair, StepBuffers};
-use super::{error_norm, eval, IntegratorState, OdeSystem, SolverError};
+use super::explicit::{stage, EmbeddedPair, StepBuffers};
+use super::{error_norm, IntegratorState, OdeSystem, SolverError};
 
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
 const A: [[f64; 6]; 7] = [
@@ -25,8 +25,6 @@ const E: [f64; 7] = [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253
 /// 1.07, it never fires.)
 pub const STIFF_H_RHO: f64 = 1.5;
 
-pub use super::explicit::Outcome;
-
 /// The Dormand-Prince 5(4) pair for the shared step loop of [`super::explicit`].
 pub(crate) struct Dopri5;
 
@@ -47,15 +45,7 @@ impl EmbeddedPair for Dopri5 {
     ) -> Result<f64, SolverError> {
         let n = y.len();
         for s in 1..7 {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += A[s][j] * b.k[j][i];
-                }
-                b.tmp[i] = y[i] + h * acc;
-            }
-            let (_, todo) = b.k.split_at_mut(s);
-            eval(sys, t + C[s] * h, b.tmp, &mut todo[0], state)?;
+            stage(sys, t + C[s] * h, y, h, &A[s][..s], b, s, state)?;
             if s == 6 {
                 b.ynew.copy_from_slice(b.tmp);
             }
@@ -91,22 +81,4 @@ impl EmbeddedPair for Dopri5 {
     fn reject_factor(err: f64) -> f64 {
         (0.9 * err.powf(-0.2)).max(0.2)
     }
-}
-
-/// Advance from `t` to `t_end` exactly, with error control `rtol`, `atol` (mixed, RMS norm).
-/// With `detect_stiffness`, return [`Outcome::Stiff`] as soon as the accepted steps are found
-/// limited by stability (`h rho(J) > STIFF_H_RHO` on consecutive checks).
-#[allow(clippy::too_many_arguments)]
-pub fn advance(
-    sys: &mut dyn OdeSystem,
-    t: &mut f64,
-    y: &mut [f64],
-    t_end: f64,
-    rtol: f64,
-    atol: f64,
-    detect_stiffness: bool,
-    buf: &mut [Vec<f64>],
-    state: &mut IntegratorState,
-) -> Result<Outcome, SolverError> {
-    super::explicit::advance::<Dopri5>(sys, t, y, t_end, rtol, atol, detect_stiffness, buf, state)
 }

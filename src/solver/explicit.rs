@@ -56,6 +56,31 @@ pub(crate) trait EmbeddedPair {
     fn reject_factor(err: f64) -> f64;
 }
 
+/// Stage `s` of an explicit pair: `k[s] = f(t_s, y + h sum_j a[j] k[j])` over the stages
+/// already computed (`a` is row `s` of the Butcher matrix, `s` entries); the argument is left in
+/// `b.tmp`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn stage(
+    sys: &mut dyn OdeSystem,
+    t_s: f64,
+    y: &[f64],
+    h: f64,
+    a: &[f64],
+    b: &mut StepBuffers,
+    s: usize,
+    state: &mut IntegratorState,
+) -> Result<(), SolverError> {
+    for i in 0..y.len() {
+        let mut acc = 0.0;
+        for (j, aj) in a.iter().enumerate() {
+            acc += aj * b.k[j][i];
+        }
+        b.tmp[i] = y[i] + h * acc;
+    }
+    let (_, todo) = b.k.split_at_mut(s);
+    eval(sys, t_s, b.tmp, &mut todo[0], state)
+}
+
 /// Advance from `t` to `t_end` exactly with the pair `P`, error control `rtol`, `atol`. With
 /// `detect_stiffness`, return [`Outcome::Stiff`] as soon as the accepted steps are found
 /// limited by stability (`h rho(J) > P::STIFF_H_RHO` on consecutive checks).

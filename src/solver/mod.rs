@@ -267,10 +267,10 @@ impl Integrator {
         match self.method {
             Method::Rk4 { step } => rk4::advance(sys, t, y, t_end, step, &mut self.buf, &mut self.state)?,
             Method::Dopri5 { rtol, atol } => {
-                dopri5::advance(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
+                explicit::advance::<dopri5::Dopri5>(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
             }
             Method::Dop853 { rtol, atol } => {
-                dop853::advance(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
+                explicit::advance::<dop853::Dop853>(sys, t, y, t_end, rtol, atol, false, &mut self.buf, &mut self.state)?;
             }
             Method::Radau5 { rtol, atol } => {
                 radau5::advance(sys, t, y, t_end, rtol, atol, self.radau.as_mut().expect("workspace"), &mut self.state)?
@@ -278,11 +278,11 @@ impl Integrator {
             Method::Auto { rtol, atol } => {
                 if !self.state.stiff {
                     let outcome = if rtol < AUTO_DOP853_BELOW {
-                        dop853::advance(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?
+                        explicit::advance::<dop853::Dop853>(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?
                     } else {
-                        dopri5::advance(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?
+                        explicit::advance::<dopri5::Dopri5>(sys, t, y, t_end, rtol, atol, true, &mut self.buf, &mut self.state)?
                     };
-                    if outcome == dopri5::Outcome::Stiff {
+                    if outcome == explicit::Outcome::Stiff {
                         self.state.stiff = true;
                     }
                 }
