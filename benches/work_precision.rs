@@ -250,7 +250,8 @@ fn main() {
         }
         let stiff = scene.modes >= 12;
         let tols: Vec<f64> = if args.quick { vec![1e-3, 1e-5, 1e-7, 1e-9] } else { vec![1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] };
-        let steps: Vec<f64> = if stiff { vec![2.5e-4, 1.25e-4] } else { vec![0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625, 0.0003125] };
+        let steps: Vec<f64> =
+            if stiff { vec![2.5e-4, 1.25e-4] } else { vec![0.04, 0.02, 0.01, 0.005, 0.0025, 0.00125, 0.000625, 0.0003125] };
         let mut per_method: Vec<(&str, Vec<(f64, f64)>)> = vec![];
         for name in ["rk4", "dopri5", "dop853", "radau5", "auto"] {
             let settings: Vec<f64> = match (name, stiff) {
