@@ -33,15 +33,13 @@ fn main() {
     println!("# right-hand side (q_tt = -M^-1 N), exact model, default quadrature");
     println!("{:>4} {:>7} {:>10} {:>12}", "N", "nodes", "ns/call", "ns/(node)");
     for n in [1usize, 2, 3, 4, 6, 8, 12, 16, 24] {
-        for fidelity in [Fidelity::Exact] {
-            let mut m = Model::new(Params::PAPER, Discretisation::for_modes(n), fidelity).unwrap();
-            let (q, p) = limit_cycle_state(n);
-            let mut a = vec![0.0; n];
-            let reps = (400_000 / (n * n)).max(2000);
-            let t = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
-            let nodes = m.quadrature().len();
-            println!("{n:>4} {nodes:>7} {t:>10.0} {:>12.1}", t / nodes as f64);
-        }
+        let mut m = Model::new(Params::PAPER, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+        let (q, p) = limit_cycle_state(n);
+        let mut a = vec![0.0; n];
+        let reps = (400_000 / (n * n)).max(2000);
+        let t = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+        let nodes = m.quadrature().len();
+        println!("{n:>4} {nodes:>7} {t:>10.0} {:>12.1}", t / nodes as f64);
     }
     println!("\n# right-hand side at N = 3 versus the quadrature (panels x nodes per panel)");
     for (panels, nodes) in [(1usize, 8usize), (1, 12), (1, 16), (2, 8), (2, 10), (2, 12), (3, 10), (4, 8)] {

@@ -4,6 +4,10 @@
 //! Floors, every arrow pointing down: [`fmi2`] (the only unsafe code) uses [`simulation`],
 //! which joins the physics in [`model`] with the integrators in [`solver`].
 
+// Numerical code: Butcher tables keep the published digits (Hairer's DOP853 coefficients have
+// more than f64 holds), and index loops over several arrays at once read like the formulas.
+#![allow(clippy::excessive_precision, clippy::needless_range_loop)]
+
 pub mod fmi2;
 pub mod model;
 pub mod simulation;

@@ -1,7 +1,7 @@
-//! Static equilibria (paper eq. 25-26):
-//! `K(q) = (lambda_i^2/2) q_i + P Int chi phi_i sin(th - alpha) + gamma Int (1-xi) phi_i sin th
-//! + v^2 Int phi_i sin(th(1) - th) = 0`, solved by Newton's method with the analytic Jacobian
-//! and continuation in (v, P) from the straight pipe.
+//! Static equilibria (paper eq. 25-26), `K(q) = 0` with
+//! `K_i(q) = (lambda_i^2/2) q_i + P Int chi phi_i sin(th - alpha) + gamma Int (1-xi) phi_i sin th +
+//! v^2 Int phi_i sin(th(1) - th)`, solved by Newton's method with the analytic Jacobian and
+//! continuation in (v, P) from the straight pipe.
 
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;

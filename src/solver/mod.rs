@@ -220,7 +220,7 @@ pub(crate) fn stiffness_check(
     scratch: &mut [Vec<f64>],
     state: &mut IntegratorState,
 ) -> Result<bool, SolverError> {
-    if state.stats.accepted % STIFF_CHECK_EVERY != 0 {
+    if !state.stats.accepted.is_multiple_of(STIFF_CHECK_EVERY) {
         return Ok(false);
     }
     let rho = rk4::spectral_radius(sys, t, y, f, scratch, state)?;

@@ -205,7 +205,7 @@ fn solve_collocation(
         }
         if let (Some(old), false) = (dw_norm_old, dw_norm < 1e-3 * tol) {
             let thq = dw_norm / old;
-            rate = if k == 1 || !(thq_old > 0.0) { thq } else { (thq * thq_old).sqrt() };
+            rate = if k == 1 || thq_old.is_nan() { thq } else { (thq * thq_old).sqrt() };
             thq_old = thq;
             if rate >= 0.99 {
                 return Ok((false, k + 1, rate));
