@@ -290,6 +290,23 @@ struct LinearCache {
     y_s: Vec<f64>,
 }
 
+/// Largest |q_i| (rad) a state may hold. Beyond it the pipe has wound round hundreds of times,
+/// the quadrature (about 3.5 nodes per mode) no longer resolves sin th, and sin and cos fall
+/// into their slow argument reduction: a restored state with q1 = -9.8e8 made one step of
+/// 0.01 T0 run 5 s within its work limit (found by cargo fuzz).
+pub const MAX_COORDINATE: f64 = 1e4;
+
+/// `InvalidState` unless every |q_i| <= [`MAX_COORDINATE`] (NaN included).
+pub fn check_coordinates(q: &[f64]) -> Result<(), SimError> {
+    match q.iter().find(|x| !(x.abs() <= MAX_COORDINATE)) {
+        Some(x) => Err(SimError::InvalidState(format!(
+            "generalised coordinate {} outside [-{MAX_COORDINATE:e}, {MAX_COORDINATE:e}] rad",
+            crate::model::params::Num(*x)
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// A simulation: model, integrator and state.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -369,6 +386,7 @@ impl Simulation {
         if state.y.len() != 2 * self.modes() {
             return Err(SimError::InvalidState(format!("{} state entries, expected {}", state.y.len(), 2 * self.modes())));
         }
+        check_coordinates(&state.y[..self.modes()])?;
         if !state.tau.is_finite()
             || state.y.iter().any(|v| !v.is_finite())
             || !state.integrator.h_next.is_finite()
@@ -390,6 +408,7 @@ impl Simulation {
         if q.len() != n || p.len() != n || q.iter().chain(p).any(|v| !v.is_finite()) {
             return Err(SimError::InvalidState("q, p must have N finite entries".into()));
         }
+        check_coordinates(q)?;
         self.state.y[..n].copy_from_slice(q);
         self.state.y[n..].copy_from_slice(p);
         self.state.integrator.h_next = 0.0;

@@ -63,6 +63,8 @@ fn crafted_states_with_extreme_values_are_refused_or_safe() {
     };
     edit("q1 = 1e300", &|s| s.sim.as_mut().unwrap().y[0] = 1e300);
     edit("q1 = 1e10", &|s| s.sim.as_mut().unwrap().y[0] = 1e10);
+    edit("q1 = 1e4 (the bound)", &|s| s.sim.as_mut().unwrap().y[0] = magpipe::simulation::MAX_COORDINATE);
+    edit("static_q = 2e4", &|s| s.sim.as_mut().unwrap().analysis.static_q = vec![2e4, 0.0, 0.0]);
     edit("p1 = 1e300", &|s| s.sim.as_mut().unwrap().y[3] = 1e300);
     edit("q1 = NaN", &|s| s.sim.as_mut().unwrap().y[0] = f64::NAN);
     edit("y of the wrong length", &|s| s.sim.as_mut().unwrap().y.push(0.0));
@@ -80,8 +82,12 @@ fn crafted_states_with_extreme_values_are_refused_or_safe() {
     edit("phase Error", &|s| s.phase = Phase::Error);
     edit("phase Instantiated with a simulation", &|s| s.phase = Phase::Instantiated);
     // Refused by fmi2DeSerializeFMUstate itself (before the fix, the first eight were accepted
-    // and refused only by a later fmi2SetFMUstate).
+    // and refused only by a later fmi2SetFMUstate; the coordinates beyond MAX_COORDINATE since
+    // cargo fuzz found that they make a work-limited step take seconds).
     let refused = [
+        "q1 = 1e300",
+        "q1 = 1e10",
+        "static_q = 2e4",
         "q1 = NaN",
         "y of the wrong length",
         "static_q of the wrong length",
@@ -148,6 +154,7 @@ fn bad_input_table() -> Vec<(String, String, String)> {
     let g2 = good.clone();
     let g3 = good.clone();
     let g4 = good.clone();
+    let g5 = good.clone();
     let cases: Vec<Case> = vec![
         ("fmi2SetReal(v = NaN)", false, Box::new(move |c| unsafe { fmi2SetReal(c, &vr::V, 1, &nan) })),
         ("fmi2SetReal(v = +inf)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &f64::INFINITY) })),
@@ -240,6 +247,16 @@ fn bad_input_table() -> Vec<(String, String, String)> {
             Box::new(move |c| unsafe {
                 let mut b = g3[..HEADER_LEN].to_vec();
                 b[12..20].copy_from_slice(&u64::MAX.to_le_bytes());
+                fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
+            }),
+        ),
+        (
+            "fmi2DeSerializeFMUstate(checksummed state with q1 = -9.8e8)",
+            true,
+            Box::new(move |c| unsafe {
+                let mut s = state::decode(&g5).unwrap();
+                s.sim.as_mut().unwrap().y[0] = -9.8e8;
+                let b = state::encode(&s).unwrap();
                 fmi2DeSerializeFMUstate(c, b.as_ptr() as *const fmi2Byte, b.len(), &mut ptr::null_mut())
             }),
         ),

@@ -1035,6 +1035,9 @@ impl Instance {
             if !finite {
                 return Err(bad("non-finite or negative values in the simulation state".into()));
             }
+            crate::simulation::check_coordinates(&sim.y[..n])
+                .and_then(|()| crate::simulation::check_coordinates(&sim.analysis.static_q))
+                .map_err(|e| bad(e.to_string()))?;
             if !(sim.analysis.static_q.is_empty() || sim.analysis.static_q.len() == n) {
                 return Err(bad(format!("a static equilibrium of {} entries for N = {n} modes", sim.analysis.static_q.len())));
             }
