@@ -298,7 +298,7 @@ pub const MAX_COORDINATE: f64 = 1e4;
 
 /// `InvalidState` unless every |q_i| <= [`MAX_COORDINATE`] (NaN included).
 pub fn check_coordinates(q: &[f64]) -> Result<(), SimError> {
-    match q.iter().find(|x| !(x.abs() <= MAX_COORDINATE)) {
+    match q.iter().find(|x| x.is_nan() || x.abs() > MAX_COORDINATE) {
         Some(x) => Err(SimError::InvalidState(format!(
             "generalised coordinate {} outside [-{MAX_COORDINATE:e}, {MAX_COORDINATE:e}] rad",
             crate::model::params::Num(*x)
