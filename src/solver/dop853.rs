@@ -2,7 +2,7 @@
 //! 5th/3rd-order error estimator (Hairer, Norsett & Wanner, Solving ODEs I, II.10; the
 //! DOP853 code), 12 stages with FSAL, for tight tolerances.
 
-use super::explicit::{stage, EmbeddedPair, StepBuffers};
+use super::explicit::{stage, EmbeddedPair, Step, StepBuffers};
 use super::{eval, IntegratorState, OdeSystem, SolverError};
 
 const S: usize = 12;
@@ -193,16 +193,8 @@ impl EmbeddedPair for Dop853 {
     const STIFF_H_RHO: f64 = STIFF_H_RHO;
 
     /// Hairer's combined estimator `err5^2 / sqrt(err5^2 + 0.01 err3^2)`, RMS norm.
-    fn step(
-        sys: &mut dyn OdeSystem,
-        t: f64,
-        y: &[f64],
-        h: f64,
-        rtol: f64,
-        atol: f64,
-        b: &mut StepBuffers,
-        state: &mut IntegratorState,
-    ) -> Result<f64, SolverError> {
+    fn step(sys: &mut dyn OdeSystem, at: Step, y: &[f64], b: &mut StepBuffers, state: &mut IntegratorState) -> Result<f64, SolverError> {
+        let Step { t, h, rtol, atol } = at;
         let n = y.len();
         for s in 1..S {
             stage(sys, t + C[s] * h, y, h, &A[s][..s], b, s, state)?;

@@ -2,7 +2,7 @@
 //! Wanner, Solving ODEs I, II.4-5) and optional stiffness detection (see
 //! [`super::stiffness_check`]).
 
-use super::explicit::{stage, EmbeddedPair, StepBuffers};
+use super::explicit::{stage, EmbeddedPair, Step, StepBuffers};
 use super::{error_norm, IntegratorState, OdeSystem, SolverError};
 
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -33,16 +33,8 @@ impl EmbeddedPair for Dopri5 {
     const STARTING_ORDER: f64 = 4.0;
     const STIFF_H_RHO: f64 = STIFF_H_RHO;
 
-    fn step(
-        sys: &mut dyn OdeSystem,
-        t: f64,
-        y: &[f64],
-        h: f64,
-        rtol: f64,
-        atol: f64,
-        b: &mut StepBuffers,
-        state: &mut IntegratorState,
-    ) -> Result<f64, SolverError> {
+    fn step(sys: &mut dyn OdeSystem, at: Step, y: &[f64], b: &mut StepBuffers, state: &mut IntegratorState) -> Result<f64, SolverError> {
+        let Step { t, h, rtol, atol } = at;
         let n = y.len();
         for s in 1..7 {
             stage(sys, t + C[s] * h, y, h, &A[s][..s], b, s, state)?;

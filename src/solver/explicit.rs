@@ -15,6 +15,15 @@ pub enum Outcome {
     Stiff,
 }
 
+/// Where one step starts, its size and the tolerances it is held to.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Step {
+    pub t: f64,
+    pub h: f64,
+    pub rtol: f64,
+    pub atol: f64,
+}
+
 /// Scratch vectors of one step handed to [`EmbeddedPair::step`].
 pub(crate) struct StepBuffers<'a> {
     /// The stages; `k[0] = f(t, y)` on entry.
@@ -33,19 +42,9 @@ pub(crate) trait EmbeddedPair {
     const STARTING_ORDER: f64;
     /// `h rho(J)` above which an accepted step counts as limited by stability.
     const STIFF_H_RHO: f64;
-    /// The stages of one step of size `h` from (t, y); the solution into `b.ynew`; returns the
-    /// scaled error norm (1 = at the tolerance).
-    #[allow(clippy::too_many_arguments)]
-    fn step(
-        sys: &mut dyn OdeSystem,
-        t: f64,
-        y: &[f64],
-        h: f64,
-        rtol: f64,
-        atol: f64,
-        b: &mut StepBuffers,
-        state: &mut IntegratorState,
-    ) -> Result<f64, SolverError>;
+    /// The stages of one step `at` from (t, y); the solution into `b.ynew`; returns the scaled
+    /// error norm (1 = at the tolerance).
+    fn step(sys: &mut dyn OdeSystem, at: Step, y: &[f64], b: &mut StepBuffers, state: &mut IntegratorState) -> Result<f64, SolverError>;
     /// `f(t, y)` of the accepted solution into `k[0]` (first same as last: a copy of the last
     /// stage, or a new evaluation).
     fn first_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &mut [Vec<f64>], state: &mut IntegratorState) -> Result<(), SolverError>;
@@ -125,7 +124,7 @@ pub(crate) fn advance<P: EmbeddedPair>(
             return Err(SolverError::StepUnderflow { t: *t, h: h_step });
         }
         let mut b = StepBuffers { k: &mut *k, tmp: &mut tmp[..], ynew: &mut ynew[..], err: &mut err_v[..] };
-        let err = P::step(sys, *t, y, h_step, rtol, atol, &mut b, state)?;
+        let err = P::step(sys, Step { t: *t, h: h_step, rtol, atol }, y, &mut b, state)?;
         if !err.is_finite() {
             // A hard rejection (a stage was NaN or infinite): shrink strongly.
             state.stats.rejected += 1;
