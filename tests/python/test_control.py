@@ -29,15 +29,12 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples")
 import control_flutter as cf  # noqa: E402
 import control_tracking as ct  # noqa: E402
 import magpipe_linear as ml  # noqa: E402
-from magpipe_fmu import default_fmu  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def fmu():
-    path = default_fmu()
-    if not pathlib.Path(path).is_file():
-        pytest.fail(f"{path} is missing: build it with `cargo xtask fmu`")
-    return path
+def fmu(fmu_path):
+    """The FMU path (conftest's fmu_path: fails when the FMU is not built)."""
+    return fmu_path
 
 
 @pytest.fixture(scope="module")

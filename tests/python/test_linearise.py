@@ -20,7 +20,7 @@ import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples"))
 import magpipe_linear as ml  # noqa: E402
-from magpipe_fmu import Pipe, default_fmu  # noqa: E402
+from magpipe_fmu import Pipe  # noqa: E402
 
 OUT = ("zeta1", "eta1", "theta1")
 H, T_END = 0.01, 6.0
@@ -33,10 +33,8 @@ CASES = [
 
 
 @pytest.fixture(scope="module", params=CASES, ids=lambda c: f"S{c[0]}")
-def case(request):
+def case(request, fmu_path):
     S, op, steps = request.param
-    if not pathlib.Path(default_fmu()).is_file():
-        pytest.fail(f"{default_fmu()} is missing: build it with `cargo xtask fmu`")
     return S, op, steps, ml.linearise(S=S, **op)
 
 

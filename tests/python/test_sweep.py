@@ -11,7 +11,6 @@ import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples"))
 import sweeps  # noqa: E402
-from magpipe_fmu import default_fmu  # noqa: E402
 
 pytest.importorskip("dask.distributed")
 
@@ -20,11 +19,9 @@ VCR = [dict(S=1, alpha=0.0, P=[0.0, 5.0, 10.0]), dict(S=2, alpha=math.pi / 3, P=
 
 
 @pytest.fixture(scope="module")
-def fmu():
-    path = default_fmu()
-    if not pathlib.Path(path).is_file():
-        pytest.fail(f"{path} is missing: build it with `cargo xtask fmu`")
-    return path
+def fmu(fmu_path):
+    """The FMU path (conftest's fmu_path: fails when the FMU is not built)."""
+    return fmu_path
 
 
 @pytest.fixture(scope="module")

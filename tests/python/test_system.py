@@ -17,19 +17,15 @@ import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples"))
 import system_simulation as ss  # noqa: E402
-from magpipe_fmu import default_fmu  # noqa: E402
 
 pytest.importorskip("libcosimpy")
 
 
 @pytest.fixture(scope="module")
-def result(tmp_path_factory):
-    fmu = default_fmu()
-    if not pathlib.Path(fmu).is_file():
-        pytest.fail(f"{fmu} is missing: build it with `cargo xtask fmu`")
+def result(fmu_path, tmp_path_factory):
     if not (shutil.which("cc") or shutil.which("gcc")):
         pytest.skip("no C compiler for the SignalSource FMU")
-    return ss.run(fmu, tmp_path_factory.mktemp("system"))
+    return ss.run(fmu_path, tmp_path_factory.mktemp("system"))
 
 
 def test_sources_reach_the_pipe(result):
