@@ -185,6 +185,10 @@ impl OdeSystem for PipeOde<'_> {
     fn dim(&self) -> usize {
         2 * self.model.modes()
     }
+    /// `y = (q, p)` with `dq/dtau = p` (the first-order form of eq. 34).
+    fn second_order(&self) -> bool {
+        true
+    }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let n = self.model.modes();
         let loads = self.loads_at(t);
@@ -265,6 +269,9 @@ impl Metered<'_> {
 impl OdeSystem for Metered<'_> {
     fn dim(&self) -> usize {
         self.inner.dim()
+    }
+    fn second_order(&self) -> bool {
+        self.inner.second_order()
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
         self.charge(1)?;

@@ -248,3 +248,92 @@ fn parse_state(hex: &str) -> IntegratorState {
     let bytes: Vec<u8> = (0..hex.len() / 2).map(|i| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).unwrap()).collect();
     postcard::from_bytes(&bytes).unwrap()
 }
+
+/// q'' = -K q - C q' as y = (q, p) with K = R diag(k) R^T, C = R diag(c) R^T, R a rotation by
+/// 0.6 rad: a lightly damped slow mode (k 1, c 0.1) and a stiff overdamped one (k 1e4, c 1e3,
+/// eigenvalues about -10 and -990); `second` says whether it declares its second-order form.
+struct DampedPair {
+    second: bool,
+}
+
+const PAIR_K: [f64; 2] = [1.0, 1e4];
+const PAIR_C: [f64; 2] = [0.1, 1e3];
+
+fn rotate(v: [f64; 2], back: bool) -> [f64; 2] {
+    let (s, c) = 0.6f64.sin_cos();
+    let s = if back { -s } else { s };
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// x'' + c x' + k x = 0 from (x0, v0): the closed form of each mode.
+fn damped_mode(k: f64, c: f64, x0: f64, v0: f64, t: f64) -> f64 {
+    let disc = c * c - 4.0 * k;
+    if disc < 0.0 {
+        let w = (-disc).sqrt() / 2.0;
+        (-c * t / 2.0).exp() * (x0 * (w * t).cos() + (v0 + c * x0 / 2.0) / w * (w * t).sin())
+    } else {
+        let (r1, r2) = ((-c + disc.sqrt()) / 2.0, (-c - disc.sqrt()) / 2.0);
+        let b = (v0 - r1 * x0) / (r2 - r1);
+        (x0 - b) * (r1 * t).exp() + b * (r2 * t).exp()
+    }
+}
+
+impl DampedPair {
+    fn apply(m: &[f64; 2], v: &[f64]) -> [f64; 2] {
+        let z = rotate([v[0], v[1]], true);
+        rotate([m[0] * z[0], m[1] * z[1]], false)
+    }
+}
+
+impl OdeSystem for DampedPair {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
+        let (kq, cp) = (Self::apply(&PAIR_K, &y[..2]), Self::apply(&PAIR_C, &y[2..]));
+        dy[..2].copy_from_slice(&y[2..]);
+        dy[2] = -kq[0] - cp[0];
+        dy[3] = -kq[1] - cp[1];
+        Ok(())
+    }
+    fn jacobian(&mut self, _t: f64, _y: &[f64], jac: &mut nalgebra::DMatrix<f64>) -> Result<bool, SystemError> {
+        jac.fill(0.0);
+        for j in 0..2 {
+            let mut e = [0.0; 2];
+            e[j] = 1.0;
+            let (kq, cp) = (Self::apply(&PAIR_K, &e), Self::apply(&PAIR_C, &e));
+            jac[(j, 2 + j)] = 1.0;
+            for i in 0..2 {
+                jac[(2 + i, j)] = -kq[i];
+                jac[(2 + i, 2 + j)] = -cp[i];
+            }
+        }
+        Ok(true)
+    }
+    fn second_order(&self) -> bool {
+        self.second
+    }
+}
+
+#[test]
+fn radau_second_order_reduction_matches_the_full_system_and_the_closed_form() {
+    let (q0, p0) = ([1.0, 0.5], [0.0, -2.0]);
+    let (zq, zp) = (rotate(q0, true), rotate(p0, true));
+    let t_end = 10.0;
+    let modal = [0, 1].map(|i| damped_mode(PAIR_K[i], PAIR_C[i], zq[i], zp[i], t_end));
+    let exact = rotate(modal, false);
+    let mut runs = Vec::new();
+    for second in [false, true] {
+        let mut integ = Integrator::new(Method::Radau5 { rtol: 1e-8, atol: 1e-10 }, 4).unwrap();
+        let (mut t, mut y) = (0.0, vec![q0[0], q0[1], p0[0], p0[1]]);
+        integ.advance(&mut DampedPair { second }, &mut t, &mut y, t_end).unwrap();
+        let err = (y[0] - exact[0]).abs().max((y[1] - exact[1]).abs());
+        assert!(err < 1e-7, "second order {second}: error {err:.3e} against the closed form");
+        assert!(integ.state.stats.accepted < 2000, "the stiff mode must not limit the step: {:?}", integ.state.stats);
+        runs.push((y, integ.state.stats.accepted));
+    }
+    // Same method, same steps: the reduced solve differs from the full one only by round-off.
+    let diff = runs[0].0.iter().zip(&runs[1].0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(diff < 1e-10, "reduced and full iteration matrices disagree by {diff:.3e}");
+    assert!(runs[0].1.abs_diff(runs[1].1) <= 2, "steps {} vs {}", runs[0].1, runs[1].1);
+}

@@ -34,7 +34,8 @@ impl Model {
         let phis = self.ws.cum_b.clone();
         let th = self.ws.th.clone();
         let w = self.ws.w.clone();
-        let mass = self.mass_matrix(q)?;
+        // ... and the Cholesky factor of M(q) in ws.mass (lower triangle; the upper is scratch).
+        let chol = Cholesky::pack_dirty(self.ws.mass.clone());
         // K(q) part (bending, field, gravity, follower force): the static Jacobian.
         let mut jq = DMatrix::zeros(n, n);
         self.static_residual(q, &Loads { v_rate: 0.0, ..*loads }, Some(&mut jq))?;
@@ -106,7 +107,6 @@ impl Model {
         for j in 0..n {
             dp[(j, j)] += self.params.mu * self.half_lambda_sq[j];
         }
-        let chol = Cholesky::new(mass).ok_or(ModelError::MassNotPositiveDefinite { max_q: f64::NAN })?;
         let d_dq = -chol.solve(&jq);
         let d_dp = -chol.solve(&dp);
         if d_dq.iter().chain(d_dp.iter()).any(|x| !x.is_finite()) {

@@ -41,6 +41,11 @@ pub trait OdeSystem {
     fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut DMatrix<f64>) -> Result<bool, SystemError> {
         Ok(false)
     }
+    /// Whether `y = (q, p)` with `q' = p` exactly (first half of f = second half of y): the
+    /// implicit solver then factors matrices of half the dimension (Hairer's M1 = n/2).
+    fn second_order(&self) -> bool {
+        false
+    }
 }
 
 /// Why an integration stopped early.

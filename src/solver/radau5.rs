@@ -1,7 +1,8 @@
 //! Radau IIA of order 5 (3 stages, stiffly accurate, L-stable), after Hairer & Wanner,
 //! Solving ODEs II, IV.8 (the RADAU5 code) and SciPy's `Radau`: the collocation system is
 //! solved by simplified Newton iterations in the eigenbasis of the Butcher matrix (one real
-//! and one complex n x n LU per step size), with the Jacobian from [`OdeSystem::jacobian`] or
+//! and one complex n x n LU per step size; n/2 x n/2 for second-order systems, as RADAU5 does
+//! with M1 = n/2), with the Jacobian from [`OdeSystem::jacobian`] or
 //! forward differences, reused across steps while Newton converges fast; the error is
 //! estimated with Hairer's embedded third-order formula filtered through the real LU, and
 //! the step follows Gustafsson's predictive controller.
@@ -52,8 +53,10 @@ fn mu_complex() -> Complex<f64> {
 #[derive(Debug, Clone)]
 pub struct Workspace {
     jac: DMatrix<f64>,
-    lu_real: Option<LU<f64, Dyn, Dyn>>,
-    lu_complex: Option<LU<Complex<f64>, Dyn, Dyn>>,
+    /// Whether the system is of second order (`y = (q, p)`, `q' = p`): then the iteration
+    /// matrices are reduced to half the dimension.
+    second_order: bool,
+    factors: Option<Factors>,
     /// Step size the LU factors were made for.
     lu_h: f64,
     f0: Vec<f64>,
@@ -75,8 +78,8 @@ impl Workspace {
         let v = || vec![0.0; n];
         Workspace {
             jac: DMatrix::zeros(n, n),
-            lu_real: None,
-            lu_complex: None,
+            second_order: false,
+            factors: None,
             lu_h: 0.0,
             f0: v(),
             z: [v(), v(), v()],
@@ -116,23 +119,97 @@ fn jacobian(sys: &mut dyn OdeSystem, t: f64, y: &[f64], ws: &mut Workspace, stat
     Ok(())
 }
 
-/// Factor `mu_real/h I - J` and `mu_complex/h I - J`.
+/// The factored iteration matrices `gamma I - J` of one step size, `gamma = mu_real/h` and
+/// `mu_complex/h`: full n x n LUs, or for a second-order system (`J = [[0, I], [J_qq, J_qp]]`)
+/// the LUs of the reduced `gamma^2 I - gamma J_qp - J_qq` of half the dimension (Hairer &
+/// Wanner's RADAU5 with M1 = n/2: an eighth of the factorization work, a quarter of the solve).
+#[derive(Debug, Clone)]
+enum Factors {
+    Full { real: LU<f64, Dyn, Dyn>, complex: LU<Complex<f64>, Dyn, Dyn> },
+    Reduced { real: LU<f64, Dyn, Dyn>, complex: LU<Complex<f64>, Dyn, Dyn>, j_qp: DMatrix<f64>, gr: f64, gc: Complex<f64> },
+}
+
+impl Factors {
+    /// `b <- (mu_real/h I - J)^-1 b`.
+    fn solve_real(&self, b: &mut DVector<f64>) {
+        match self {
+            Factors::Full { real, .. } => {
+                real.solve_mut(b);
+            }
+            Factors::Reduced { real, j_qp, gr, .. } => {
+                // (gamma I - J) [x; y] = [r1; r2]  <=>  y = gamma x - r1,
+                // (gamma^2 I - gamma J_qp - J_qq) x = r2 + (gamma I - J_qp) r1.
+                let m = j_qp.nrows();
+                let mut x = DVector::from_fn(m, |i, _| b[m + i] + gr * b[i]);
+                x.gemv(-1.0, j_qp, &b.rows(0, m), 1.0);
+                real.solve_mut(&mut x);
+                for i in 0..m {
+                    let r1 = b[i];
+                    b[i] = x[i];
+                    b[m + i] = gr * x[i] - r1;
+                }
+            }
+        }
+    }
+
+    /// `b <- (mu_complex/h I - J)^-1 b`.
+    fn solve_complex(&self, b: &mut DVector<Complex<f64>>) {
+        match self {
+            Factors::Full { complex, .. } => {
+                complex.solve_mut(b);
+            }
+            Factors::Reduced { complex, j_qp, gc, .. } => {
+                let m = j_qp.nrows();
+                let mut x = DVector::from_fn(m, |i, _| {
+                    let jr: Complex<f64> = (0..m).map(|k| b[k] * j_qp[(i, k)]).sum();
+                    b[m + i] + gc * b[i] - jr
+                });
+                complex.solve_mut(&mut x);
+                for i in 0..m {
+                    let r1 = b[i];
+                    b[i] = x[i];
+                    b[m + i] = gc * x[i] - r1;
+                }
+            }
+        }
+    }
+}
+
+/// Factor `mu_real/h I - J` and `mu_complex/h I - J` (reduced for second-order systems).
 fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Result<(), SolverError> {
     state.stats.factorizations += 1;
     let n = ws.jac.nrows();
-    let mut mr = -ws.jac.clone();
-    let mut mc = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(-ws.jac[(i, j)], 0.0));
     let (gr, gc) = (mu_real() / h, mu_complex() / h);
-    for i in 0..n {
-        mr[(i, i)] += gr;
-        mc[(i, i)] += gc;
-    }
-    let (lr, lc) = (LU::new(mr), LU::new(mc));
-    if !lr.is_invertible() || !lc.is_invertible() {
-        return Err(SolverError::SingularMatrix { t, h });
-    }
-    ws.lu_real = Some(lr);
-    ws.lu_complex = Some(lc);
+    let singular = |lr: &LU<f64, Dyn, Dyn>, lc: &LU<Complex<f64>, Dyn, Dyn>| !lr.is_invertible() || !lc.is_invertible();
+    let factors = if ws.second_order {
+        let m = n / 2;
+        let j_qq = ws.jac.view((m, 0), (m, m));
+        let j_qp = ws.jac.view((m, m), (m, m)).into_owned();
+        let mut mr = DMatrix::from_fn(m, m, |i, j| -gr * j_qp[(i, j)] - j_qq[(i, j)]);
+        let mut mc = DMatrix::<Complex<f64>>::from_fn(m, m, |i, j| Complex::new(-j_qq[(i, j)], 0.0) - gc * j_qp[(i, j)]);
+        for i in 0..m {
+            mr[(i, i)] += gr * gr;
+            mc[(i, i)] += gc * gc;
+        }
+        let (lr, lc) = (LU::new(mr), LU::new(mc));
+        if singular(&lr, &lc) {
+            return Err(SolverError::SingularMatrix { t, h });
+        }
+        Factors::Reduced { real: lr, complex: lc, j_qp, gr, gc }
+    } else {
+        let mut mr = -ws.jac.clone();
+        let mut mc = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(-ws.jac[(i, j)], 0.0));
+        for i in 0..n {
+            mr[(i, i)] += gr;
+            mc[(i, i)] += gc;
+        }
+        let (lr, lc) = (LU::new(mr), LU::new(mc));
+        if singular(&lr, &lc) {
+            return Err(SolverError::SingularMatrix { t, h });
+        }
+        Factors::Full { real: lr, complex: lc }
+    };
+    ws.factors = Some(factors);
     ws.lu_h = h;
     Ok(())
 }
@@ -192,8 +269,9 @@ fn solve_collocation(
             let im = TI[2][0] * f0 + TI[2][1] * f1 + TI[2][2] * f2;
             ws.cv[i] = Complex::new(re, im) - gc * Complex::new(ws.w[1][i], ws.w[2][i]);
         }
-        ws.lu_real.as_ref().expect("factored").solve_mut(&mut ws.rv);
-        ws.lu_complex.as_ref().expect("factored").solve_mut(&mut ws.cv);
+        let factors = ws.factors.as_ref().expect("factored");
+        factors.solve_real(&mut ws.rv);
+        factors.solve_complex(&mut ws.cv);
         for i in 0..n {
             dw[0][i] = ws.rv[i];
             dw[1][i] = ws.cv[i].re;
@@ -277,8 +355,8 @@ pub fn advance(
     }
     jacobian(sys, *t, y, ws, state)?;
     let mut current_jac = true;
-    ws.lu_real = None;
-    ws.lu_complex = None;
+    ws.second_order = sys.second_order() && n.is_multiple_of(2);
+    ws.factors = None;
     let mut have_poly = false;
     let mut h_poly = 0.0;
     let mut scale = vec![0.0; n];
@@ -325,7 +403,7 @@ pub fn advance(
                 scale[i] = atol + rtol * y[i].abs();
             }
             let (converged, n_iter, rate) = loop {
-                if ws.lu_real.is_none() || ws.lu_h != h_step {
+                if ws.factors.is_none() || ws.lu_h != h_step {
                     factor(ws, h_step, *t, state)?;
                 }
                 faccon = faccon.max(f64::EPSILON).powf(0.8);
@@ -335,7 +413,7 @@ pub fn advance(
                 }
                 jacobian(sys, *t, y, ws, state)?;
                 current_jac = true;
-                ws.lu_real = None;
+                ws.factors = None;
                 // Restart Newton from the same prediction.
                 for s in 0..3 {
                     ws.z[s].iter_mut().for_each(|v| *v = 0.0);
@@ -348,7 +426,7 @@ pub fn advance(
                     return Err(SolverError::NewtonFailure { t: *t, h: h_step });
                 }
                 h = 0.5 * h_step;
-                ws.lu_real = None;
+                ws.factors = None;
                 have_poly = false;
                 continue;
             }
@@ -359,8 +437,7 @@ pub fn advance(
                 err_v[i] = ze;
                 ws.rv[i] = ws.f0[i] + ze;
             }
-            let lu = ws.lu_real.as_ref().expect("factored");
-            lu.solve_mut(&mut ws.rv);
+            ws.factors.as_ref().expect("factored").solve_real(&mut ws.rv);
             for i in 0..n {
                 scale[i] = atol + rtol * y[i].abs().max(ws.ynew[i].abs());
             }
@@ -374,7 +451,7 @@ pub fn advance(
                 for i in 0..n {
                     ws.rv[i] = ws.ftmp[i] + err_v[i];
                 }
-                ws.lu_real.as_ref().expect("factored").solve_mut(&mut ws.rv);
+                ws.factors.as_ref().expect("factored").solve_real(&mut ws.rv);
                 err = rms(ws.rv.as_slice(), &scale);
             }
             if !err.is_finite() {
@@ -439,7 +516,7 @@ pub fn advance(
         if recompute_jac {
             jacobian(sys, *t, y, ws, state)?;
             current_jac = true;
-            ws.lu_real = None;
+            ws.factors = None;
         } else {
             current_jac = false;
         }
