@@ -189,6 +189,21 @@ impl OdeSystem for PipeOde<'_> {
     fn second_order(&self) -> bool {
         true
     }
+    /// `M(q) a + N(q, p)` of the exact model (src/model/residual.rs); not for the cubic one.
+    fn inertia_residual(&mut self, t: f64, y: &[f64], a: &[f64], r: &mut [f64]) -> Result<bool, SystemError> {
+        let n = self.model.modes();
+        let loads = self.loads_at(t);
+        let (q, p) = y.split_at(n);
+        Ok(self.model.inertia_residual(q, p, a, &loads, r)?)
+    }
+    /// Free right after the right-hand side at the same y (the model keeps its factor).
+    fn mass_cholesky(&mut self, _t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
+        if self.model.fidelity() != Fidelity::Exact {
+            return Ok(false);
+        }
+        l.copy_from(&self.model.mass_cholesky(&y[..self.model.modes()])?);
+        Ok(true)
+    }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let n = self.model.modes();
         let loads = self.loads_at(t);
@@ -272,6 +287,13 @@ impl OdeSystem for Metered<'_> {
     }
     fn second_order(&self) -> bool {
         self.inner.second_order()
+    }
+    fn inertia_residual(&mut self, t: f64, y: &[f64], a: &[f64], r: &mut [f64]) -> Result<bool, SystemError> {
+        self.charge(1)?;
+        self.inner.inertia_residual(t, y, a, r)
+    }
+    fn mass_cholesky(&mut self, t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
+        self.inner.mass_cholesky(t, y, l)
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
         self.charge(1)?;

@@ -66,6 +66,7 @@ pub(crate) fn cos2(x: f64) -> f64 {
 impl Model {
     /// Fill `ws.mass` (if `with_mass`) and `ws.force` at (q, p) under `loads`.
     pub(crate) fn evaluate(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
+        self.ws.factor_valid &= !with_mass;
         match self.fidelity {
             Fidelity::Exact => self.evaluate_exact(q, p, loads, with_mass),
             Fidelity::Cubic => self.evaluate_cubic(q, p, loads, with_mass),
@@ -73,17 +74,16 @@ impl Model {
     }
 
     /// theta_t at the nodes into `ws.w`; returns whether p is identically zero.
-    fn fill_rate(&mut self, p: &[f64]) -> bool {
+    pub(super) fn fill_rate(&mut self, p: &[f64]) -> bool {
         let nq = self.quad.len();
         let w = &mut self.ws.w;
         w.iter_mut().for_each(|x| *x = 0.0);
         let mut at_rest = true;
-        for (i, &pi) in p.iter().enumerate() {
+        for (row, &pi) in self.phi.chunks_exact(nq).zip(p) {
             if pi != 0.0 {
                 at_rest = false;
-                let row = &self.phi[i * nq..(i + 1) * nq];
-                for k in 0..nq {
-                    w[k] += row[k] * pi;
+                for (x, r) in w.iter_mut().zip(row) {
+                    *x += r * pi;
                 }
             }
         }
@@ -265,6 +265,8 @@ impl Model {
         }
         self.ws.force = f;
         r?;
+        self.ws.factor_valid = true;
+        self.ws.factor_q.copy_from_slice(q);
         if qdd.iter().any(|x| !x.is_finite()) {
             return Err(ModelError::NonFinite { what: "acceleration" });
         }
@@ -276,6 +278,19 @@ impl Model {
         self.check_len(q)?;
         let zero = vec![0.0; q.len()];
         self.evaluate(q, &zero, &Loads::default(), true);
+        Ok(self.ws.mass.clone())
+    }
+
+    /// The lower Cholesky factor L of `M(q) = L L^T` (upper triangle unspecified): the one the
+    /// last `acceleration` made if it was at this q (no work), else assembled and factored.
+    pub fn mass_cholesky(&mut self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
+        self.check_len(q)?;
+        if !(self.ws.factor_valid && self.ws.factor_q == q) {
+            let m = self.mass_matrix(q)?;
+            let ch =
+                Cholesky::new(m).ok_or(ModelError::MassNotPositiveDefinite { max_q: q.iter().fold(0.0, |a: f64, b| a.max(b.abs())) })?;
+            return Ok(ch.unpack_dirty());
+        }
         Ok(self.ws.mass.clone())
     }
 

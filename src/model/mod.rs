@@ -11,6 +11,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod params;
 pub mod quadrature;
+pub mod residual;
 pub mod stability;
 pub mod statics;
 
@@ -137,7 +138,13 @@ pub(crate) struct Workspace {
     pub cum_d: Vec<f64>,
     pub psi_c: Vec<f64>,
     pub psi_s: Vec<f64>,
+    /// Transposed cumulative integrals of the inertia residual (src/model/residual.rs).
+    pub adj_s: Vec<f64>,
+    pub adj_c: Vec<f64>,
     pub mass: DMatrix<f64>,
+    /// `mass` holds the Cholesky factor of M(factor_q) (set by `acceleration`).
+    pub factor_valid: bool,
+    pub factor_q: Vec<f64>,
     pub force: DVector<f64>,
 }
 
@@ -174,7 +181,11 @@ impl Model {
             cum_d: vec![0.0; n * q],
             psi_c: vec![0.0; q],
             psi_s: vec![0.0; q],
+            adj_s: vec![0.0; q],
+            adj_c: vec![0.0; q],
             mass: DMatrix::zeros(n, n),
+            factor_valid: false,
+            factor_q: vec![0.0; n],
             force: DVector::zeros(n),
         };
         Ok(Model {
@@ -239,10 +250,9 @@ impl Model {
         let nq = self.quad.len();
         let th = &mut self.ws.th;
         th.iter_mut().for_each(|t| *t = 0.0);
-        for (i, &qi) in q.iter().enumerate() {
-            let row = &self.phi[i * nq..(i + 1) * nq];
-            for k in 0..nq {
-                th[k] += row[k] * qi;
+        for (row, &qi) in self.phi.chunks_exact(nq).zip(q) {
+            for (t, r) in th.iter_mut().zip(row) {
+                *t += r * qi;
             }
         }
         q.iter().zip(&self.phi_tip).map(|(a, b)| a * b).sum()

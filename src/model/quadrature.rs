@@ -98,6 +98,8 @@ pub struct Quadrature {
     /// Reference cumulative matrix on [-1, 1], column-major `n x n`: entry (k, j) is
     /// `Int_{-1}^{x_k} l_j` (column-major so that `cumulative` runs independent axpys).
     reference_cumulative: Vec<f64>,
+    /// The same matrix row-major (so that `cumulative_transpose` runs axpys as well).
+    reference_cumulative_rows: Vec<f64>,
     /// Gauss nodes and weights on [-1, 1].
     ref_nodes: Vec<f64>,
     ref_weights: Vec<f64>,
@@ -135,7 +137,13 @@ impl Quadrature {
                 reference_cumulative[j * per_panel + k] = v;
             }
         }
-        Ok(Quadrature { nodes, weights, per_panel, edges, reference_cumulative, ref_nodes: xr, ref_weights: wr })
+        let mut reference_cumulative_rows = vec![0.0; per_panel * per_panel];
+        for j in 0..per_panel {
+            for k in 0..per_panel {
+                reference_cumulative_rows[k * per_panel + j] = reference_cumulative[j * per_panel + k];
+            }
+        }
+        Ok(Quadrature { nodes, weights, per_panel, edges, reference_cumulative, reference_cumulative_rows, ref_nodes: xr, ref_weights: wr })
     }
 
     /// Total number of nodes.
@@ -220,6 +228,45 @@ impl Quadrature {
     /// Int_0^1 f(s) Int_s^1 x`, so a sum of many weighted cumulative integrals costs one
     /// transposed cumulative (used by the Jacobian, src/model/jacobian.rs).
     pub fn cumulative_transpose(&self, x: &[f64], out: &mut [f64]) {
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.per_panel {
+                    $($n => self.cumulative_transpose_fixed::<$n>(x, out),)*
+                    _ => self.cumulative_transpose_dyn(x, out),
+                }
+            };
+        }
+        fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 26 28 30 32)
+    }
+
+    /// `cumulative_transpose` for a compile-time panel size: row axpys that unroll and vectorise.
+    fn cumulative_transpose_fixed<const N: usize>(&self, x: &[f64], out: &mut [f64]) {
+        let weights: &[f64; N] = self.ref_weights.as_slice().try_into().expect("N = per_panel");
+        let panels = self.edges.len() - 1;
+        let mut later = 0.0;
+        for p in (0..panels).rev() {
+            let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
+            let xp: &[f64; N] = x[p * N..(p + 1) * N].try_into().expect("panel of N nodes");
+            let op: &mut [f64; N] = (&mut out[p * N..(p + 1) * N]).try_into().expect("panel of N nodes");
+            let mut acc = [0.0f64; N];
+            let mut total = 0.0;
+            for (k, row) in self.reference_cumulative_rows.chunks_exact(N).enumerate() {
+                let row: &[f64; N] = row.try_into().expect("chunks_exact(N)");
+                let xk = xp[k];
+                total += xk;
+                for j in 0..N {
+                    acc[j] += row[j] * xk;
+                }
+            }
+            for j in 0..N {
+                op[j] = h * (acc[j] + weights[j] * later);
+            }
+            later += total;
+        }
+    }
+
+    /// `cumulative_transpose` for any panel size.
+    fn cumulative_transpose_dyn(&self, x: &[f64], out: &mut [f64]) {
         let n = self.per_panel;
         let panels = self.edges.len() - 1;
         // Sum of x over the nodes of the panels after the current one.
@@ -304,7 +351,13 @@ mod tests {
 
     #[test]
     fn cumulative_transpose_is_the_adjoint() {
-        let q = Quadrature::new(2, 3, 7).unwrap();
+        // Fixed-size kernel (7 nodes per panel) and the generic one (40).
+        for (segments, panels, nodes) in [(2, 3, 7), (1, 2, 40)] {
+            transpose_is_the_adjoint(&Quadrature::new(segments, panels, nodes).unwrap());
+        }
+    }
+
+    fn transpose_is_the_adjoint(q: &Quadrature) {
         let f: Vec<f64> = q.nodes.iter().map(|x| (2.0 * x).sin() + x).collect();
         let x: Vec<f64> = q.nodes.iter().map(|x| (5.0 * x).cos() - x * x).collect();
         let (mut cf, mut ctx) = (vec![0.0; q.len()], vec![0.0; q.len()]);

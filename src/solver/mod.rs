@@ -46,6 +46,17 @@ pub trait OdeSystem {
     fn second_order(&self) -> bool {
         false
     }
+    /// For a second-order system `M(q) q'' + N(q, q') = 0`, `y = (q, p)`: the residual
+    /// `M(q) a + N(q, p)` into `r` (length n/2), cheaper to evaluate than the right-hand side
+    /// when M(q) is expensive to form. `Ok(false)`: not provided.
+    fn inertia_residual(&mut self, _t: f64, _y: &[f64], _a: &[f64], _r: &mut [f64]) -> Result<bool, SystemError> {
+        Ok(false)
+    }
+    /// The lower Cholesky factor L of such a system's mass matrix `M(q) = L L^T` at y
+    /// (n/2 x n/2, upper triangle unspecified) into `l`. `Ok(false)`: not provided.
+    fn mass_cholesky(&mut self, _t: f64, _y: &[f64], _l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
+        Ok(false)
+    }
 }
 
 /// Why an integration stopped early.
@@ -163,7 +174,8 @@ impl Method {
 /// Counters of the work done.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
-    /// Right-hand-side evaluations (including those of finite-difference Jacobians).
+    /// Right-hand-side evaluations (including those of finite-difference Jacobians and the
+    /// implicit method's inertia residuals, which cost a fraction of one at large N).
     pub rhs_calls: u64,
     pub accepted: u64,
     pub rejected: u64,

@@ -11,7 +11,7 @@
 //! fresh Jacobian at its initial point and a zero Newton start, so a restored state
 //! continues bit-identically.
 
-use nalgebra::{linalg::LU, Complex, DMatrix, DVector, Dyn};
+use nalgebra::{linalg::Cholesky, linalg::LU, Complex, DMatrix, DVector, Dyn};
 
 use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
@@ -36,6 +36,30 @@ const P: [[f64; 3]; 3] = [
     [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0],
 ];
 
+/// The Butcher matrix A of Radau IIA (3 stages).
+const A: [[f64; 3]; 3] = [
+    [(88.0 - 7.0 * S6) / 360.0, (296.0 - 169.0 * S6) / 1800.0, (-2.0 + 3.0 * S6) / 225.0],
+    [(296.0 + 169.0 * S6) / 1800.0, (88.0 + 7.0 * S6) / 360.0, (-2.0 - 3.0 * S6) / 225.0],
+    [(16.0 - S6) / 36.0, (16.0 + S6) / 36.0, 1.0 / 9.0],
+];
+
+/// `A^-1` (cofactors): the stage derivatives of the collocation polynomial are `A^-1 Z / h`.
+fn butcher_inverse() -> [[f64; 3]; 3] {
+    let m = &A;
+    let cof = |r: usize, c: usize| {
+        let (r0, r1, c0, c1) = ((r + 1) % 3, (r + 2) % 3, (c + 1) % 3, (c + 2) % 3);
+        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
+    };
+    let det = m[0][0] * cof(0, 0) + m[0][1] * cof(0, 1) + m[0][2] * cof(0, 2);
+    let mut inv = [[0.0; 3]; 3];
+    for (r, row) in inv.iter_mut().enumerate() {
+        for (c, x) in row.iter_mut().enumerate() {
+            *x = cof(c, r) / det;
+        }
+    }
+    inv
+}
+
 /// Largest number of simplified Newton iterations per step.
 pub const NEWTON_MAXITER: usize = 6;
 /// Consecutive Newton failures (each halving the step) before giving up.
@@ -57,6 +81,13 @@ pub struct Workspace {
     /// matrices are reduced to half the dimension.
     second_order: bool,
     factors: Option<Factors>,
+    /// Cholesky factor of M(q) at the Jacobian's point, for systems that provide their inertia
+    /// residual: Newton then evaluates `a = P' - M0^-1 (M(Q) P' + N(Q, P))` at each stage
+    /// instead of the right-hand side (the same fixed point, the exact collocation solution).
+    mass0: Option<Cholesky<f64, Dyn>>,
+    mass_scratch: DMatrix<f64>,
+    accel: Vec<f64>,
+    residual: DVector<f64>,
     /// Step size the LU factors were made for.
     lu_h: f64,
     f0: Vec<f64>,
@@ -80,6 +111,10 @@ impl Workspace {
             jac: DMatrix::zeros(n, n),
             second_order: false,
             factors: None,
+            mass0: None,
+            mass_scratch: DMatrix::zeros(n / 2, n / 2),
+            accel: vec![0.0; n / 2],
+            residual: DVector::zeros(n / 2),
             lu_h: 0.0,
             f0: v(),
             z: [v(), v(), v()],
@@ -257,7 +292,11 @@ fn solve_collocation(
             for i in 0..n {
                 ws.ytmp[i] = y[i] + ws.z[s][i];
             }
-            eval(sys, t + C[s] * h, &ws.ytmp, &mut ws.fz[s], state)?;
+            if ws.mass0.is_some() {
+                stage_by_residual(sys, t + C[s] * h, h, s, ws, state)?;
+            } else {
+                eval(sys, t + C[s] * h, &ws.ytmp, &mut ws.fz[s], state)?;
+            }
         }
         if ws.fz.iter().any(|f| f.iter().any(|v| !v.is_finite())) {
             return Ok((false, k + 1, rate));
@@ -313,6 +352,63 @@ fn solve_collocation(
     Ok((false, NEWTON_MAXITER, rate))
 }
 
+/// M0 = M(y) for the residual form of the Newton iterations, when the system is of second order
+/// and provides its mass matrix (called right after the right-hand side at y: free for PipeOde).
+fn update_mass(sys: &mut dyn OdeSystem, t: f64, y: &[f64], ws: &mut Workspace) -> Result<(), SolverError> {
+    if ws.second_order {
+        let provided = sys.mass_cholesky(t, y, &mut ws.mass_scratch).map_err(|source| SolverError::System { t, source })?;
+        ws.mass0 = provided.then(|| Cholesky::pack_dirty(ws.mass_scratch.clone()));
+    }
+    Ok(())
+}
+
+/// Stage derivative `F_s` at `Y_s = ws.ytmp` from the inertia residual: `q' = P_s`, and with the
+/// collocation polynomial's `P'_s = (A^-1 Z_p)_s / h`, `p' = P'_s - M0^-1 (M(Q_s) P'_s + N(Q_s, P_s))`,
+/// which equals the right-hand side `-M(Q_s)^-1 N` once Newton has converged (residual zero).
+fn stage_by_residual(
+    sys: &mut dyn OdeSystem,
+    ts: f64,
+    h: f64,
+    s: usize,
+    ws: &mut Workspace,
+    state: &mut IntegratorState,
+) -> Result<(), SolverError> {
+    let m = ws.accel.len();
+    let ai = butcher_inverse();
+    for i in 0..m {
+        ws.accel[i] = (ai[s][0] * ws.z[0][m + i] + ai[s][1] * ws.z[1][m + i] + ai[s][2] * ws.z[2][m + i]) / h;
+    }
+    state.stats.rhs_calls += 1;
+    let provided = sys
+        .inertia_residual(ts, &ws.ytmp, &ws.accel, ws.residual.as_mut_slice())
+        .map_err(|source| SolverError::System { t: ts, source })?;
+    if !provided {
+        // Not available after all: evaluate the right-hand side from now on.
+        ws.mass0 = None;
+        return eval(sys, ts, &ws.ytmp, &mut ws.fz[s], state);
+    }
+    ws.mass0.as_ref().expect("checked by the caller").solve_mut(&mut ws.residual);
+    for i in 0..m {
+        ws.accel[i] -= ws.residual[i];
+    }
+    // One more preconditioned Richardson step `a <- a - M0^-1 R(a)` toward the acceleration:
+    // M0 = M(y_n) differs from M(Q_s) by O(h |p|) (about 1e-2 relative), which would otherwise
+    // be the Newton contraction rate; squared, it is below the Jacobian-reuse threshold.
+    for _ in 0..1 {
+        state.stats.rhs_calls += 1;
+        sys.inertia_residual(ts, &ws.ytmp, &ws.accel, ws.residual.as_mut_slice())
+            .map_err(|source| SolverError::System { t: ts, source })?;
+        ws.mass0.as_ref().expect("checked by the caller").solve_mut(&mut ws.residual);
+        for i in 0..m {
+            ws.accel[i] -= ws.residual[i];
+        }
+    }
+    let (fq, fp) = ws.fz[s].split_at_mut(m);
+    fq.copy_from_slice(&ws.ytmp[m..]);
+    fp.copy_from_slice(&ws.accel);
+    Ok(())
+}
+
 /// Gustafsson's predictive step-size factor (Hairer & Wanner IV.8, eq. 8.25).
 fn predict_factor(h: f64, h_old: f64, err: f64, err_old: f64) -> f64 {
     let mult = if err_old > 0.0 && h_old > 0.0 && err > 0.0 { h / h_old * (err_old / err).powf(0.25) } else { 1.0 };
@@ -347,15 +443,16 @@ pub fn advance(
     let rtol = 0.1 * rtol_user.powf(2.0 / 3.0);
     let atol = rtol * (atol / rtol_user);
     let newton_tol = (10.0 * f64::EPSILON / rtol).max(rtol.sqrt().min(0.03));
+    ws.second_order = sys.second_order() && n.is_multiple_of(2);
     eval(sys, *t, y, &mut ws.f0, state)?;
     let mut h = state.h_next;
     if !(h > 0.0 && h.is_finite()) {
         let mut scratch = [vec![0.0; n], vec![0.0; n]];
         h = initial_step(sys, *t, y, &ws.f0.clone(), 3.0, rtol, atol, &mut scratch, state)?;
     }
+    update_mass(sys, *t, y, ws)?;
     jacobian(sys, *t, y, ws, state)?;
     let mut current_jac = true;
-    ws.second_order = sys.second_order() && n.is_multiple_of(2);
     ws.factors = None;
     let mut have_poly = false;
     let mut h_poly = 0.0;
@@ -520,6 +617,7 @@ pub fn advance(
         } else {
             current_jac = false;
         }
+        update_mass(sys, *t, y, ws)?;
     }
 }
 

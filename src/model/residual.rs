@@ -1,0 +1,138 @@
+//! The inertia residual `R(q, p, a) = M(q) a + N(q, p)` of the exact model (MODEL.md, Galerkin
+//! discretisation; paper eq. 31-34) without forming M: with `theta_tt = sum_l phi_l a_l`,
+//! `sum_j a_j Phi^c_j = Int_0^xi theta_tt cos theta` (and the same with sin), and every nested
+//! integral `Int W y C(f)` swapped into `Int f C^T(W y)`, R costs a few cumulative integrals
+//! and O(N Q) products where the acceleration costs 2N cumulative integrals and the O(N^2 Q)
+//! mass matrix. The implicit integrator's Newton iterations use it (src/solver/radau5.rs).
+
+use super::dynamics::{dot2, sincos};
+use super::{Fidelity, Loads, Model, ModelError};
+
+impl Model {
+    /// `r = M(q) a + N(q, p; loads)` (zero exactly when `a` is the acceleration); `Ok(false)`
+    /// for the cubic model, which does not provide it.
+    pub fn inertia_residual(&mut self, q: &[f64], p: &[f64], a: &[f64], loads: &Loads, r: &mut [f64]) -> Result<bool, ModelError> {
+        if self.fidelity != Fidelity::Exact {
+            return Ok(false);
+        }
+        self.check_len(q)?;
+        self.check_len(p)?;
+        self.check_len(a)?;
+        self.check_len(r)?;
+        let (n, nq) = (self.disc.modes, self.quad.len());
+        let th1 = self.fill_theta(q);
+        let at_rest = self.fill_rate(p);
+        let (s1, c1) = th1.sin_cos();
+        let ws = &mut self.ws;
+        for ((t, s), c) in ws.th.iter().zip(ws.s.iter_mut()).zip(ws.c.iter_mut()) {
+            (*s, *c) = sincos(*t);
+        }
+        // theta_tt at the nodes (into th: theta itself is no longer needed).
+        let th_tt = &mut ws.th[..nq];
+        th_tt.iter_mut().for_each(|x| *x = 0.0);
+        for (row, &ai) in self.phi.chunks_exact(nq).zip(a) {
+            for (t, r) in th_tt.iter_mut().zip(row) {
+                *t += r * ai;
+            }
+        }
+        // g^c = Int theta_tt cos -> cum_a[..nq], g^s = Int theta_tt sin -> cum_b[..nq].
+        for ((t, a), c) in ws.tmp.iter_mut().zip(&ws.th).zip(&ws.c) {
+            *t = a * c;
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.cum_a[..nq]);
+        for ((t, a), s) in ws.tmp.iter_mut().zip(&ws.th).zip(&ws.s) {
+            *t = a * s;
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.cum_b[..nq]);
+        if !at_rest {
+            for ((t, w), c) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.c) {
+                *t = w * w * c;
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
+            for ((t, w), s) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.s) {
+                *t = w * w * s;
+            }
+            self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
+        } else {
+            ws.psi_c.iter_mut().for_each(|x| *x = 0.0);
+            ws.psi_s.iter_mut().for_each(|x| *x = 0.0);
+        }
+        // Weighted coefficients of Phi^s_i (psi_c), Phi^c_i (psi_s) and phi_i (tmp), as in the
+        // force of `evaluate_exact`, with the inertia's g^s, g^c added.
+        let weights = &self.quad.weights[..nq];
+        let sb = self.params.beta.sqrt();
+        let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
+        let (sa, ca) = loads.alpha.sin_cos();
+        let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
+        let (s, c, w) = (&ws.s[..nq], &ws.c[..nq], &ws.w[..nq]);
+        let (g_c, g_s) = (&ws.cum_a[..nq], &ws.cum_b[..nq]);
+        let (chi, gw) = (&self.chi[..nq], &self.gravity_weight[..nq]);
+        let (coef_s, coef_c, coef_phi) = (&mut ws.psi_c[..nq], &mut ws.psi_s[..nq], &mut ws.tmp[..nq]);
+        for k in 0..nq {
+            let (s, c, w, wk) = (s[k], c[k], w[k], weights[k]);
+            let cs = coef_s[k] + cor * w * s - jerk * c + g_s[k];
+            let cc = -coef_c[k] + cor * w * c + jerk * s + g_c[k];
+            coef_phi[k] = wk * (pl * chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw[k] * s;
+            coef_s[k] = wk * cs;
+            coef_c[k] = wk * cc;
+        }
+        // Sum_k Phi^s_i(xi_k) y_k = Sum_j phi_i sin th (C^T y)_j: one node vector for all i.
+        self.quad.cumulative_transpose(&ws.psi_c, &mut ws.adj_s);
+        self.quad.cumulative_transpose(&ws.psi_s, &mut ws.adj_c);
+        let node = &mut ws.w[..nq];
+        let (s, c, adj_s, adj_c, coef_phi) = (&ws.s[..nq], &ws.c[..nq], &ws.adj_s[..nq], &ws.adj_c[..nq], &ws.tmp[..nq]);
+        for k in 0..nq {
+            node[k] = s[k] * adj_s[k] + c[k] * adj_c[k] + coef_phi[k];
+        }
+        let mu = self.params.mu;
+        for (i, row) in self.phi.chunks_exact(nq).enumerate().take(n) {
+            r[i] = self.half_lambda_sq[i] * (q[i] + mu * p[i]) + dot2(row, node);
+        }
+        if r.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::NonFinite { what: "inertia residual" });
+        }
+        Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Discretisation, Params};
+
+    /// R(q, p, a(q, p)) = 0, and R(q, p, a + d) - R(q, p, a) = M(q) d: against the acceleration
+    /// and the assembled mass matrix of `dynamics.rs` (independent code paths).
+    #[test]
+    fn residual_vanishes_at_the_acceleration_and_is_linear_in_it_through_the_mass_matrix() {
+        for (n, segments) in [(1, 1), (3, 1), (6, 3), (12, 2)] {
+            let params = Params { segments, ..Params::PAPER };
+            let mut m = Model::new(params, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+            let q: Vec<f64> = (0..n).map(|i| 1.1 * (-0.4f64).powi(i as i32)).collect();
+            let p: Vec<f64> = (0..n).map(|i| 3.0 * (0.5f64).powi(i as i32) - 1.0).collect();
+            let loads = Loads { v_rate: 0.7, ..Loads::steady(9.0, 10.0, 1.0) };
+            let mut a = vec![0.0; n];
+            m.acceleration(&q, &p, &loads, &mut a).unwrap();
+            let mut r = vec![0.0; n];
+            assert!(m.inertia_residual(&q, &p, &a, &loads, &mut r).unwrap());
+            let forces = m.generalized_forces(&q, &p, &loads).unwrap();
+            let scale = forces.amax().max(1.0);
+            assert!(r.iter().all(|x| x.abs() < 1e-11 * scale), "N = {n}: residual {r:?} (scale {scale})");
+            let d: Vec<f64> = (0..n).map(|i| 0.3 + 0.1 * i as f64).collect();
+            let ad: Vec<f64> = a.iter().zip(&d).map(|(x, y)| x + y).collect();
+            let mut r2 = vec![0.0; n];
+            m.inertia_residual(&q, &p, &ad, &loads, &mut r2).unwrap();
+            let md = m.mass_matrix(&q).unwrap() * nalgebra::DVector::from_vec(d);
+            for i in 0..n {
+                assert!((r2[i] - r[i] - md[i]).abs() < 1e-12 * md.amax().max(1.0), "N = {n}, row {i}: {} vs {}", r2[i] - r[i], md[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn cubic_model_does_not_provide_it() {
+        let mut m = Model::new(Params::PAPER, Discretisation::for_modes(3), Fidelity::Cubic).unwrap();
+        let z = vec![0.0; 3];
+        let mut r = vec![0.0; 3];
+        assert!(!m.inertia_residual(&z, &z, &z, &Loads::default(), &mut r).unwrap());
+    }
+}
