@@ -181,6 +181,11 @@ impl PipeOde<'_> {
     }
 }
 
+/// Smallest N at which Radau's Newton iterations use the inertia residual (two per stage) instead
+/// of the right-hand side: callgrind on examples/scene_run.rs (radau5, rtol 1e-3) counted
+/// +31 % instructions at N = 3 (rtol 1e-6), +19 % / -4.5 % / -18 % at N = 4 / 6 / 8 (rtol 1e-3).
+pub const RESIDUAL_NEWTON_MIN_MODES: usize = 6;
+
 impl OdeSystem for PipeOde<'_> {
     fn dim(&self) -> usize {
         2 * self.model.modes()
@@ -192,13 +197,16 @@ impl OdeSystem for PipeOde<'_> {
     /// `M(q) a + N(q, p)` of the exact model (src/model/residual.rs); not for the cubic one.
     fn inertia_residual(&mut self, t: f64, y: &[f64], a: &[f64], r: &mut [f64]) -> Result<bool, SystemError> {
         let n = self.model.modes();
+        if n < RESIDUAL_NEWTON_MIN_MODES {
+            return Ok(false);
+        }
         let loads = self.loads_at(t);
         let (q, p) = y.split_at(n);
         Ok(self.model.inertia_residual(q, p, a, &loads, r)?)
     }
     /// Free right after the right-hand side at the same y (the model keeps its factor).
     fn mass_cholesky(&mut self, _t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
-        if self.model.fidelity() != Fidelity::Exact {
+        if self.model.fidelity() != Fidelity::Exact || self.model.modes() < RESIDUAL_NEWTON_MIN_MODES {
             return Ok(false);
         }
         l.copy_from(&self.model.mass_cholesky(&y[..self.model.modes()])?);
