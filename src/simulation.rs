@@ -204,6 +204,13 @@ impl OdeSystem for PipeOde<'_> {
         let (q, p) = y.split_at(n);
         Ok(self.model.inertia_residual(q, p, a, &loads, r)?)
     }
+    fn mass_times(&mut self, _t: f64, y: &[f64], d: &[f64], out: &mut [f64]) -> Result<bool, SystemError> {
+        let n = self.model.modes();
+        if n < RESIDUAL_NEWTON_MIN_MODES {
+            return Ok(false);
+        }
+        Ok(self.model.mass_times(&y[..n], d, out)?)
+    }
     /// Free right after the right-hand side at the same y (the model keeps its factor).
     fn mass_cholesky(&mut self, _t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
         if self.model.fidelity() != Fidelity::Exact || self.model.modes() < RESIDUAL_NEWTON_MIN_MODES {
@@ -302,6 +309,10 @@ impl OdeSystem for Metered<'_> {
     }
     fn mass_cholesky(&mut self, t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
         self.inner.mass_cholesky(t, y, l)
+    }
+    fn mass_times(&mut self, t: f64, y: &[f64], d: &[f64], out: &mut [f64]) -> Result<bool, SystemError> {
+        self.charge(1)?;
+        self.inner.mass_times(t, y, d, out)
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
         self.charge(1)?;

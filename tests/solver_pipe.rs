@@ -87,12 +87,13 @@ fn auto_switches_to_radau_at_n12_and_is_accurate() {
     assert!(!stiff3);
 }
 
+const _: () = assert!(magpipe::simulation::RESIDUAL_NEWTON_MIN_MODES <= 8, "the next test must run the residual path");
+
 #[test]
 fn radau_on_the_inertia_residual_agrees_with_an_explicit_method() {
     // From N = 6 on, Radau's Newton iterations use the inertia residual M(q)a + N instead of the
     // right-hand side (RESIDUAL_NEWTON_MIN_MODES); its reference here is DOP853, which never
     // uses it, on 3 tau of the N = 8 limit cycle (DOP853 stability-limited, but exact).
-    assert!(magpipe::simulation::RESIDUAL_NEWTON_MIN_MODES <= 8);
     let (e_ref, t_ref, _) = trace(8, Method::Dop853 { rtol: 1e-11, atol: 1e-13 }, 10.0, 10.0, ALPHA, 3.0, 0.25).unwrap();
     let (e, t, _) = trace(8, Method::Radau5 { rtol: 1e-8, atol: 1e-10 }, 10.0, 10.0, ALPHA, 3.0, 0.25).unwrap();
     let (de, dt) = (max_diff(&e, &e_ref), max_diff(&t, &t_ref));

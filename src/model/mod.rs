@@ -141,6 +141,11 @@ pub(crate) struct Workspace {
     /// Transposed cumulative integrals of the inertia residual (src/model/residual.rs).
     pub adj_s: Vec<f64>,
     pub adj_c: Vec<f64>,
+    /// sin, cos of theta at the nodes for `res_q`, kept by `inertia_residual` for `mass_times`.
+    pub res_s: Vec<f64>,
+    pub res_c: Vec<f64>,
+    pub res_q: Vec<f64>,
+    pub res_valid: bool,
     pub mass: DMatrix<f64>,
     /// `mass` holds the Cholesky factor of M(factor_q) (set by `acceleration`).
     pub factor_valid: bool,
@@ -183,6 +188,10 @@ impl Model {
             psi_s: vec![0.0; q],
             adj_s: vec![0.0; q],
             adj_c: vec![0.0; q],
+            res_s: vec![0.0; q],
+            res_c: vec![0.0; q],
+            res_q: vec![0.0; n],
+            res_valid: false,
             mass: DMatrix::zeros(n, n),
             factor_valid: false,
             factor_q: vec![0.0; n],

@@ -20,13 +20,16 @@ impl Model {
         self.check_len(a)?;
         self.check_len(r)?;
         let (n, nq) = (self.disc.modes, self.quad.len());
+        self.ws.res_valid = false;
         let th1 = self.fill_theta(q);
         let at_rest = self.fill_rate(p);
         let (s1, c1) = th1.sin_cos();
         let ws = &mut self.ws;
-        for ((t, s), c) in ws.th.iter().zip(ws.s.iter_mut()).zip(ws.c.iter_mut()) {
+        for ((t, s), c) in ws.th.iter().zip(ws.res_s.iter_mut()).zip(ws.res_c.iter_mut()) {
             (*s, *c) = sincos(*t);
         }
+        ws.s.copy_from_slice(&ws.res_s);
+        ws.c.copy_from_slice(&ws.res_c);
         // theta_tt at the nodes (into th: theta itself is no longer needed).
         let th_tt = &mut ws.th[..nq];
         th_tt.iter_mut().for_each(|x| *x = 0.0);
@@ -91,6 +94,65 @@ impl Model {
         if r.iter().any(|x| !x.is_finite()) {
             return Err(ModelError::NonFinite { what: "inertia residual" });
         }
+        self.ws.res_q.copy_from_slice(q);
+        self.ws.res_valid = true;
+        Ok(true)
+    }
+
+    /// `out = M(q) d` without forming M (the inertia part of [`Model::inertia_residual`]:
+    /// `R(q, p, a + d) = R(q, p, a) + M(q) d`); reuses the sin and cos of the last residual's
+    /// theta when it was at this q. `Ok(false)` for the cubic model.
+    pub fn mass_times(&mut self, q: &[f64], d: &[f64], out: &mut [f64]) -> Result<bool, ModelError> {
+        if self.fidelity != Fidelity::Exact {
+            return Ok(false);
+        }
+        self.check_len(q)?;
+        self.check_len(d)?;
+        self.check_len(out)?;
+        let nq = self.quad.len();
+        if !(self.ws.res_valid && self.ws.res_q == q) {
+            self.fill_theta(q);
+            let ws = &mut self.ws;
+            for ((t, s), c) in ws.th.iter().zip(ws.res_s.iter_mut()).zip(ws.res_c.iter_mut()) {
+                (*s, *c) = sincos(*t);
+            }
+            ws.res_q.copy_from_slice(q);
+            ws.res_valid = true;
+        }
+        let ws = &mut self.ws;
+        let theta_d = &mut ws.th[..nq];
+        theta_d.iter_mut().for_each(|x| *x = 0.0);
+        for (row, &di) in self.phi.chunks_exact(nq).zip(d) {
+            for (t, r) in theta_d.iter_mut().zip(row) {
+                *t += r * di;
+            }
+        }
+        let (s, c, weights) = (&ws.res_s[..nq], &ws.res_c[..nq], &self.quad.weights[..nq]);
+        // W Int theta_d sin -> psi_c, W Int theta_d cos -> psi_s, then transposed.
+        for k in 0..nq {
+            ws.tmp[k] = theta_d[k] * s[k];
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
+        for k in 0..nq {
+            ws.tmp[k] = theta_d[k] * c[k];
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
+        for k in 0..nq {
+            ws.psi_c[k] *= weights[k];
+            ws.psi_s[k] *= weights[k];
+        }
+        self.quad.cumulative_transpose(&ws.psi_c, &mut ws.adj_s);
+        self.quad.cumulative_transpose(&ws.psi_s, &mut ws.adj_c);
+        let node = &mut ws.w[..nq];
+        for k in 0..nq {
+            node[k] = s[k] * ws.adj_s[k] + c[k] * ws.adj_c[k];
+        }
+        for (o, row) in out.iter_mut().zip(self.phi.chunks_exact(nq)) {
+            *o = dot2(row, node);
+        }
+        if out.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::NonFinite { what: "mass times vector" });
+        }
         Ok(true)
     }
 }
@@ -124,6 +186,29 @@ mod tests {
             let md = m.mass_matrix(&q).unwrap() * nalgebra::DVector::from_vec(d);
             for i in 0..n {
                 assert!((r2[i] - r[i] - md[i]).abs() < 1e-12 * md.amax().max(1.0), "N = {n}, row {i}: {} vs {}", r2[i] - r[i], md[i]);
+            }
+        }
+    }
+
+    /// M(q) d without forming M equals the assembled mass matrix times d, with and without the
+    /// sin/cos kept by a residual at the same q.
+    #[test]
+    fn mass_times_equals_the_assembled_mass_matrix() {
+        for (n, segments) in [(1, 1), (4, 2), (12, 3)] {
+            let params = Params { segments, ..Params::PAPER };
+            let mut m = Model::new(params, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+            let q: Vec<f64> = (0..n).map(|i| 0.9 * (-0.5f64).powi(i as i32) + 0.05).collect();
+            let d: Vec<f64> = (0..n).map(|i| 1.0 - 0.3 * i as f64).collect();
+            let md = m.mass_matrix(&q).unwrap() * nalgebra::DVector::from_vec(d.clone());
+            let mut out = vec![0.0; n];
+            assert!(m.mass_times(&q, &d, &mut out).unwrap());
+            let mut r = vec![0.0; n];
+            m.inertia_residual(&q, &d, &d, &Loads::steady(5.0, 3.0, 0.5), &mut r).unwrap();
+            let mut kept = vec![0.0; n];
+            m.mass_times(&q, &d, &mut kept).unwrap();
+            for i in 0..n {
+                assert!((out[i] - md[i]).abs() < 1e-12 * md.amax(), "N = {n}, row {i}: {} vs {}", out[i], md[i]);
+                assert_eq!(out[i], kept[i], "reused sin/cos must give the same bits");
             }
         }
     }

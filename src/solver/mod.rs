@@ -52,6 +52,11 @@ pub trait OdeSystem {
     fn inertia_residual(&mut self, _t: f64, _y: &[f64], _a: &[f64], _r: &mut [f64]) -> Result<bool, SystemError> {
         Ok(false)
     }
+    /// `out = M(q) d` for such a system (the inertia residual's change when a changes by d),
+    /// at the y of the last `inertia_residual` call as a rule. `Ok(false)`: not provided.
+    fn mass_times(&mut self, _t: f64, _y: &[f64], _d: &[f64], _out: &mut [f64]) -> Result<bool, SystemError> {
+        Ok(false)
+    }
     /// The lower Cholesky factor L of such a system's mass matrix `M(q) = L L^T` at y
     /// (n/2 x n/2, upper triangle unspecified) into `l`. `Ok(false)`: not provided.
     fn mass_cholesky(&mut self, _t: f64, _y: &[f64], _l: &mut DMatrix<f64>) -> Result<bool, SystemError> {

@@ -88,6 +88,8 @@ pub struct Workspace {
     mass_scratch: DMatrix<f64>,
     accel: Vec<f64>,
     residual: DVector<f64>,
+    r0: Vec<f64>,
+    md: Vec<f64>,
     /// Step size the LU factors were made for.
     lu_h: f64,
     f0: Vec<f64>,
@@ -115,6 +117,8 @@ impl Workspace {
             mass_scratch: DMatrix::zeros(n / 2, n / 2),
             accel: vec![0.0; n / 2],
             residual: DVector::zeros(n / 2),
+            r0: vec![0.0; n / 2],
+            md: vec![0.0; n / 2],
             lu_h: 0.0,
             f0: v(),
             z: [v(), v(), v()],
@@ -387,21 +391,31 @@ fn stage_by_residual(
         ws.mass0 = None;
         return eval(sys, ts, &ws.ytmp, &mut ws.fz[s], state);
     }
-    ws.mass0.as_ref().expect("checked by the caller").solve_mut(&mut ws.residual);
+    // r0 = R(a0); delta = M0^-1 r0; a1 = a0 - delta.
+    ws.r0.copy_from_slice(ws.residual.as_slice());
+    let mass0 = ws.mass0.as_ref().expect("checked by the caller");
+    mass0.solve_mut(&mut ws.residual);
     for i in 0..m {
         ws.accel[i] -= ws.residual[i];
     }
-    // One more preconditioned Richardson step `a <- a - M0^-1 R(a)` toward the acceleration:
+    // One more preconditioned Richardson step `a2 = a1 - M0^-1 R(a1)` toward the acceleration:
     // M0 = M(y_n) differs from M(Q_s) by O(h |p|) (about 1e-2 relative), which would otherwise
     // be the Newton contraction rate; squared, it is below the Jacobian-reuse threshold.
-    for _ in 0..1 {
-        state.stats.rhs_calls += 1;
+    // R(a1) = r0 - M(Q_s) delta: one mass-vector product (about half a residual).
+    state.stats.rhs_calls += 1;
+    let product =
+        sys.mass_times(ts, &ws.ytmp, ws.residual.as_slice(), &mut ws.md).map_err(|source| SolverError::System { t: ts, source })?;
+    if product {
+        for i in 0..m {
+            ws.residual[i] = ws.r0[i] - ws.md[i];
+        }
+    } else {
         sys.inertia_residual(ts, &ws.ytmp, &ws.accel, ws.residual.as_mut_slice())
             .map_err(|source| SolverError::System { t: ts, source })?;
-        ws.mass0.as_ref().expect("checked by the caller").solve_mut(&mut ws.residual);
-        for i in 0..m {
-            ws.accel[i] -= ws.residual[i];
-        }
+    }
+    ws.mass0.as_ref().expect("checked by the caller").solve_mut(&mut ws.residual);
+    for i in 0..m {
+        ws.accel[i] -= ws.residual[i];
     }
     let (fq, fp) = ws.fz[s].split_at_mut(m);
     fq.copy_from_slice(&ws.ytmp[m..]);
@@ -581,7 +595,12 @@ pub fn advance(
         first = false;
         // Accepted.
         state.stats.accepted += 1;
-        let recompute_jac = n_iter > 2 && rate > 1e-3;
+        // Hairer's THET: 1e-3, or 0.1 "if the Jacobian is costly", as it is against the inertia
+        // residual (about 18 of them at N = 12): scene (c) 5013 -> 1777 Jacobians for 13 % more
+        // evaluations, 7.6 % fewer instructions (callgrind); with plain right-hand sides 0.1
+        // gave no gain (fewer Jacobians, 21 % more evaluations).
+        let thet = if ws.mass0.is_some() { 0.1 } else { 1e-3 };
+        let recompute_jac = n_iter > 2 && rate > thet;
         let mut fac = (safety_of(n_iter) * predict_factor(h_acc, state.h_prev, err, state.err_prev)).min(10.0);
         if rejected {
             fac = fac.min(1.0);
