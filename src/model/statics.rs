@@ -135,13 +135,18 @@ impl Model {
             };
             let mut step = 1.0;
             let mut accepted = false;
+            // The full Newton step is evaluated with its Jacobian (kept if the step is accepted,
+            // as it is almost always); damped trials without.
+            let mut full_step_jacobian = None;
             for _ in 0..30 {
                 let trial: Vec<f64> = q.iter().zip(dq.iter()).map(|(a, d)| a + step * d).collect();
-                if let Ok(rt) = self.static_residual(&trial, loads, None) {
+                let mut jt = (step == 1.0).then(|| DMatrix::zeros(n, n));
+                if let Ok(rt) = self.static_residual(&trial, loads, jt.as_mut()) {
                     let nt = rt.amax();
                     if nt < norm || nt <= opts.tolerance {
                         q = trial;
                         accepted = true;
+                        full_step_jacobian = jt.map(|j| (rt, j));
                         break;
                     }
                 }
@@ -154,7 +159,10 @@ impl Model {
                 }
                 return Err(StaticsError::NoConvergence { v: loads.v, p: loads.p, alpha: loads.alpha, residual: norm, iterations: it });
             }
-            r = self.static_residual(&q, loads, Some(&mut jac))?;
+            match full_step_jacobian {
+                Some((rt, jt)) => (r, jac) = (rt, jt),
+                None => r = self.static_residual(&q, loads, Some(&mut jac))?,
+            }
             norm = r.amax();
         }
         if norm <= opts.tolerance {
