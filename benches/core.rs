@@ -41,6 +41,22 @@ fn main() {
         let nodes = m.quadrature().len();
         println!("{n:>4} {nodes:>7} {t:>10.0} {:>12.1}", t / nodes as f64);
     }
+    println!("\n# Radau's Newton from N = 6 on: inertia residual M(q)a + N and the product M(q)d, against the right-hand side");
+    println!("{:>4} {:>10} {:>12} {:>12}", "N", "RHS ns", "residual ns", "M d ns");
+    for n in [3usize, 6, 8, 12, 16, 24] {
+        let mut m = Model::new(Params::PAPER, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+        let (q, p) = limit_cycle_state(n);
+        let (mut a, mut r, mut md) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let reps = (400_000 / (n * n)).max(2000);
+        let t_rhs = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+        let t_res = time_ns(7, reps, || {
+            m.inertia_residual(black_box(&q), black_box(&p), &a, &loads, &mut r).unwrap();
+        });
+        let t_md = time_ns(7, reps, || {
+            m.mass_times(black_box(&q), &p, &mut md).unwrap();
+        });
+        println!("{n:>4} {t_rhs:>10.0} {t_res:>12.0} {t_md:>12.0}");
+    }
     println!("\n# right-hand side at N = 3 versus the quadrature (panels x nodes per panel)");
     for (panels, nodes) in [(1usize, 8usize), (1, 12), (1, 16), (2, 8), (2, 10), (2, 12), (3, 10), (4, 8)] {
         let mut m =
@@ -85,6 +101,14 @@ fn main() {
         black_box(m.static_equilibrium(&Loads::steady(5.01, 10.0, 1.0), Some(&warm)).unwrap());
     });
     println!("  warm-started static equilibrium: {:.1} us", t / 1e3);
+    let mut jac = nalgebra::DMatrix::zeros(3, 3);
+    let t_plain = time_ns(5, 20_000, || {
+        black_box(m.static_residual(black_box(&warm), &Loads::steady(5.0, 10.0, 1.0), None).unwrap());
+    });
+    let t_jac = time_ns(5, 20_000, || {
+        black_box(m.static_residual(black_box(&warm), &Loads::steady(5.0, 10.0, 1.0), Some(&mut jac)).unwrap());
+    });
+    println!("  static residual K(q): {:.2} us, with its Jacobian {:.2} us", t_plain / 1e3, t_jac / 1e3);
     let t = time_ns(5, 2000, || {
         black_box(m.stability_at(&warm, &Loads::steady(5.0, 10.0, 1.0)).unwrap());
     });

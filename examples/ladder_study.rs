@@ -1,7 +1,8 @@
 //! The model ladder on slow field sweeps below v_cr (v = 3, P = 10, alpha 0 -> pi/3 as a
 //! smoothstep, 800 communication points): error in eta1 of each rung against the full model at
 //! rtol 1e-9, CPU time and work. Three sweeps: over 400 tau (communication step 0.5 tau), 4000 tau
-//! (5 tau) and 40000 tau (50 tau). Run: `cargo run --release --example ladder_study`.
+//! (5 tau) and 40000 tau (50 tau); the exact model also at the FMU's default tolerance (1e-6).
+//! Run: `cargo run --release --example ladder_study`.
 
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -39,13 +40,19 @@ fn main() {
         // Best of three: the timings are short and the machine is shared.
         let best = |cfg: SimConfig| (0..3).map(|_| run(cfg, dt)).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
         let (_, t_full, _) = best(base);
+        let fmu_default = SimConfig { method: Method::Auto { rtol: 1e-6, atol: 1e-8 }, ..base };
+        let mut t_quasistatic = f64::NAN;
         for (name, cfg) in [
             ("exact, default integrator", base),
             ("cubic-Taylor, default integrator", SimConfig { fidelity: Fidelity::Cubic, ..base }),
             ("linear (re-linearised per step)", SimConfig { reduction: Reduction::Linear, ..base }),
             ("quasistatic", SimConfig { reduction: Reduction::Quasistatic, ..base }),
+            ("exact, FMU default tolerance 1e-6", fmu_default),
         ] {
             let (eta, t, w) = best(cfg);
+            if cfg.reduction == Reduction::Quasistatic {
+                t_quasistatic = t;
+            }
             let err = eta.iter().zip(&reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             println!(
                 "{name:<34} {err:>12.2e} {:>10.2} {:>9.0} {:>10} {:>8} {:>8}",
@@ -56,5 +63,7 @@ fn main() {
                 w.accepted
             );
         }
+        let (_, t_tight, _) = best(fmu_default);
+        println!("quasistatic against the exact model at the FMU's default tolerance: {:.0}x", t_tight / t_quasistatic);
     }
 }
