@@ -112,19 +112,8 @@ impl Model {
             }
             self.quad.cumulative(&ws.tmp, cb);
         }
-        if !at_rest {
-            for ((t, w), c) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.c) {
-                *t = w * w * c;
-            }
-            self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
-            for ((t, w), s) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.s) {
-                *t = w * w * s;
-            }
-            self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
-        } else {
-            ws.psi_c.iter_mut().for_each(|x| *x = 0.0);
-            ws.psi_s.iter_mut().for_each(|x| *x = 0.0);
-        }
+        self.fill_flow_cumulatives(at_rest);
+        let ws = &mut self.ws;
         let weights = &self.quad.weights[..nq];
         if with_mass {
             for i in 0..n {
@@ -137,27 +126,59 @@ impl Model {
                 }
             }
         }
-        // Per-node coefficients of Phi^s_i (into psi_c), Phi^c_i (into psi_s) and phi_i (tmp), times W_k.
+        self.fill_force_coefficients(loads, (s1, c1), false);
+        let ws = &mut self.ws;
+        let mu = self.params.mu;
+        for i in 0..n {
+            let (ai, bi, ph) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq], &self.phi[i * nq..(i + 1) * nq]);
+            let f = dot2(bi, &ws.psi_c) + dot2(ai, &ws.psi_s) + dot2(ph, &ws.tmp);
+            ws.force[i] = self.half_lambda_sq[i] * (q[i] + mu * p[i]) + f;
+        }
+    }
+
+    /// `psi_c = Int_0^xi theta_t^2 cos theta`, `psi_s = Int_0^xi theta_t^2 sin theta` from the
+    /// rate `w` and the sin, cos in the workspace (zero at rest).
+    pub(super) fn fill_flow_cumulatives(&mut self, at_rest: bool) {
+        let ws = &mut self.ws;
+        if at_rest {
+            ws.psi_c.iter_mut().for_each(|x| *x = 0.0);
+            ws.psi_s.iter_mut().for_each(|x| *x = 0.0);
+            return;
+        }
+        for ((t, w), c) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.c) {
+            *t = w * w * c;
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
+        for ((t, w), s) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.s) {
+            *t = w * w * s;
+        }
+        self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
+    }
+
+    /// Per-node coefficients of the force, times W_k: of Phi^s_i into `psi_c`, of Phi^c_i into
+    /// `psi_s`, of phi_i into `tmp` (from `psi_c`, `psi_s` of [`Model::fill_flow_cumulatives`],
+    /// `(s1, c1)` the sin and cos of the tip angle); with `inertia`, the inertia residual's
+    /// `Int theta_tt sin` (in `cum_b[..Q]`) and `Int theta_tt cos` (in `cum_a[..Q]`) are added.
+    pub(super) fn fill_force_coefficients(&mut self, loads: &Loads, (s1, c1): (f64, f64), inertia: bool) {
+        let nq = self.quad.len();
+        let ws = &mut self.ws;
+        let weights = &self.quad.weights[..nq];
         let sb = self.params.beta.sqrt();
         let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
         let (sa, ca) = loads.alpha.sin_cos();
         let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
         let (s, c, w) = (&ws.s[..nq], &ws.c[..nq], &ws.w[..nq]);
         let (chi, gw) = (&self.chi[..nq], &self.gravity_weight[..nq]);
+        let (g_c, g_s) = (&ws.cum_a[..nq], &ws.cum_b[..nq]);
         let (coef_s, coef_c, coef_phi) = (&mut ws.psi_c[..nq], &mut ws.psi_s[..nq], &mut ws.tmp[..nq]);
         for k in 0..nq {
             let (s, c, w, wk) = (s[k], c[k], w[k], weights[k]);
-            let cs = coef_s[k] + cor * w * s - jerk * c;
-            let cc = -coef_c[k] + cor * w * c + jerk * s;
+            let (gs, gc) = if inertia { (g_s[k], g_c[k]) } else { (0.0, 0.0) };
+            let cs = coef_s[k] + cor * w * s - jerk * c + gs;
+            let cc = -coef_c[k] + cor * w * c + jerk * s + gc;
             coef_phi[k] = wk * (pl * chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw[k] * s;
             coef_s[k] = wk * cs;
             coef_c[k] = wk * cc;
-        }
-        let mu = self.params.mu;
-        for i in 0..n {
-            let (ai, bi, ph) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq], &self.phi[i * nq..(i + 1) * nq]);
-            let f = dot2(bi, &ws.psi_c) + dot2(ai, &ws.psi_s) + dot2(ph, &ws.tmp);
-            ws.force[i] = self.half_lambda_sq[i] * (q[i] + mu * p[i]) + f;
         }
     }
 

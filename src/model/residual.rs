@@ -47,38 +47,10 @@ impl Model {
             *t = a * s;
         }
         self.quad.cumulative(&ws.tmp, &mut ws.cum_b[..nq]);
-        if !at_rest {
-            for ((t, w), c) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.c) {
-                *t = w * w * c;
-            }
-            self.quad.cumulative(&ws.tmp, &mut ws.psi_c);
-            for ((t, w), s) in ws.tmp.iter_mut().zip(&ws.w).zip(&ws.s) {
-                *t = w * w * s;
-            }
-            self.quad.cumulative(&ws.tmp, &mut ws.psi_s);
-        } else {
-            ws.psi_c.iter_mut().for_each(|x| *x = 0.0);
-            ws.psi_s.iter_mut().for_each(|x| *x = 0.0);
-        }
-        // Weighted coefficients of Phi^s_i (psi_c), Phi^c_i (psi_s) and phi_i (tmp), as in the
-        // force of `evaluate_exact`, with the inertia's g^s, g^c added.
-        let weights = &self.quad.weights[..nq];
-        let sb = self.params.beta.sqrt();
-        let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
-        let (sa, ca) = loads.alpha.sin_cos();
-        let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
-        let (s, c, w) = (&ws.s[..nq], &ws.c[..nq], &ws.w[..nq]);
-        let (g_c, g_s) = (&ws.cum_a[..nq], &ws.cum_b[..nq]);
-        let (chi, gw) = (&self.chi[..nq], &self.gravity_weight[..nq]);
-        let (coef_s, coef_c, coef_phi) = (&mut ws.psi_c[..nq], &mut ws.psi_s[..nq], &mut ws.tmp[..nq]);
-        for k in 0..nq {
-            let (s, c, w, wk) = (s[k], c[k], w[k], weights[k]);
-            let cs = coef_s[k] + cor * w * s - jerk * c + g_s[k];
-            let cc = -coef_c[k] + cor * w * c + jerk * s + g_c[k];
-            coef_phi[k] = wk * (pl * chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw[k] * s;
-            coef_s[k] = wk * cs;
-            coef_c[k] = wk * cc;
-        }
+        // The force's coefficients with the inertia's g^s, g^c added.
+        self.fill_flow_cumulatives(at_rest);
+        self.fill_force_coefficients(loads, (s1, c1), true);
+        let ws = &mut self.ws;
         // Sum_k Phi^s_i(xi_k) y_k = Sum_j phi_i sin th (C^T y)_j: one node vector for all i.
         self.quad.cumulative_transpose(&ws.psi_c, &mut ws.adj_s);
         self.quad.cumulative_transpose(&ws.psi_s, &mut ws.adj_c);
