@@ -310,8 +310,9 @@ impl OdeSystem for Metered<'_> {
     fn mass_cholesky(&mut self, t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
         self.inner.mass_cholesky(t, y, l)
     }
+    /// Not charged: Radau calls it once per inertia residual (charged as one evaluation), and
+    /// the pair costs less than one right-hand side from N = 6 on (`cargo bench --bench core`).
     fn mass_times(&mut self, t: f64, y: &[f64], d: &[f64], out: &mut [f64]) -> Result<bool, SystemError> {
-        self.charge(1)?;
         self.inner.mass_times(t, y, d, out)
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
