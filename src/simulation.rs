@@ -179,6 +179,12 @@ impl PipeOde<'_> {
         }
         loads
     }
+
+    /// Whether Radau's Newton iterations should run on the inertia residual: the exact model
+    /// (the cubic one has no residual) from [`RESIDUAL_NEWTON_MIN_MODES`] on.
+    fn residual_form(&self) -> bool {
+        self.model.fidelity() == Fidelity::Exact && self.model.modes() >= RESIDUAL_NEWTON_MIN_MODES
+    }
 }
 
 /// Smallest N at which Radau's Newton iterations use the inertia residual (two per stage) instead
@@ -196,24 +202,23 @@ impl OdeSystem for PipeOde<'_> {
     }
     /// `M(q) a + N(q, p)` of the exact model (src/model/residual.rs); not for the cubic one.
     fn inertia_residual(&mut self, t: f64, y: &[f64], a: &[f64], r: &mut [f64]) -> Result<bool, SystemError> {
-        let n = self.model.modes();
-        if n < RESIDUAL_NEWTON_MIN_MODES {
+        if !self.residual_form() {
             return Ok(false);
         }
+        let n = self.model.modes();
         let loads = self.loads_at(t);
         let (q, p) = y.split_at(n);
         Ok(self.model.inertia_residual(q, p, a, &loads, r)?)
     }
     fn mass_times(&mut self, _t: f64, y: &[f64], d: &[f64], out: &mut [f64]) -> Result<bool, SystemError> {
-        let n = self.model.modes();
-        if n < RESIDUAL_NEWTON_MIN_MODES {
+        if !self.residual_form() {
             return Ok(false);
         }
-        Ok(self.model.mass_times(&y[..n], d, out)?)
+        Ok(self.model.mass_times(&y[..self.model.modes()], d, out)?)
     }
     /// Free right after the right-hand side at the same y (the model keeps its factor).
     fn mass_cholesky(&mut self, _t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
-        if self.model.fidelity() != Fidelity::Exact || self.model.modes() < RESIDUAL_NEWTON_MIN_MODES {
+        if !self.residual_form() {
             return Ok(false);
         }
         l.copy_from(&self.model.mass_cholesky(&y[..self.model.modes()])?);

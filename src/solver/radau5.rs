@@ -43,22 +43,30 @@ const A: [[f64; 3]; 3] = [
     [(16.0 - S6) / 36.0, (16.0 + S6) / 36.0, 1.0 / 9.0],
 ];
 
-/// `A^-1` (cofactors): the stage derivatives of the collocation polynomial are `A^-1 Z / h`.
-fn butcher_inverse() -> [[f64; 3]; 3] {
-    let m = &A;
-    let cof = |r: usize, c: usize| {
-        let (r0, r1, c0, c1) = ((r + 1) % 3, (r + 2) % 3, (c + 1) % 3, (c + 2) % 3);
-        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-    };
-    let det = m[0][0] * cof(0, 0) + m[0][1] * cof(0, 1) + m[0][2] * cof(0, 2);
+/// Cofactor (r, c) of a 3 x 3 matrix.
+const fn cofactor(m: &[[f64; 3]; 3], r: usize, c: usize) -> f64 {
+    let (r0, r1, c0, c1) = ((r + 1) % 3, (r + 2) % 3, (c + 1) % 3, (c + 2) % 3);
+    m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
+}
+
+/// `A^-1` by cofactors (at compile time).
+const fn butcher_inverse() -> [[f64; 3]; 3] {
+    let det = A[0][0] * cofactor(&A, 0, 0) + A[0][1] * cofactor(&A, 0, 1) + A[0][2] * cofactor(&A, 0, 2);
     let mut inv = [[0.0; 3]; 3];
-    for (r, row) in inv.iter_mut().enumerate() {
-        for (c, x) in row.iter_mut().enumerate() {
-            *x = cof(c, r) / det;
+    let mut r = 0;
+    while r < 3 {
+        let mut c = 0;
+        while c < 3 {
+            inv[r][c] = cofactor(&A, c, r) / det;
+            c += 1;
         }
+        r += 1;
     }
     inv
 }
+
+/// `A^-1`: the stage derivatives of the collocation polynomial are `A^-1 Z / h`.
+const A_INV: [[f64; 3]; 3] = butcher_inverse();
 
 /// Largest number of simplified Newton iterations per step.
 pub const NEWTON_MAXITER: usize = 6;
@@ -81,7 +89,7 @@ pub struct Workspace {
     /// matrices are reduced to half the dimension.
     second_order: bool,
     factors: Option<Factors>,
-    /// Cholesky factor of M(q) at the Jacobian's point, for systems that provide their inertia
+    /// Cholesky factor of M(q) at the step's start y_n, for systems that provide their inertia
     /// residual: Newton then evaluates `a = P' - M0^-1 (M(Q) P' + N(Q, P))` at each stage
     /// instead of the right-hand side (the same fixed point, the exact collocation solution).
     mass0: Option<Cholesky<f64, Dyn>>,
@@ -219,8 +227,8 @@ fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Re
     state.stats.factorizations += 1;
     let n = ws.jac.nrows();
     let (gr, gc) = (mu_real() / h, mu_complex() / h);
-    let singular = |lr: &LU<f64, Dyn, Dyn>, lc: &LU<Complex<f64>, Dyn, Dyn>| !lr.is_invertible() || !lc.is_invertible();
-    let factors = if ws.second_order {
+    // The two matrices to factor, and J_qp for the back-substitution of a reduced system.
+    let (mr, mc, j_qp) = if ws.second_order {
         let m = n / 2;
         let j_qq = ws.jac.view((m, 0), (m, m));
         let j_qp = ws.jac.view((m, m), (m, m)).into_owned();
@@ -230,11 +238,7 @@ fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Re
             mr[(i, i)] += gr * gr;
             mc[(i, i)] += gc * gc;
         }
-        let (lr, lc) = (LU::new(mr), LU::new(mc));
-        if singular(&lr, &lc) {
-            return Err(SolverError::SingularMatrix { t, h });
-        }
-        Factors::Reduced { real: lr, complex: lc, j_qp, gr, gc }
+        (mr, mc, Some(j_qp))
     } else {
         let mut mr = -ws.jac.clone();
         let mut mc = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(-ws.jac[(i, j)], 0.0));
@@ -242,11 +246,15 @@ fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Re
             mr[(i, i)] += gr;
             mc[(i, i)] += gc;
         }
-        let (lr, lc) = (LU::new(mr), LU::new(mc));
-        if singular(&lr, &lc) {
-            return Err(SolverError::SingularMatrix { t, h });
-        }
-        Factors::Full { real: lr, complex: lc }
+        (mr, mc, None)
+    };
+    let (real, complex) = (LU::new(mr), LU::new(mc));
+    if !real.is_invertible() || !complex.is_invertible() {
+        return Err(SolverError::SingularMatrix { t, h });
+    }
+    let factors = match j_qp {
+        Some(j_qp) => Factors::Reduced { real, complex, j_qp, gr, gc },
+        None => Factors::Full { real, complex },
     };
     ws.factors = Some(factors);
     ws.lu_h = h;
@@ -378,7 +386,7 @@ fn stage_by_residual(
     state: &mut IntegratorState,
 ) -> Result<(), SolverError> {
     let m = ws.accel.len();
-    let ai = butcher_inverse();
+    let ai = &A_INV;
     for i in 0..m {
         ws.accel[i] = (ai[s][0] * ws.z[0][m + i] + ai[s][1] * ws.z[1][m + i] + ai[s][2] * ws.z[2][m + i]) / h;
     }
