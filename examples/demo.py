@@ -3,7 +3,7 @@ its deflected equilibrium, and the flow ramped from v = 0 to 10 over 60 s, throu
 velocity (about 7.06 here): static deflection, then flutter.
 
 Run by `cargo xtask demo` (which builds the FMU and the venv). Writes out/demo.csv and the plots
-docs/demo_tip.png and docs/demo_shapes.png.
+out/demo_tip.png and out/demo_shapes.png (`--plots docs` regenerates the README's figures).
 """
 
 import argparse
@@ -26,7 +26,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fmu", default=str(ROOT / "target" / "fmu" / "MagPipe.fmu"))
     ap.add_argument("--csv", default=str(ROOT / "out" / "demo.csv"))
-    ap.add_argument("--plots", default=str(ROOT / "docs"), help="folder of the PNG plots")
+    ap.add_argument("--plots", default=str(ROOT / "out"), help="folder of the PNG plots (docs/ for the README's)")
     ap.add_argument("--stop", type=float, default=60.0, help="stop time in s (v reaches 10 at the end)")
     ap.add_argument("--P", type=float, default=10.0, help="dimensionless magnetic load")
     ap.add_argument("--alpha", type=float, default=math.pi / 3, help="field angle (rad)")

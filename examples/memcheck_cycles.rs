@@ -10,7 +10,7 @@ use std::ffi::CString;
 use std::process::ExitCode;
 use std::ptr;
 
-use fmi_sys::fmi2::*;
+use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::variables::{vr, GUID};
 use magpipe::fmi2::*;
 

@@ -6,7 +6,7 @@ mod fmu_common;
 use std::ffi::CString;
 use std::ptr;
 
-use fmi_sys::fmi2::*;
+use magpipe::fmi2::ffi::*;
 use fmu_common::*;
 use magpipe::fmi2::variables::{start, vr, GUID, SHAPE_POINTS};
 use magpipe::fmi2::*;

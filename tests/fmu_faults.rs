@@ -7,7 +7,7 @@
 
 mod fmu_common;
 
-use fmi_sys::fmi2::*;
+use magpipe::fmi2::ffi::*;
 use fmu_common::*;
 use magpipe::fmi2::fmi2GetInteger;
 use magpipe::fmi2::variables::{start, vr};

@@ -23,7 +23,7 @@ mod fuzz_harness;
 use std::ffi::CString;
 use std::ptr;
 
-use fmi_sys::fmi2::*;
+use magpipe::fmi2::ffi::*;
 use fmu_common::*;
 use fuzz_harness::*;
 use magpipe::fmi2::instance::Phase;

@@ -7,7 +7,7 @@
 
 use std::ffi::{c_char, CString};
 
-use fmi_sys::fmi2::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+use super::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
 
 use super::variables::LOG_CATEGORIES;
 
@@ -63,7 +63,7 @@ pub enum Level {
 
 impl Level {
     fn status(self) -> fmi2Status {
-        use fmi_sys::fmi2::*;
+        use super::ffi::*;
         match self {
             Level::Ok => fmi2Status_fmi2OK,
             Level::Warning => fmi2Status_fmi2Warning,

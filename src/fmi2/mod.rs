@@ -12,6 +12,7 @@
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
+pub mod ffi;
 pub mod instance;
 pub mod logging;
 pub mod state;
@@ -20,7 +21,7 @@ pub mod variables;
 use std::ffi::{c_char, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use fmi_sys::fmi2::*;
+use ffi::*;
 
 use instance::{FmuError, FmuResult, Instance, Interface, Outcome};
 use logging::{Category, Level, Logger};
@@ -734,7 +735,7 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x_n
 }
 
 // The exported functions have exactly the signatures of the FMI 2.0 headers (checked here at
-// compile time against fmi-sys' bindgen types).
+// compile time against the header types of [`ffi`]).
 const _: () = {
     let _: fmi2GetTypesPlatformTYPE = Some(fmi2GetTypesPlatform);
     let _: fmi2GetVersionTYPE = Some(fmi2GetVersion);

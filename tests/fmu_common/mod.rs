@@ -6,7 +6,7 @@ use std::cell::RefCell;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr;
 
-use fmi_sys::fmi2::*;
+use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::variables::{vr, GUID, SHAPE_POINTS};
 use magpipe::fmi2::*;
 

@@ -23,7 +23,7 @@ use std::ptr;
 use std::sync::OnceLock;
 
 use crate::fmu_common::*;
-use fmi_sys::fmi2::*;
+use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::instance::Phase;
 use magpipe::fmi2::state::{self, HEADER_LEN};
 use magpipe::fmi2::variables::{vr, GUID};

@@ -4,7 +4,7 @@
 //! - `fmu`   release build, then `target/fmu/MagPipe.fmu` (modelDescription.xml + the library);
 //!   `fmu --modes N` builds for N modes (Model Exchange with 2N states) into target/fmu/N<N>/
 //! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
-//! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and docs/demo_*.png
+//! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and out/demo_*.png
 //! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
 //!   limit cycle through FMPy (examples/bench_fmpy.py), Model Exchange with CVODE against
 //!   co-simulation at equal accuracy (examples/bench_me.py)
