@@ -4,8 +4,10 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use magpipe::model::branches::PathOptions;
 use magpipe::model::stability::CriticalOptions;
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
+use magpipe::simulation::DynamicSettle;
 
 /// Median over `rounds` of the mean time per call of `f` over `reps` calls, in nanoseconds.
 fn time_ns(rounds: usize, reps: usize, mut f: impl FnMut()) -> f64 {
@@ -117,6 +119,30 @@ fn main() {
         let t = time_ns(5, 20, || {
             black_box(m.critical_velocity(p, alpha, CriticalOptions::default()).unwrap());
         });
-        println!("  v_cr (P = {p}, alpha = {alpha:.3}): {:.2} ms", t / 1e6);
+        println!("  v_cr, straight-branch scan without the branch rule (P = {p}, alpha = {alpha:.3}): {:.2} ms", t / 1e6);
+    }
+    println!("\n# the branch rule at N = 3 (src/model/branches.rs): v_cr along the path, as the FMU's critical_velocity");
+    let pi = std::f64::consts::PI;
+    let opts = PathOptions::default();
+    for (s, p, alpha, what) in [
+        (1, 0.0, 0.0, "unique branch"),
+        (1, 10.0, std::f64::consts::FRAC_PI_3, "unique branch"),
+        (1, 15.0, 2.3, "unique branch"),
+        (1, 10.0, pi, "branch points in P and in v"),
+        (2, 12.5, pi, "two branch points in v"),
+        (1, 15.0, pi, "branch point in P, fold in v, nothing stable past it"),
+        (1, 12.5, pi, "branch point, fold, a jump (dynamics)"),
+    ] {
+        let mut m = Model::new(Params { segments: s, ..Params::PAPER }, Discretisation::for_modes(3), Fidelity::Exact).unwrap();
+        let c = m.path_critical_velocity(p, alpha, 30.0, &opts, &mut DynamicSettle::default()).unwrap();
+        let t = time_ns(5, 10, || {
+            black_box(m.path_critical_velocity(p, alpha, 30.0, &opts, &mut DynamicSettle::default()).unwrap());
+        });
+        println!(
+            "  S = {s}, P = {p}, alpha = {alpha:.3} ({what}): v_cr = {:.4} ({:?}), {:.2} ms",
+            c.v_cr.unwrap_or(f64::NAN),
+            c.kind,
+            t / 1e6
+        );
     }
 }

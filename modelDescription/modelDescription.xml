@@ -426,6 +426,21 @@
       description="Work limit of one fmi2DoStep: at most this many right-hand-side evaluations (an analytic Jacobian counts as 20); beyond it the step returns fmi2Discard with a message. 0 = automatic: 5e7 / (N x quadrature nodes), a few seconds per step at every N">
       <Integer start="0" min="0"/>
     </ScalarVariable>
+    <!-- 71 -->
+    <ScalarVariable name="buckling_side" valueReference="27" causality="parameter" variability="fixed" initial="exact"
+      description="Side taken at a symmetric branch point of the static equilibria where both sides are stable (e.g. S = 1, alpha = pi past P = 7.45): +1 the side with eta1 &gt; 0, -1 the side with eta1 &lt; 0 (0 is refused)">
+      <Integer start="1" min="-1" max="1"/>
+    </ScalarVariable>
+    <!-- 72 -->
+    <ScalarVariable name="instability" valueReference="107" causality="output" variability="discrete" initial="calculated"
+      description="How the equilibrium of the current Ba and alpha loses stability at critical_velocity as v rises: 0 stable up to v = 30, 1 flutter (Hopf), 2 divergence or fold with no stable equilibrium to go to">
+      <Integer/>
+    </ScalarVariable>
+    <!-- 73 -->
+    <ScalarVariable name="stable_equilibria" valueReference="108" causality="output" variability="discrete" initial="calculated"
+      description="Number of stable static equilibria the branch search finds at the current inputs; 2 or more: bistable, the pipe can snap between them">
+      <Integer/>
+    </ScalarVariable>
     <!-- @STATES -->
   </ModelVariables>
 
@@ -480,6 +495,8 @@
       <Unknown index="66" dependencies="@q"/>
       <Unknown index="67" dependencies="@q"/>
       <Unknown index="68" dependencies="@q"/>
+      <Unknown index="72" dependencies="2 3"/>
+      <Unknown index="73" dependencies="1 2 3"/>
     </Outputs>
     <!-- @DERIVATIVES -->
     <InitialUnknowns>
@@ -532,6 +549,8 @@
       <Unknown index="66"/>
       <Unknown index="67"/>
       <Unknown index="68"/>
+      <Unknown index="72"/>
+      <Unknown index="73"/>
       <!-- @INITIAL_STATES -->
     </InitialUnknowns>
   </ModelStructure>

@@ -6,6 +6,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::model::branches::{BranchError, FlowPath, Instability, PathOptions, Settle};
 use crate::model::kinematics::{ShapeSampler, Tip};
 use crate::model::stability::{CriticalOptions, StabilityError};
 use crate::model::statics::StaticsError;
@@ -39,6 +40,9 @@ pub struct SimConfig {
     pub coil_time_constant: f64,
     /// The most work one [`Simulation::advance`] may do (bounds the time of one FMI call).
     pub work_limit: WorkLimit,
+    /// +1 or -1: at a symmetric branch point of the equilibria with two stable sides, the side
+    /// whose tip displacement eta1 has this sign (src/model/branches.rs, [`PathOptions::side`]).
+    pub buckling_side: f64,
 }
 
 /// A deterministic bound on the work of one [`Simulation::advance`], counted in right-hand-side
@@ -75,6 +79,7 @@ impl Default for SimConfig {
             reduction: Reduction::Full,
             coil_time_constant: 0.0,
             work_limit: WorkLimit::Unlimited,
+            buckling_side: 1.0,
         }
     }
 }
@@ -93,6 +98,8 @@ pub enum SimError {
     Solver(#[from] SolverError),
     #[error(transparent)]
     Stability(#[from] StabilityError),
+    #[error(transparent)]
+    Branch(#[from] BranchError),
     #[error("invalid state: {0}")]
     InvalidState(String),
     #[error("work limit reached at tau = {tau} on the way to tau = {tau_end}: more than {limit} right-hand-side evaluations in one step (an analytic Jacobian counts as {JACOBIAN_COST})")]
@@ -115,20 +122,34 @@ pub struct SimState {
     /// The field the pipe feels now, (P, alpha): equal to the command in `loads` without a coil
     /// lag, else relaxing towards it with `SimConfig::coil_time_constant`.
     pub field: (f64, f64),
+    /// The quasistatic rung is on an unstable equilibrium with no stable one found (its next
+    /// steps follow it by Newton alone until it is stable again).
+    pub quasistatic_unstable: bool,
 }
 
-/// Cached results of the stability analyses, keyed by the loads they were computed for.
+/// Cached results of the stability analyses, keyed by the loads they were computed for. Each
+/// is a function of its key and the configuration only (the branch rule of
+/// src/model/branches.rs), never of the history that led to the key.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AnalysisCache {
-    /// (P, alpha) of `critical_velocity`.
+    /// (P, alpha) of `critical_velocity` and `instability`.
     pub critical_key: Option<(f64, f64)>,
     pub critical_velocity: f64,
     pub stable_to_v_max: bool,
-    /// (v, P, alpha) of `stability_margin` and `static_q`.
+    /// How the path loses stability at v_cr ([`Instability::code`]: 0 none, 1 flutter, 2
+    /// divergence or fold).
+    pub instability: i32,
+    /// (v, P, alpha) of `stability_margin`, `static_q` and `equilibrium_stable`.
     pub margin_key: Option<(f64, f64, f64)>,
     pub stability_margin: f64,
-    /// Static equilibrium of the margin's loads (warm start of the next one).
+    /// The branch rule's equilibrium at the margin's loads.
     pub static_q: Vec<f64>,
+    /// Whether `static_q` is stable (false: no stable equilibrium is left on the path).
+    pub equilibrium_stable: bool,
+    /// (v, P, alpha) of `stable_equilibria`.
+    pub equilibria_key: Option<(f64, f64, f64)>,
+    /// Stable equilibria the branch search found at `equilibria_key`.
+    pub stable_equilibria: i32,
 }
 
 /// The stability outputs for the current loads.
@@ -140,6 +161,8 @@ pub struct Analysis {
     pub stable_to_v_max: bool,
     /// Largest real part of the eigenvalues at the static equilibrium of the current loads.
     pub stability_margin: f64,
+    /// How stability is lost at v_cr.
+    pub instability: Instability,
 }
 
 /// The right-hand side `y' = [p; -M^-1 N]` with v ramping at `loads.v_rate` from `tau0`.
@@ -253,6 +276,76 @@ impl OdeSystem for PipeOde<'_> {
         Ok(true)
     }
 }
+
+/// The jumps of the branch rule (src/model/branches.rs): the exact dynamics at steady loads,
+/// integrated from rest until they are at rest at a stable equilibrium
+/// ([`Model::rest_point`], checked every [`SETTLE_CHUNK`] tau) or `budget` tau have passed.
+#[derive(Debug, Clone, Copy)]
+pub struct DynamicSettle {
+    /// Longest integration, tau.
+    pub budget: f64,
+    /// Most right-hand-side evaluations (as counted by the work limit); beyond them the
+    /// motion counts as not coming to rest.
+    pub max_rhs: u64,
+}
+
+/// Interval (tau) between the rest checks of [`DynamicSettle`].
+pub const SETTLE_CHUNK: f64 = 10.0;
+
+impl Default for DynamicSettle {
+    /// 3000 tau: the slowest decay at v = 0 with the paper's mu = 5e-3 is about 0.015 per tau
+    /// (the first mode), so a jump of order one is at rest to 1e-3 after some 500 tau.
+    fn default() -> Self {
+        DynamicSettle { budget: 3000.0, max_rhs: 400_000 }
+    }
+}
+
+impl Settle for DynamicSettle {
+    fn settle(&mut self, model: &mut Model, loads: &Loads, q0: &[f64]) -> Result<Option<Vec<f64>>, String> {
+        let n = model.modes();
+        let mut y = q0.to_vec();
+        y.resize(2 * n, 0.0);
+        let mut integrator = Integrator::new(Method::Auto { rtol: 1e-5, atol: 1e-7 }, 2 * n).map_err(|e| e.to_string())?;
+        let loads = Loads { v_rate: 0.0, ..*loads };
+        let mut tau = 0.0;
+        // Largest |p| over each chunk: motion that has not decayed by 5 % over the last
+        // SETTLE_WINDOW chunks is not coming to rest (a limit cycle).
+        let mut peaks: Vec<f64> = Vec::new();
+        let mut used = 0u64;
+        while tau < self.budget {
+            let t_end = tau + SETTLE_CHUNK;
+            let mut peak = 0.0f64;
+            while tau < t_end {
+                let step_end = (tau + 1.0).min(t_end);
+                let mut ode = PipeOde { model: &mut *model, loads, tau0: 0.0, lag: None };
+                let mut metered = Metered { inner: &mut ode, used, limit: self.max_rhs, exceeded: false };
+                let result = integrator.advance(&mut metered, &mut tau, &mut y, step_end);
+                used = metered.used;
+                if metered.exceeded {
+                    return Ok(None);
+                }
+                result.map_err(|e| e.to_string())?;
+                peak = y[n..].iter().fold(peak, |m, p| m.max(p.abs()));
+            }
+            if let Some(q) = model.rest_point(&loads, &y[..n], &y[n..]).map_err(|e| e.to_string())? {
+                return Ok(Some(q));
+            }
+            peaks.push(peak);
+            let k = peaks.len();
+            if tau >= SETTLE_MIN && k > SETTLE_WINDOW && peak > 0.95 * peaks[k - 1 - SETTLE_WINDOW] && peak > 1e-3 {
+                return Ok(None);
+            }
+        }
+        Ok(None)
+    }
+}
+
+/// Chunks of [`DynamicSettle`] over which the motion must decay by 5 % (a decay rate of 1e-3
+/// per tau, ten times slower than the first mode's at v = 0 with the paper's mu).
+pub const SETTLE_WINDOW: usize = 5;
+
+/// Time (tau) before [`DynamicSettle`] may decide that the motion does not come to rest.
+pub const SETTLE_MIN: f64 = 100.0;
 
 /// The linearised system `y' = A (y - y_s)` about a static equilibrium.
 struct LinearOde<'a> {
@@ -369,6 +462,21 @@ pub struct Simulation {
     integrator: Integrator,
     state: SimState,
     linear: Option<LinearCache>,
+    /// The branch rule's path in v at the current field (derived data: recomputed, never
+    /// saved, since it is a function of the field and the configuration).
+    path: Option<FlowPath>,
+    /// What the last quasistatic step met (a jump, or no stable equilibrium).
+    quasistatic_note: Option<QuasistaticNote>,
+}
+
+/// What a quasistatic step met on its way, for the FMU to log.
+#[derive(Debug, Clone, PartialEq)]
+pub enum QuasistaticNote {
+    /// The warm-started branch was lost (a fold or branch point between the last loads and
+    /// these): the pipe snapped to the stable equilibrium with tip displacement `eta1`.
+    Jump { loads: Loads, eta1_before: f64, eta1: f64 },
+    /// No stable equilibrium at these loads: the state is the unstable one.
+    Unstable { loads: Loads },
 }
 
 impl Simulation {
@@ -376,6 +484,9 @@ impl Simulation {
     pub fn new(config: SimConfig) -> Result<Simulation, SimError> {
         crate::model::params::check_range("coil_time_constant", config.coil_time_constant, 0.0, 1e6, "[0, 1e6] tau")
             .map_err(ModelError::from)?;
+        if config.buckling_side != 1.0 && config.buckling_side != -1.0 {
+            return Err(SimError::InvalidState(format!("buckling_side {} must be +1 or -1", config.buckling_side)));
+        }
         let model = Model::new(config.params, config.disc, config.fidelity)?;
         let n = model.modes();
         let integrator = Integrator::new(config.method, 2 * n)?;
@@ -390,8 +501,11 @@ impl Simulation {
                 integrator: IntegratorState::default(),
                 analysis: AnalysisCache::default(),
                 field: (0.0, 0.0),
+                quasistatic_unstable: false,
             },
             linear: None,
+            path: None,
+            quasistatic_note: None,
         })
     }
 
@@ -469,12 +583,37 @@ impl Simulation {
         Ok(())
     }
 
-    /// Start at rest in the static equilibrium of the current loads (continuation from straight).
-    pub fn start_at_equilibrium(&mut self) -> Result<(), SimError> {
+    /// Start at rest in the branch rule's equilibrium of the current loads
+    /// (src/model/branches.rs); returns whether it is stable (false: none is left).
+    pub fn start_at_equilibrium(&mut self) -> Result<bool, SimError> {
         self.state.field = (self.state.loads.p, self.state.loads.alpha);
-        let sol = self.model.static_equilibrium(&self.state.loads, None)?;
+        let q = self.equilibrium()?;
+        let stable = self.state.analysis.equilibrium_stable;
         let zero = vec![0.0; self.modes()];
-        self.set_coordinates(&sol.q, &zero)
+        self.set_coordinates(&q, &zero)?;
+        Ok(stable)
+    }
+
+    /// The options of the branch rule for this configuration.
+    pub fn path_options(&self) -> PathOptions {
+        PathOptions { side: self.config.buckling_side, ..PathOptions::default() }
+    }
+
+    /// The branch rule's path in v at the current (actual) field, computed when the field
+    /// changed.
+    fn flow_path(&mut self) -> Result<&FlowPath, SimError> {
+        let l = self.effective_loads();
+        if !self.path.as_ref().is_some_and(|p| p.p == l.p && p.alpha == l.alpha) {
+            let opts = self.path_options();
+            let v_max = CriticalOptions::default().v_max;
+            self.path = Some(self.model.flow_path(l.p, l.alpha, v_max, &opts, &mut DynamicSettle::default())?);
+        }
+        Ok(self.path.as_ref().expect("just computed"))
+    }
+
+    /// What the last quasistatic step met, if anything (taken: the next call returns None).
+    pub fn take_quasistatic_note(&mut self) -> Option<QuasistaticNote> {
+        self.quasistatic_note.take()
     }
 
     /// Set the held loads. A jump of v applies the impulse `M dp = -sqrt(beta) dv g(q)` when
@@ -542,10 +681,10 @@ impl Simulation {
                 if let Some(lag) = self.lag() {
                     (loads.p, loads.alpha) = lag.at(loads.p, loads.alpha, dtau);
                 }
-                let sol = self.model.static_equilibrium(&loads, Some(&y[..n]))?;
-                y[..n].copy_from_slice(&sol.q);
+                let (q, iterations) = self.quasistatic_step(&loads, &y[..n])?;
+                y[..n].copy_from_slice(&q);
                 y[n..].iter_mut().for_each(|p| *p = 0.0);
-                Stats { rhs_calls: sol.iterations as u64, accepted: 1, ..Stats::default() }
+                Stats { rhs_calls: iterations, accepted: 1, ..Stats::default() }
             }
         };
         self.state.y = y;
@@ -559,6 +698,49 @@ impl Simulation {
             None => (self.state.loads.p, self.state.loads.alpha),
         };
         Ok(stats)
+    }
+
+    /// One quasistatic step to `loads` from the equilibrium `q_prev`: Newton warm-started from
+    /// it; where that loses the stable branch (no convergence, or an unstable equilibrium: a
+    /// fold or branch point was passed), the stable equilibrium the dynamics settle on from
+    /// `q_prev` (nudged to the `buckling_side` along the least stable mode, for a symmetric
+    /// start); where there is none, the unstable equilibrium, noted for the FMU's warning.
+    fn quasistatic_step(&mut self, loads: &Loads, q_prev: &[f64]) -> Result<(Vec<f64>, u64), SimError> {
+        let steady = Loads { v_rate: 0.0, ..*loads };
+        let newton = self.model.newton_static(&steady, q_prev, Default::default());
+        if let Ok(sol) = &newton {
+            if self.model.is_stable(&sol.q, &steady)? {
+                self.state.quasistatic_unstable = false;
+                return Ok((sol.q.clone(), sol.iterations as u64));
+            }
+            if self.state.quasistatic_unstable {
+                self.quasistatic_note = Some(QuasistaticNote::Unstable { loads: steady });
+                return Ok((sol.q.clone(), sol.iterations as u64));
+            }
+        }
+        let start = self.model.nudged_towards(q_prev, &steady, self.config.buckling_side)?;
+        let eta1_before = self.model.tip_displacement(q_prev)?.eta1;
+        match DynamicSettle::default()
+            .settle(&mut self.model, &steady, &start)
+            .map_err(|reason| SimError::Branch(BranchError::Settle { parameter: "the inputs", at: self.state.tau, reason }))?
+        {
+            Some(q) => {
+                let eta1 = self.model.tip_displacement(&q)?.eta1;
+                self.state.quasistatic_unstable = false;
+                self.quasistatic_note = Some(QuasistaticNote::Jump { loads: steady, eta1_before, eta1 });
+                Ok((q, 0))
+            }
+            None => {
+                // Newton's equilibrium, else the least unstable one the branch search finds.
+                let (q, iterations) = match newton {
+                    Ok(sol) => (sol.q, sol.iterations as u64),
+                    Err(e) => (self.model.least_unstable_equilibrium(&steady, &[q_prev.to_vec()])?.ok_or(e)?, 0),
+                };
+                self.state.quasistatic_unstable = true;
+                self.quasistatic_note = Some(QuasistaticNote::Unstable { loads: steady });
+                Ok((q, iterations))
+            }
+        }
     }
 
     /// The coil lag of the next step, if the configuration has one.
@@ -575,20 +757,40 @@ impl Simulation {
         Loads { p: self.state.field.0, alpha: self.state.field.1, ..self.state.loads }
     }
 
-    /// The static equilibrium of the current (steady) loads, cached in the state and
-    /// warm-started from the previous one.
+    /// The branch rule's equilibrium of the current (steady) loads (src/model/branches.rs),
+    /// with its stability margin, cached in the state.
     pub fn equilibrium(&mut self) -> Result<Vec<f64>, SimError> {
         let l = self.effective_loads();
         let key = Some((l.v, l.p, l.alpha));
-        let cache = &mut self.state.analysis;
-        if cache.margin_key != key || cache.static_q.len() != self.model.modes() {
-            let warm = if cache.static_q.len() == self.model.modes() { Some(cache.static_q.clone()) } else { None };
-            let (margin, q) = self.model.stability_margin(&Loads { v_rate: 0.0, ..l }, warm.as_deref())?;
+        if self.state.analysis.margin_key != key || self.state.analysis.static_q.len() != self.model.modes() {
+            let opts = self.path_options();
+            self.flow_path()?;
+            let path = self.path.as_ref().expect("computed");
+            let eq = self.model.equilibrium_on_path(path, l.v, &opts, &mut DynamicSettle::default())?;
+            let steady = Loads { v_rate: 0.0, ..l };
+            let margin = self.model.stability_at(&eq.q, &steady)?.max_real;
+            let cache = &mut self.state.analysis;
             cache.stability_margin = margin;
-            cache.static_q = q;
+            cache.static_q = eq.q;
+            cache.equilibrium_stable = eq.stable;
             cache.margin_key = key;
         }
-        Ok(cache.static_q.clone())
+        Ok(self.state.analysis.static_q.clone())
+    }
+
+    /// How many stable equilibria the branch search finds at the current loads (2 or more:
+    /// the pipe is bistable and can snap), cached in the state.
+    pub fn stable_equilibria(&mut self) -> Result<i32, SimError> {
+        let l = self.effective_loads();
+        let key = Some((l.v, l.p, l.alpha));
+        if self.state.analysis.equilibria_key != key {
+            let q = self.equilibrium()?;
+            let found = self.model.equilibria(&Loads { v_rate: 0.0, ..l }, &[q])?;
+            let cache = &mut self.state.analysis;
+            cache.stable_equilibria = found.iter().filter(|(_, stable)| *stable).count() as i32;
+            cache.equilibria_key = key;
+        }
+        Ok(self.state.analysis.stable_equilibria)
     }
 
     /// Recompute A and y_s of the linear rung when the loads changed.
@@ -609,12 +811,13 @@ impl Simulation {
     /// (or v, for the margin) changed since the last call.
     pub fn analysis(&mut self) -> Result<Analysis, SimError> {
         let l = self.effective_loads();
-        let cache = &mut self.state.analysis;
-        if cache.critical_key != Some((l.p, l.alpha)) {
-            let opts = CriticalOptions::default();
-            let c = self.model.critical_velocity(l.p, l.alpha, opts)?;
-            cache.critical_velocity = c.v_cr.unwrap_or(opts.v_max);
+        if self.state.analysis.critical_key != Some((l.p, l.alpha)) {
+            let v_max = CriticalOptions::default().v_max;
+            let c = self.flow_path()?.critical.clone();
+            let cache = &mut self.state.analysis;
+            cache.critical_velocity = c.v_cr.unwrap_or(v_max);
             cache.stable_to_v_max = c.v_cr.is_none();
+            cache.instability = c.kind.code();
             cache.critical_key = Some((l.p, l.alpha));
         }
         self.equilibrium()?;
@@ -623,6 +826,11 @@ impl Simulation {
             critical_velocity: cache.critical_velocity,
             stable_to_v_max: cache.stable_to_v_max,
             stability_margin: cache.stability_margin,
+            instability: match cache.instability {
+                1 => Instability::Flutter,
+                2 => Instability::Divergence,
+                _ => Instability::None,
+            },
         })
     }
 

@@ -7,8 +7,8 @@
 
 mod fmu_common;
 
-use magpipe::fmi2::ffi::*;
 use fmu_common::*;
+use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::fmi2GetInteger;
 use magpipe::fmi2::variables::{start, vr};
 use magpipe::model::Discretisation;
@@ -104,17 +104,27 @@ fn faults() -> Vec<Fault> {
             words: &["mass matrix is not positive definite"],
         },
         Fault {
-            name: "Newton: static equilibrium at initialisation (initial_state = 1) past a fold",
+            name: "statics: the cubic model's equilibrium at initialisation (initial_state = 1) where its mass matrix fails",
+            run: |f| {
+                let [v, ba, alpha] = fold_inputs();
+                setup_ok(f, &[(vr::S, FOLD_S), (vr::MODEL, 1), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
+                vec![f.setup(), f.enter_init(), f.exit_init(), f.step(0.01)]
+            },
+            statuses: &[OK, OK, ERROR, ERROR],
+            words: &["fmi2ExitInitializationMode: initialisation failed", "mass matrix is not positive definite"],
+        },
+        Fault {
+            name: "statics: initial_state = 1 past v_cr, where no stable equilibrium is left",
             run: |f| {
                 let [v, ba, alpha] = fold_inputs();
                 setup_ok(f, &[(vr::S, FOLD_S), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
                 vec![f.setup(), f.enter_init(), f.exit_init(), f.step(0.01)]
             },
-            statuses: &[OK, OK, ERROR, ERROR],
-            words: &["fmi2ExitInitializationMode: initialisation failed", "continuation from the straight pipe stalled"],
+            statuses: &[OK, OK, WARNING, OK],
+            words: &["initial_state = 1: no stable static equilibrium is left at v = 30", "starts at rest in the unstable one"],
         },
         Fault {
-            name: "Newton: quasistatic rung (model = 3), inputs jump past the fold",
+            name: "statics: quasistatic rung (model = 3), inputs jump past v_cr",
             run: |f| {
                 setup_ok(f, &[(vr::S, FOLD_S), (vr::MODEL, 3)], &[]);
                 f.init();
@@ -122,24 +132,24 @@ fn faults() -> Vec<Fault> {
                 let [v, ba, alpha] = fold_inputs();
                 vec![ok, f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
-            statuses: &[OK, OK, DISCARD, ERROR],
-            words: &["fmi2DoStep", "continuation from the straight pipe stalled"],
+            statuses: &[OK, OK, WARNING, OK],
+            words: &["no stable static equilibrium at v = 30", "the quasistatic model (model = 3) is not valid here"],
         },
         Fault {
-            name: "Newton: linear rung (model = 2) about an equilibrium that cannot be found",
+            name: "statics: linear rung (model = 2) about an unstable equilibrium",
             run: |f| {
                 setup_ok(f, &[(vr::S, FOLD_S), (vr::MODEL, 2)], &[]);
                 f.init();
                 let [v, ba, alpha] = fold_inputs();
                 vec![f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
-            statuses: &[OK, DISCARD, ERROR],
-            words: &["fmi2DoStep", "continuation from the straight pipe stalled", "not allowed in state StepFailed"],
+            statuses: &[OK, WARNING, OK],
+            words: &["no stable static equilibrium at v = 30", "linearised about the unstable one"],
         },
         Fault {
-            name: "Newton: stability outputs at loads without an equilibrium",
+            name: "statics: stability outputs of the cubic model where its mass matrix fails",
             run: |f| {
-                setup_ok(f, &[(vr::S, FOLD_S)], &[]);
+                setup_ok(f, &[(vr::S, FOLD_S), (vr::MODEL, 1)], &[]);
                 f.init();
                 let [v, ba, alpha] = fold_inputs();
                 let set = f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]);
@@ -220,12 +230,12 @@ fn reference_scene(f: &mut Fmu) -> Vec<u64> {
 fn after_an_error_only_reset_or_a_saved_state_bring_the_instance_back() {
     let [v, ba, alpha] = fold_inputs();
     let mut f = Fmu::logged("error");
-    setup_ok(&mut f, &[(vr::S, FOLD_S), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
+    setup_ok(&mut f, &[(vr::S, FOLD_S), (vr::MODEL, 1), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
     let (s, before_init) = f.get_state();
     assert_eq!(s, OK);
     assert_eq!(f.setup(), OK);
     assert_eq!(f.enter_init(), OK);
-    assert_eq!(f.exit_init(), ERROR, "the static equilibrium cannot be found");
+    assert_eq!(f.exit_init(), ERROR, "the cubic model's equilibrium cannot be computed");
     let failed = f.take_messages();
     assert!(failed.len() == 1 && failed[0].1.contains("initialisation failed"), "{failed:?}");
     // In the Error state every call that would change or advance the instance is refused.

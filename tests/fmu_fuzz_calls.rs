@@ -23,9 +23,9 @@ mod fuzz_harness;
 use std::ffi::CString;
 use std::ptr;
 
-use magpipe::fmi2::ffi::*;
 use fmu_common::*;
 use fuzz_harness::*;
+use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::instance::Phase;
 use magpipe::fmi2::state::{self, HEADER_LEN};
 use magpipe::fmi2::variables::{vr, GUID};
@@ -71,6 +71,9 @@ fn crafted_states_with_extreme_values_are_refused_or_safe() {
     edit("static_q of the wrong length", &|s| s.sim.as_mut().unwrap().analysis.static_q = vec![1.0; 7]);
     edit("static_q NaN", &|s| s.sim.as_mut().unwrap().analysis.static_q = vec![f64::NAN; 3]);
     edit("critical_velocity NaN", &|s| s.sim.as_mut().unwrap().analysis.critical_velocity = f64::NAN);
+    edit("instability = 7", &|s| s.sim.as_mut().unwrap().analysis.instability = 7);
+    edit("stable_equilibria = -1", &|s| s.sim.as_mut().unwrap().analysis.stable_equilibria = -1);
+    edit("buckling_side = 0", &|s| s.params.buckling_side = 0);
     edit("h_next = 1e300", &|s| s.sim.as_mut().unwrap().integrator.h_next = 1e300);
     edit("h_next negative", &|s| s.sim.as_mut().unwrap().integrator.h_next = -1.0);
     edit("tau = 1e300", &|s| s.sim.as_mut().unwrap().tau = 1e300);
@@ -85,6 +88,9 @@ fn crafted_states_with_extreme_values_are_refused_or_safe() {
     // and refused only by a later fmi2SetFMUstate; the coordinates beyond MAX_COORDINATE since
     // cargo fuzz found that they make a work-limited step take seconds).
     let refused = [
+        "instability = 7",
+        "stable_equilibria = -1",
+        "buckling_side = 0",
         "q1 = 1e300",
         "q1 = 1e10",
         "static_q = 2e4",
@@ -168,6 +174,9 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetInteger(N = 0)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::N, 1, &0) })),
         ("fmi2SetInteger(N = 33)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::N, 1, &33) })),
         ("fmi2SetInteger(solver = -1)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::SOLVER, 1, &-1) })),
+        ("fmi2SetInteger(buckling_side = 0)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::BUCKLING_SIDE, 1, &0) })),
+        ("fmi2SetInteger(buckling_side = 2)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::BUCKLING_SIDE, 1, &2) })),
+        ("fmi2SetInteger(output stable_equilibria)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::STABLE_EQUILIBRIA, 1, &1) })),
         ("fmi2GetReal(unknown vr 9999)", true, Box::new(|c| unsafe { fmi2GetReal(c, &9999, 1, &mut 0.0) })),
         ("fmi2GetReal(value = NULL, nvr = 1)", true, Box::new(|c| unsafe { fmi2GetReal(c, &vr::ETA1, 1, ptr::null_mut()) })),
         ("fmi2GetReal(eta1) before initialisation", false, Box::new(|c| unsafe { fmi2GetReal(c, &vr::ETA1, 1, &mut 0.0) })),

@@ -73,7 +73,9 @@ fn aligned_field_keeps_the_pipe_straight() {
 }
 
 /// A field opposing the pipe (S = 1, alpha = pi) with large P buckles the straight pipe at v = 0:
-/// the straight state is then unstable by divergence (a real eigenvalue), and v_cr = 0.
+/// the straight state is then unstable by divergence (a real eigenvalue), and the scan along
+/// the straight branch gives v_cr = 0 (the branch rule follows the buckled pipe instead:
+/// tests/physics_branches.rs).
 #[test]
 fn opposing_field_makes_the_straight_pipe_unstable_at_rest() {
     let mut m = model(Params::PAPER, 3);

@@ -93,9 +93,8 @@ type Vr = *const fmi2ValueReference;
 pub type fmi2GetTypesPlatformTYPE = Option<unsafe extern "C" fn() -> *const c_char>;
 pub type fmi2GetVersionTYPE = Option<unsafe extern "C" fn() -> *const c_char>;
 pub type fmi2SetDebugLoggingTYPE = Option<unsafe extern "C" fn(C, fmi2Boolean, usize, *const fmi2String) -> fmi2Status>;
-pub type fmi2InstantiateTYPE = Option<
-    unsafe extern "C" fn(fmi2String, fmi2Type, fmi2String, fmi2String, *const fmi2CallbackFunctions, fmi2Boolean, fmi2Boolean) -> C,
->;
+pub type fmi2InstantiateTYPE =
+    Option<unsafe extern "C" fn(fmi2String, fmi2Type, fmi2String, fmi2String, *const fmi2CallbackFunctions, fmi2Boolean, fmi2Boolean) -> C>;
 pub type fmi2FreeInstanceTYPE = Option<unsafe extern "C" fn(C)>;
 pub type fmi2SetupExperimentTYPE = Option<unsafe extern "C" fn(C, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> fmi2Status>;
 pub type fmi2EnterInitializationModeTYPE = Option<unsafe extern "C" fn(C) -> fmi2Status>;
@@ -121,18 +120,15 @@ pub type fmi2GetDirectionalDerivativeTYPE =
 pub type fmi2EnterEventModeTYPE = Option<unsafe extern "C" fn(C) -> fmi2Status>;
 pub type fmi2NewDiscreteStatesTYPE = Option<unsafe extern "C" fn(C, *mut fmi2EventInfo) -> fmi2Status>;
 pub type fmi2EnterContinuousTimeModeTYPE = Option<unsafe extern "C" fn(C) -> fmi2Status>;
-pub type fmi2CompletedIntegratorStepTYPE =
-    Option<unsafe extern "C" fn(C, fmi2Boolean, *mut fmi2Boolean, *mut fmi2Boolean) -> fmi2Status>;
+pub type fmi2CompletedIntegratorStepTYPE = Option<unsafe extern "C" fn(C, fmi2Boolean, *mut fmi2Boolean, *mut fmi2Boolean) -> fmi2Status>;
 pub type fmi2SetTimeTYPE = Option<unsafe extern "C" fn(C, fmi2Real) -> fmi2Status>;
 pub type fmi2SetContinuousStatesTYPE = Option<unsafe extern "C" fn(C, *const fmi2Real, usize) -> fmi2Status>;
 pub type fmi2GetDerivativesTYPE = Option<unsafe extern "C" fn(C, *mut fmi2Real, usize) -> fmi2Status>;
 pub type fmi2GetEventIndicatorsTYPE = Option<unsafe extern "C" fn(C, *mut fmi2Real, usize) -> fmi2Status>;
 pub type fmi2GetContinuousStatesTYPE = Option<unsafe extern "C" fn(C, *mut fmi2Real, usize) -> fmi2Status>;
 pub type fmi2GetNominalsOfContinuousStatesTYPE = Option<unsafe extern "C" fn(C, *mut fmi2Real, usize) -> fmi2Status>;
-pub type fmi2SetRealInputDerivativesTYPE =
-    Option<unsafe extern "C" fn(C, Vr, usize, *const fmi2Integer, *const fmi2Real) -> fmi2Status>;
-pub type fmi2GetRealOutputDerivativesTYPE =
-    Option<unsafe extern "C" fn(C, Vr, usize, *const fmi2Integer, *mut fmi2Real) -> fmi2Status>;
+pub type fmi2SetRealInputDerivativesTYPE = Option<unsafe extern "C" fn(C, Vr, usize, *const fmi2Integer, *const fmi2Real) -> fmi2Status>;
+pub type fmi2GetRealOutputDerivativesTYPE = Option<unsafe extern "C" fn(C, Vr, usize, *const fmi2Integer, *mut fmi2Real) -> fmi2Status>;
 pub type fmi2DoStepTYPE = Option<unsafe extern "C" fn(C, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status>;
 pub type fmi2CancelStepTYPE = Option<unsafe extern "C" fn(C) -> fmi2Status>;
 pub type fmi2GetStatusTYPE = Option<unsafe extern "C" fn(C, fmi2StatusKind, *mut fmi2Status) -> fmi2Status>;

@@ -13,7 +13,7 @@ use super::variables::{lookup, start, vr, Causality, VarType, ME_MODES, SHAPE_PO
 use crate::model::kinematics::{ShapeSampler, Tip};
 use crate::model::params::Num;
 use crate::model::{basis, quadrature, Discretisation, Fidelity, Loads, Params};
-use crate::simulation::{Reduction, SimConfig, SimError, Simulation, WorkLimit};
+use crate::simulation::{QuasistaticNote, Reduction, SimConfig, SimError, Simulation, WorkLimit};
 use crate::solver::Method;
 
 /// The FMI 2.0 co-simulation states an instance can be in (FMI 2.0.4, section 4.2.4).
@@ -72,6 +72,8 @@ pub struct Parameters {
     pub coil_time_constant: f64,
     /// Right-hand-side evaluations one fmi2DoStep may make; 0 = automatic (`WorkLimit::Auto`).
     pub max_rhs_per_step: i32,
+    /// +1 or -1: the side of a symmetric branch point (`SimConfig::buckling_side`).
+    pub buckling_side: i32,
 }
 
 impl Default for Parameters {
@@ -95,6 +97,7 @@ impl Default for Parameters {
             flow_impulse: start::FLOW_IMPULSE,
             coil_time_constant: start::COIL_TIME_CONSTANT,
             max_rhs_per_step: start::MAX_RHS_PER_STEP,
+            buckling_side: start::BUCKLING_SIDE,
         }
     }
 }
@@ -255,6 +258,8 @@ pub struct Instance {
     warned_derivatives: bool,
     /// The quasistatic rung left its validity (warned once per excursion).
     warned_quasistatic: bool,
+    /// initial_state = 1 found no stable equilibrium (fmi2ExitInitializationMode warns).
+    initial_unstable: bool,
     interface: Interface,
     /// Model Exchange: derivatives of the current state for these loads.
     derivatives: Option<(Loads, Vec<f64>)>,
@@ -281,6 +286,7 @@ impl Instance {
             next_state_id: 1,
             warned_derivatives: false,
             warned_quasistatic: false,
+            initial_unstable: false,
             interface,
             derivatives: None,
         }
@@ -394,7 +400,7 @@ impl Instance {
         };
         self.last_successful_time = self.time;
         self.terminated = false;
-        Ok(Outcome::Ok)
+        Ok(if self.initial_unstable { Outcome::Warning } else { Outcome::Ok })
     }
 
     /// fmi2Terminate.
@@ -441,8 +447,18 @@ impl Instance {
         let mut sim = Simulation::new(config).map_err(init)?;
         let i = self.inputs;
         sim.set_loads(i.v, self.params.p_per_ba * i.ba, i.alpha, false).map_err(init)?;
-        if self.params.initial_state == 1 {
-            sim.start_at_equilibrium().map_err(init)?;
+        self.initial_unstable = false;
+        if self.params.initial_state == 1 && !sim.start_at_equilibrium().map_err(init)? {
+            self.initial_unstable = true;
+            let l = sim.state().loads;
+            self.logger.log(
+                Level::Warning,
+                Category::Warning,
+                &format!(
+                    "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} (critical_velocity is below v); the pipe starts at rest in the unstable one",
+                    l.v, l.p, l.alpha
+                ),
+            );
         }
         if self.params.initial_perturbation != 0.0 {
             let mut q = sim.q().to_vec();
@@ -521,6 +537,7 @@ impl Instance {
                 vr::NODES_PER_PANEL => params.nodes_per_panel = x,
                 vr::INITIAL_STATE => params.initial_state = x,
                 vr::MAX_RHS_PER_STEP => params.max_rhs_per_step = x,
+                vr::BUCKLING_SIDE => params.buckling_side = x,
                 _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Integer }),
             }
             check_integer(info.name, x, &params)?;
@@ -715,6 +732,42 @@ impl Instance {
         Ok((x, Outcome::Ok))
     }
 
+    /// The Integer outputs of the branch rule: `instability` (with critical_velocity) and
+    /// `stable_equilibria` (the branch search at the current inputs). On failure the last
+    /// value with fmi2Warning and a logged reason.
+    fn branch_output(&mut self, r: u32) -> Result<(i32, Outcome), FmuError> {
+        match self.phase {
+            Phase::Instantiated => {
+                return Err(FmuError::IllegalCall { phase: self.phase, hint: "outputs can be read from fmi2EnterInitializationMode on" })
+            }
+            Phase::InitializationMode => self.ensure_simulation()?,
+            _ => {}
+        }
+        if r == vr::INSTABILITY {
+            let (_, _, outcome) = self.analysis_output()?;
+            let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
+            return Ok((sim.state().analysis.instability, outcome));
+        }
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        match sim.stable_equilibria() {
+            Ok(k) => Ok((k, Outcome::Ok)),
+            Err(e) => {
+                let l = sim.state().loads;
+                let last = sim.state().analysis.stable_equilibria;
+                self.logger.log(
+                    Level::Warning,
+                    Category::Warning,
+                    &format!(
+                        "branch search at v = {}, P = {}, alpha = {} failed ({e}); stable_equilibria keeps its last value {last}",
+                        l.v, l.p, l.alpha
+                    ),
+                );
+                Ok((last, Outcome::Warning))
+            }
+        }
+    }
+
     /// critical_velocity and stability_margin for the current inputs. If the analysis fails
     /// (no static equilibrium found, say), the last values computed are returned with
     /// fmi2Warning and a logged reason; outputs are never NaN.
@@ -751,7 +804,8 @@ impl Instance {
 
     /// fmi2GetInteger.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmuResult {
-        let p = &self.params;
+        let p = self.params;
+        let mut outcome = Outcome::Ok;
         for (&r, o) in vrs.iter().zip(out.iter_mut()) {
             *o = match r {
                 vr::S => p.segments,
@@ -761,10 +815,16 @@ impl Instance {
                 vr::NODES_PER_PANEL => p.nodes_per_panel,
                 vr::INITIAL_STATE => p.initial_state,
                 vr::MAX_RHS_PER_STEP => p.max_rhs_per_step,
+                vr::BUCKLING_SIDE => p.buckling_side,
+                vr::INSTABILITY | vr::STABLE_EQUILIBRIA => {
+                    let (value, o) = self.branch_output(r)?;
+                    outcome = outcome.worst(o);
+                    value
+                }
                 _ => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Integer }),
             };
         }
-        Ok(Outcome::Ok)
+        Ok(outcome)
     }
 
     /// fmi2GetBoolean.
@@ -846,14 +906,14 @@ impl Instance {
                 self.inputs.dba_dt = 0.0;
                 self.inputs.dalpha_dt = 0.0;
                 self.cache = OutputCache::default();
-                self.check_quasistatic_validity();
+                let outcome = self.check_quasistatic_validity();
                 self.log(Level::Ok, Category::Solver, || {
                     format!(
                         "step to t = {} s (tau + {dtau}): {} right-hand sides, {} accepted and {} rejected steps",
                         self.time, stats.rhs_calls, stats.accepted, stats.rejected
                     )
                 });
-                Ok(Outcome::Ok)
+                Ok(outcome)
             }
             Err(source) => {
                 self.time = current;
@@ -865,35 +925,68 @@ impl Instance {
         }
     }
 
-    /// The quasistatic rung is valid only while the equilibrium it follows is stable: warn
-    /// (once per excursion) when the stability margin of the current inputs turns positive.
-    fn check_quasistatic_validity(&mut self) {
-        let Some(sim) = self.sim.as_mut() else { return };
-        if sim.config().reduction != Reduction::Quasistatic {
-            return;
-        }
-        let margin = sim.equilibrium().map(|_| sim.state().analysis.stability_margin);
-        match margin {
-            Ok(m) if m > 0.0 => {
-                if !self.warned_quasistatic {
-                    self.warned_quasistatic = true;
-                    let l = sim.state().loads;
-                    self.logger.log(
-                        Level::Warning,
-                        Category::Warning,
-                        &format!(
-                            "t = {} s: the static equilibrium at v = {}, P = {}, alpha = {} is unstable (stability_margin = {m:.3e} > 0): the quasistatic model (model = 3) is not valid here; use model = 0",
-                            self.time, l.v, l.p, l.alpha
-                        ),
-                    );
-                }
+    /// The quasistatic rung follows a stable equilibrium: log where it snapped to another one
+    /// (a fold or branch point between two communication points), and warn (once per
+    /// excursion, with fmi2Warning) where no stable equilibrium is left and the state is the
+    /// unstable one.
+    fn check_quasistatic_validity(&mut self) -> Outcome {
+        let Some(sim) = self.sim.as_mut() else { return Outcome::Ok };
+        if sim.config().reduction == Reduction::Linear {
+            // The linear rung integrates about the branch rule's equilibrium of the inputs.
+            if sim.state().analysis.equilibrium_stable {
+                self.warned_quasistatic = false;
+                return Outcome::Ok;
             }
-            Ok(_) => self.warned_quasistatic = false,
-            Err(e) => self.logger.log(
+            if self.warned_quasistatic {
+                return Outcome::Ok;
+            }
+            self.warned_quasistatic = true;
+            let l = sim.state().loads;
+            self.logger.log(
                 Level::Warning,
                 Category::Warning,
-                &format!("t = {} s: stability of the quasistatic state unknown: {e}", self.time),
-            ),
+                &format!(
+                    "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {}: the linear model (model = 2) is linearised about the unstable one; use model = 0",
+                    self.time, l.v, l.p, l.alpha
+                ),
+            );
+            return Outcome::Warning;
+        }
+        if sim.config().reduction != Reduction::Quasistatic {
+            return Outcome::Ok;
+        }
+        match sim.take_quasistatic_note() {
+            Some(QuasistaticNote::Jump { loads, eta1_before, eta1 }) => {
+                self.warned_quasistatic = false;
+                self.logger.log(
+                    Level::Warning,
+                    Category::Warning,
+                    &format!(
+                        "t = {} s: the quasistatic equilibrium lost its branch (a fold or branch point) before v = {}, P = {}, alpha = {}; the pipe snapped from eta1 = {eta1_before:.6} to the stable equilibrium the dynamics settle on, eta1 = {eta1:.6}",
+                        self.time, loads.v, loads.p, loads.alpha
+                    ),
+                );
+                Outcome::Ok
+            }
+            Some(QuasistaticNote::Unstable { loads }) => {
+                if self.warned_quasistatic {
+                    return Outcome::Ok;
+                }
+                self.warned_quasistatic = true;
+                self.logger.log(
+                    Level::Warning,
+                    Category::Warning,
+                    &format!(
+                        "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): the quasistatic state is the unstable equilibrium and the quasistatic model (model = 3) is not valid here; use model = 0",
+                        self.time, loads.v, loads.p, loads.alpha
+                    ),
+                );
+                Outcome::Warning
+            }
+            None => {
+                self.warned_quasistatic = false;
+                Outcome::Ok
+            }
         }
     }
 
@@ -1041,6 +1134,12 @@ impl Instance {
             if !(sim.analysis.static_q.is_empty() || sim.analysis.static_q.len() == n) {
                 return Err(bad(format!("a static equilibrium of {} entries for N = {n} modes", sim.analysis.static_q.len())));
             }
+            if !(0..=2).contains(&sim.analysis.instability) || sim.analysis.stable_equilibria < 0 {
+                return Err(bad(format!(
+                    "instability {} (0, 1 or 2) or stable_equilibria {} (>= 0) out of range",
+                    sim.analysis.instability, sim.analysis.stable_equilibria
+                )));
+            }
             sim.loads.validate().map_err(|e| bad(format!("held loads: {e}")))?;
             Loads { p: sim.field.0, alpha: sim.field.1, ..sim.loads }.validate().map_err(|e| bad(format!("field: {e}")))?;
         }
@@ -1109,6 +1208,7 @@ fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuEr
             Ok(n) => WorkLimit::Rhs(n),
             Err(_) => return Err(FmuError::bad("max_rhs_per_step", p.max_rhs_per_step, "must be >= 0")),
         },
+        buckling_side: f64::from(p.buckling_side),
     })
 }
 
@@ -1208,6 +1308,9 @@ fn check_integer(name: &'static str, x: i32, params: &Parameters) -> Result<(), 
         "nodes_per_panel" => range(0, quadrature::MAX_NODES_PER_PANEL as i32, "0 selects the default for N"),
         "initial_state" => range(0, 1, "0 straight at rest, 1 static equilibrium"),
         "max_rhs_per_step" => range(0, i32::MAX, "0 selects the automatic work limit"),
+        "buckling_side" if x != 1 && x != -1 => {
+            Err(FmuError::bad(name, x, "must be +1 or -1 (the side of eta1 at a symmetric branch point)"))
+        }
         _ => Ok(()),
     }
 }
@@ -1239,6 +1342,7 @@ fn check_all(p: &Parameters, i: &Inputs) -> Result<(), FmuError> {
         ("nodes_per_panel", p.nodes_per_panel),
         ("initial_state", p.initial_state),
         ("max_rhs_per_step", p.max_rhs_per_step),
+        ("buckling_side", p.buckling_side),
     ] {
         check_integer(name, x, p)?;
     }

@@ -5,6 +5,7 @@
 //! [`stability`] and [`kinematics`].
 
 pub mod basis;
+pub mod branches;
 pub mod control;
 pub mod dynamics;
 pub mod jacobian;

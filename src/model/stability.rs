@@ -177,8 +177,11 @@ pub struct CriticalVelocity {
 }
 
 impl Model {
-    /// Critical flow velocity at magnetic load `p` and angle `alpha`: scan v upward along the
-    /// static branch, then bisect the first sign change of the largest real part.
+    /// Critical flow velocity of the branch continued from the straight pipe at magnetic load
+    /// `p` and angle `alpha`: scan v upward along it, then bisect the first sign change of the
+    /// largest real part. No branch switching: where that branch is unstable (a buckled pipe)
+    /// it reports 0; the FMU's `critical_velocity` follows the branch rule instead
+    /// ([`Model::flow_path`](super::branches), docs/physics.md "Branches of equilibria").
     pub fn critical_velocity(&mut self, p: f64, alpha: f64, opts: CriticalOptions) -> Result<CriticalVelocity, StabilityError> {
         let at = |v: f64| Loads::steady(v, p, alpha);
         let (mut q_lo, rep0) = self.stability(&at(0.0), None)?;

@@ -171,8 +171,10 @@ impl Model {
         Err(StaticsError::NoConvergence { v: loads.v, p: loads.p, alpha: loads.alpha, residual: norm, iterations: opts.max_iterations })
     }
 
-    /// The static equilibrium on the branch that starts at the straight pipe: continuation in
+    /// A static equilibrium on the branch that starts at the straight pipe: continuation in
     /// (v, P) from (0, 0), where q = 0 is exact; `warm` (a nearby equilibrium) is tried first.
+    /// It may be unstable: the equilibrium of the inputs is the branch rule's
+    /// ([`Model::path_equilibrium`](super::branches), docs/physics.md "Branches of equilibria").
     pub fn static_equilibrium(&mut self, loads: &Loads, warm: Option<&[f64]>) -> Result<StaticSolution, StaticsError> {
         let loads = Loads { v_rate: 0.0, ..*loads };
         loads.validate().map_err(ModelError::from)?;

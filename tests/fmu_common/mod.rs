@@ -151,6 +151,14 @@ impl Fmu {
     pub fn exit_init(&mut self) -> fmi2Status {
         unsafe { fmi2ExitInitializationMode(self.c) }
     }
+    /// setup + enter + exit where the start is the unstable equilibrium (initial_state = 1
+    /// past v_cr): fmi2ExitInitializationMode warns.
+    pub fn init_unstable(&mut self) {
+        assert_eq!(self.setup(), OK);
+        assert_eq!(self.enter_init(), OK);
+        assert_eq!(self.exit_init(), fmi2Status_fmi2Warning);
+        self.time = 0.0;
+    }
     /// setup + enter + exit, all OK.
     pub fn init(&mut self) {
         assert_eq!(self.setup(), OK);
@@ -164,7 +172,7 @@ impl Fmu {
     /// A step from the tracked time; advances it on success.
     pub fn step(&mut self, h: f64) -> fmi2Status {
         let s = self.do_step_at(self.time, h);
-        if s == OK {
+        if s == OK || s == fmi2Status_fmi2Warning {
             self.time += h;
         }
         s

@@ -225,7 +225,21 @@ pub fn real_vrs() -> Vec<u32> {
     v
 }
 
-pub const INT_VRS: [u32; 10] = [vr::S, vr::N, vr::MODEL, vr::SOLVER, vr::NODES_PER_PANEL, vr::INITIAL_STATE, vr::V, 26, 999, u32::MAX];
+pub const INT_VRS: [u32; 13] = [
+    vr::S,
+    vr::N,
+    vr::MODEL,
+    vr::SOLVER,
+    vr::NODES_PER_PANEL,
+    vr::INITIAL_STATE,
+    vr::BUCKLING_SIDE,
+    vr::INSTABILITY,
+    vr::STABLE_EQUILIBRIA,
+    vr::V,
+    26,
+    999,
+    u32::MAX,
+];
 
 pub fn weird_real(rng: &mut Rng) -> f64 {
     match rng.below(4) {
@@ -282,6 +296,7 @@ pub fn int_value(rng: &mut Rng, r: u32) -> i32 {
         vr::SOLVER => rng.below(5) as i32,
         vr::NODES_PER_PANEL => rng.pick(&[0, 4, 8]),
         vr::INITIAL_STATE => rng.below(2) as i32,
+        vr::BUCKLING_SIDE => rng.pick(&[1, -1]),
         _ => rng.next() as i32,
     }
 }

@@ -9,10 +9,11 @@ INPUTS = {"v": "1", "Ba": "T", "alpha": "rad"}
 PARAMETERS = [
     "beta", "gamma", "mu", "S", "N", "P_per_Ba", "T0", "L", "model", "solver", "tolerance",
     "rk4_step", "nodes_per_panel", "initial_state", "initial_perturbation", "flow_impulse",
-    "coil_time_constant", "max_rhs_per_step",
+    "coil_time_constant", "max_rhs_per_step", "buckling_side",
 ]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
+OUTPUTS += ["instability", "stable_equilibria"]
 
 
 def test_fmpy_validation_reports_no_problem(fmu_path):
@@ -41,7 +42,8 @@ def test_variables_causality_and_units(md):
     for name in PARAMETERS:
         assert by_name[name].causality == "parameter"
     for name in OUTPUTS:
-        assert (by_name[name].causality, by_name[name].type) == ("output", "Real")
+        integer = name in ("instability", "stable_equilibria")
+        assert (by_name[name].causality, by_name[name].type) == ("output", "Integer" if integer else "Real")
     for name in ["tip_x", "tip_y"] + [n for n in OUTPUTS if n.startswith("shape_")]:
         assert by_name[name].unit == "m" and by_name[name].displayUnit == "mm"
     assert by_name["alpha"].displayUnit == "deg"
@@ -72,6 +74,9 @@ def test_model_structure_and_capabilities(md):
     assert dd["der(q[1])"] == ["p[1]"] and dd["der(p[1])"] == x + ["v", "Ba", "alpha"]
     assert deps["critical_velocity"] == ["Ba", "alpha"]
     assert deps["stability_margin"] == ["v", "Ba", "alpha"]
+    assert deps["instability"] == ["Ba", "alpha"] and deps["stable_equilibria"] == ["v", "Ba", "alpha"]
+    for name in ("instability", "stable_equilibria"):
+        assert (by_name[name].type, by_name[name].variability) == ("Integer", "discrete")
     cs = md.coSimulation
     assert cs.modelIdentifier == "MagPipe"
     assert cs.canHandleVariableCommunicationStepSize and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate

@@ -7,7 +7,7 @@
 //! P = P_per_Ba Ba. The exported model uses
 //!
 //! - states   x = (q - q_s, dq/dt): the generalised coordinates and their rates in 1/s
-//!            (w = p / T0),
+//!   (w = p / T0),
 //! - inputs   u - u_s = (v - v_s, Ba - Ba_s, alpha - alpha_s) in (1, T, rad),
 //! - outputs  y - y_s = (zeta1, eta1, theta1) - y_s in (1, 1, rad),
 //! - `dx/dt = A x + B (u - u_s) + E dv/dt`, `y = y_s + C x + D (u - u_s)` with D = 0.
@@ -22,7 +22,9 @@ use std::fs;
 use std::path::PathBuf;
 
 use magpipe::fmi2::variables::start;
+use magpipe::model::branches::PathOptions;
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
+use magpipe::simulation::DynamicSettle;
 use serde_json::json;
 
 const USAGE: &str = "usage: cargo xtask linearise --v V --Ba BA --alpha ALPHA [--S S] [--N N] [--beta B] [--gamma G] [--mu MU] \
@@ -100,9 +102,13 @@ fn linearise_json(o: &Options) -> Result<String, String> {
     let mut model = Model::new(params, Discretisation::for_modes(o.modes), Fidelity::Exact).map_err(|e| e.to_string())?;
     let p = o.p_per_ba * o.ba;
     let loads = Loads::steady(o.v, p, o.alpha);
+    // The branch rule's equilibrium (src/model/branches.rs), as the FMU's initial_state = 1.
     let sol = model
-        .static_equilibrium(&loads, None)
+        .path_equilibrium(&loads, &PathOptions::default(), &mut DynamicSettle::default())
         .map_err(|e| format!("no static equilibrium at v = {}, Ba = {} (P = {p}), alpha = {}: {e}", o.v, o.ba, o.alpha))?;
+    if !sol.stable {
+        eprintln!("xtask linearise: no stable equilibrium is left at these inputs; linearising about the unstable one");
+    }
     let ss = model.state_space(&sol.q, &loads).map_err(|e| e.to_string())?;
     let eig = model.linearise(&sol.q, &loads).map_err(|e| e.to_string())?.eigenvalues().map_err(|e| e.to_string())?;
     let n = model.modes();
@@ -142,7 +148,7 @@ fn linearise_json(o: &Options) -> Result<String, String> {
         "u_s": [o.v, o.ba, o.alpha],
         "q_s": ss.q_s,
         "y_s": ss.y_s,
-        "static_residual": sol.residual,
+        "static_residual": model.static_residual(&sol.q, &loads, None).map_err(|e| e.to_string())?.amax(),
         "A": a,
         "B": b,
         "E": e,

@@ -1,0 +1,87 @@
+//! The branch search: every equilibrium at fixed loads that deflated Newton finds from a set of
+//! seeds (the count of stable ones is the FMU's `stable_equilibria`).
+
+use nalgebra::{DMatrix, DVector};
+
+use super::BranchError;
+use crate::model::statics::NewtonOptions;
+use crate::model::{Loads, Model, ModelError};
+
+impl Model {
+    /// The distinct equilibria at the steady `loads` found by deflated Newton (Farrell,
+    /// Birkisson & Funke 2015) from the straight pipe, the `known` ones, their mirror images
+    /// and seeds along the first two modes, each with its stability.
+    pub fn equilibria(&mut self, loads: &Loads, known: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, bool)>, BranchError> {
+        let n = self.modes();
+        let loads = Loads { v_rate: 0.0, ..*loads };
+        let mut seeds: Vec<Vec<f64>> = vec![vec![0.0; n]];
+        for k in known {
+            seeds.push(k.clone());
+            seeds.push(k.iter().map(|x| -x).collect());
+        }
+        for mode in 0..n.min(2) {
+            for amp in [0.5, 1.5, 3.0] {
+                for sign in [1.0, -1.0] {
+                    let mut s = vec![0.0; n];
+                    s[mode] = sign * amp;
+                    seeds.push(s);
+                }
+            }
+        }
+        let mut found: Vec<Vec<f64>> = Vec::new();
+        for seed in seeds {
+            if let Some(q) = self.deflated_newton(&loads, &seed, &found)? {
+                if !found.iter().any(|f| f.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-7)) {
+                    found.push(q);
+                }
+            }
+        }
+        let mut out = Vec::with_capacity(found.len());
+        for q in found {
+            let stable = self.is_stable(&q, &loads)?;
+            out.push((q, stable));
+        }
+        Ok(out)
+    }
+
+    /// Newton's method on the deflated residual `K(q) prod_j (1/|q - r_j|^2 + 1)`, which keeps
+    /// it from converging to the roots r_j already found; the root is polished on K itself.
+    fn deflated_newton(&mut self, loads: &Loads, seed: &[f64], roots: &[Vec<f64>]) -> Result<Option<Vec<f64>>, BranchError> {
+        let n = self.modes();
+        let mut q = seed.to_vec();
+        let mut jac = DMatrix::zeros(n, n);
+        for _ in 0..60 {
+            let k = match self.static_residual(&q, loads, Some(&mut jac)) {
+                Ok(k) => k,
+                Err(ModelError::NonFinite { .. }) => return Ok(None),
+                Err(e) => return Err(e.into()),
+            };
+            if k.amax() <= 1e-10 {
+                return Ok(self.newton_static(loads, &q, NewtonOptions::default()).ok().map(|s| s.q));
+            }
+            // m(q) = prod (1/d_j^2 + 1); grad m = m * sum (-2 (q - r_j) / d_j^4) / (1/d_j^2 + 1).
+            let mut m = 1.0;
+            let mut grad = DVector::zeros(n);
+            for r in roots {
+                let diff = DVector::from_iterator(n, q.iter().zip(r).map(|(a, b)| a - b));
+                let d2 = diff.norm_squared().max(1e-300);
+                let f = 1.0 / d2 + 1.0;
+                m *= f;
+                grad += diff * (-2.0 / (d2 * d2) / f);
+            }
+            let g_jac = &jac * m + (&k * m) * grad.transpose();
+            let Some(dq) = g_jac.lu().solve(&(-&k * m)) else {
+                return Ok(None);
+            };
+            let step = dq.amax();
+            let scale = if step > 1.0 { 1.0 / step } else { 1.0 };
+            for i in 0..n {
+                q[i] += scale * dq[i];
+            }
+            if q.iter().any(|x| !x.is_finite() || x.abs() > 50.0) {
+                return Ok(None);
+            }
+        }
+        Ok(None)
+    }
+}
