@@ -47,6 +47,9 @@ pub(super) struct Tracer<'m> {
     pub(super) model: &'m mut Model,
     pub(super) base: Loads,
     pub(super) par: Parameter,
+    /// The last point's `K`, `K_q`, `K_lambda` (the corrector, the determinant test and the
+    /// tangent ask for the same point in turn).
+    pub(super) memo: Option<(Point, System)>,
 }
 
 impl Tracer<'_> {
@@ -60,12 +63,18 @@ impl Tracer<'_> {
 
     /// K, K_q and K_lambda at x.
     pub(super) fn system(&mut self, x: &Point) -> Result<System, ModelError> {
+        if let Some((at, sys)) = &self.memo {
+            if at == x {
+                return Ok(sys.clone());
+            }
+        }
         let n = self.n();
         let q = x.as_slice()[..n].to_vec();
         let loads = self.loads(x[n]);
         let mut kq = DMatrix::zeros(n, n);
         let k = self.model.static_residual(&q, &loads, Some(&mut kq))?;
         let kl = self.model.load_derivative(&q, &loads, self.par)?;
+        self.memo = Some((x.clone(), (k.clone(), kq.clone(), kl.clone())));
         Ok((k, kq, kl))
     }
 
@@ -301,19 +310,42 @@ impl Tracer<'_> {
         opts: &PathOptions,
     ) -> Result<WalkEnd, BranchError> {
         let n = self.n();
+        // Illinois (modified regula falsi) on g(v) = max Re - UNSTABLE_REAL, whose sign is the
+        // stable/unstable test; a trial within tol/2 of an end is moved to tol/2, so the bracket
+        // ends below the tolerance from both sides.
+        let g = |rep: &Option<StabilityReport>| rep.as_ref().map_or(0.0, |r| r.max_real - UNSTABLE_REAL);
         let (mut a, mut b, mut pa, mut rb) = (xa[n], xb[n], xa.clone(), rep_b);
-        while (b - a).abs() > opts.tolerance {
-            let m = 0.5 * (a + b);
+        let (_, rep_a) = self.stability(xa)?;
+        let (mut ga, mut gb) = (g(&rep_a).min(0.0), rb.max_real - UNSTABLE_REAL);
+        let tol = opts.tolerance;
+        let mut last = 0;
+        for _ in 0..200 {
+            if (b - a).abs() <= tol {
+                break;
+            }
+            let mut m = if gb > ga { b - gb * (b - a) / (gb - ga) } else { 0.5 * (a + b) };
+            if !m.is_finite() || m <= a || m >= b {
+                m = 0.5 * (a + b);
+            }
+            m = m.clamp(a + 0.5 * tol, b - 0.5 * tol);
             let q0 = pa.as_slice()[..n].to_vec();
             let sol = self.model.newton_static(&self.loads(m), &q0, NewtonOptions::default())?;
             let pm = self.point(&sol.q, m);
             let (stable, rep) = self.stability(&pm)?;
             if stable {
-                a = m;
-                pa = pm;
+                (a, ga, pa) = (m, g(&rep).min(0.0), pm);
+                if last == 1 {
+                    gb *= 0.5;
+                }
+                last = 1;
             } else {
-                b = m;
-                rb = rep.expect("v != 0 on a flutter watch");
+                let r = rep.expect("v != 0 on a flutter watch");
+                (b, gb) = (m, r.max_real - UNSTABLE_REAL);
+                rb = r;
+                if last == -1 {
+                    ga *= 0.5;
+                }
+                last = -1;
             }
         }
         Ok(WalkEnd::Hopf(0.5 * (a + b), pa, rb))
@@ -399,7 +431,7 @@ impl Model {
         max_points: usize,
     ) -> Result<BranchTrace, BranchError> {
         let n = self.modes();
-        let mut tr = Tracer { model: self, base: *base, par };
+        let mut tr = Tracer { model: self, base: *base, par, memo: None };
         let mut x = tr.point(q0, par.value(base));
         let mut t = tr.forward_tangent(&x, dir)?.ok_or(BranchError::Stalled { parameter: par.name(), at: x[n] })?;
         let mut trace = BranchTrace::default();

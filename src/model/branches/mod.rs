@@ -277,7 +277,7 @@ impl Model {
     /// Whether the equilibrium q of the steady `loads` is stable (MODEL.md "Stability";
     /// at v = 0, K_q positive definite).
     pub fn is_stable(&mut self, q: &[f64], loads: &Loads) -> Result<bool, BranchError> {
-        let mut t = Tracer { model: self, base: *loads, par: Parameter::FlowVelocity };
+        let mut t = Tracer { model: self, base: *loads, par: Parameter::FlowVelocity, memo: None };
         let x = t.point(q, loads.v);
         Ok(t.stability(&x)?.0)
     }

@@ -28,7 +28,7 @@ impl Model {
         knots: &mut Vec<Knot>,
     ) -> Result<(Vec<f64>, Option<(f64, Instability, Option<StabilityReport>)>), BranchError> {
         let n = self.modes();
-        let mut tr = Tracer { model: self, base: *base, par };
+        let mut tr = Tracer { model: self, base: *base, par, memo: None };
         let start = par.value(base);
         let dir = if target >= start { 1.0 } else { -1.0 };
         let mut x = tr.point(q0, start);
