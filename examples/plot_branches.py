@@ -56,14 +56,14 @@ def bifurcation(data, out):
         for kind, (m, c) in marks.items():
             sel = [(float(r["v"]), float(r["eta1"])) for r in points if float(r["P"]) == p and r["kind"] == kind]
             if sel:
-                ax.plot(*zip(*sel), m, color=c, ms=6, mfc="none", label=kind)
+                ax.plot(*zip(*sel), m, color=c, ms=6, mfc="none", label=kind, zorder=3)
         rule = [(float(r["v"]), float(r["eta1"])) for r in path if float(r["P"]) == p]
         if rule:
-            ax.plot(*zip(*rule), color="tab:orange", lw=3, alpha=0.35, label="branch rule's path")
+            ax.plot(*zip(*rule), color="tab:orange", lw=6, alpha=0.3, zorder=1, label="branch rule's path")
             v_cr = float([r for r in path if float(r["P"]) == p][0]["v_cr"])
             kind = {"1": "flutter", "2": "fold, nothing stable"}.get([r for r in path if float(r["P"]) == p][0]["instability"], "")
             ax.axvline(v_cr, color="k", lw=0.8, ls="--")
-            ax.text(v_cr, 0.95, f" v_cr = {v_cr:.3f}\n {kind}", fontsize=7, va="top")
+            ax.text(v_cr, 0.93, f" v_cr = {v_cr:.3f}\n {kind}", fontsize=7, va="top", transform=ax.get_xaxis_transform())
         ax.set_title(f"S = 1, α = π, P = {p:g}")
         ax.set_xlabel("v")
         ax.set_xlim(0, 6)
@@ -81,7 +81,8 @@ def draw(ax, run, color):
     if len(run) < 2:
         return
     v, e, s = zip(*run)
-    ax.plot(v, e, color=color, lw=1.6 if s[-1] else 1.0, ls="-" if s[-1] else ":")
+    # A run holds the points of one stability plus the first point of the next (to join them).
+    ax.plot(v, e, color=color, lw=1.6 if s[0] else 1.0, ls="-" if s[0] else ":", zorder=2)
 
 
 def bistability(data, out):
@@ -98,12 +99,13 @@ def bistability(data, out):
         for r in sel:
             grid[ip[float(r["P"])], ia[float(r["alpha"])]] = int(r["stable"])
         im = ax.pcolormesh(np.degrees(alphas), ps, grid, cmap=cmap, vmin=-0.5, vmax=4.5, shading="nearest")
-        ax.set_title(f"S = {s}: stable equilibria at v = 0")
+        ax.set_title(f"S = {s}")
         ax.set_xlabel("α (deg)")
         ax.set_xticks([0, 90, 180, 270, 360])
     axes[0].set_ylabel("P")
-    fig.colorbar(im, ax=axes, ticks=range(5), label="number found by the branch search")
-    fig.text(0.5, 0.003, "deflated Newton from the straight pipe, the equilibria of the neighbouring P and seeds along modes 1-2; "
+    fig.colorbar(im, ax=axes, ticks=range(5), label="stable equilibria found by the branch search")
+    fig.suptitle("Stable static equilibria at v = 0 over the field (α, P)")
+    fig.text(0.45, -0.04, "deflated Newton from the straight pipe, the equilibria of the neighbouring P and seeds along modes 1-2; "
              "N = 3 (examples/branch_diagrams.rs)", ha="center", va="bottom", fontsize=7)
     fig.savefig(out / "branches_bistability.png", dpi=100, bbox_inches="tight")
     plt.close(fig)

@@ -32,8 +32,8 @@ def test_buckled_at_rest_past_the_branch_point_with_a_flutter_point_above(slave,
     # buckling_side = -1: the mirror image, the same stability outputs.
     _, m, (instability_m, stable_m) = outputs(slave, names, Ba=P(start, 10.0), alpha=math.pi, initial_state=1, buckling_side=-1)
     assert abs(m["eta1"] + r["eta1"]) < 1e-12
-    # (the mirrored path's bisection rounds differently: within its tolerance 1e-7)
-    assert abs(m["critical_velocity"] - r["critical_velocity"]) < 1e-8 and (instability_m, stable_m) == (instability, stable)
+    # (the mirrored path's root finder rounds differently: within its tolerance 1e-7)
+    assert abs(m["critical_velocity"] - r["critical_velocity"]) < 2e-7 and (instability_m, stable_m) == (instability, stable)
 
 
 def test_a_fold_with_nothing_stable_reports_divergence(slave, start):

@@ -29,12 +29,21 @@ impl Model {
             }
         }
         let mut found: Vec<Vec<f64>> = Vec::new();
-        for seed in seeds {
-            if let Some(q) = self.deflated_newton(&loads, &seed, &found)? {
-                if !found.iter().any(|f| f.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-7)) {
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-7);
+        // The seeds, then the mirror images of the roots found (equilibria themselves where
+        // alpha is a multiple of pi; elsewhere only starting points).
+        let mut k = 0;
+        while k < seeds.len() {
+            if let Some(q) = self.deflated_newton(&loads, &seeds[k], &found)? {
+                if !found.iter().any(|f| same(f, &q)) {
+                    let mirror: Vec<f64> = q.iter().map(|x| -x).collect();
+                    if !seeds.iter().any(|s| same(s, &mirror)) {
+                        seeds.push(mirror);
+                    }
                     found.push(q);
                 }
             }
+            k += 1;
         }
         let mut out = Vec::with_capacity(found.len());
         for q in found {
