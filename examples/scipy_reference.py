@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The magpipe model (MODEL.md, Gram form) in numpy, integrated with SciPy's solve_ivp.
+"""The magpipe model (docs/model.md, Gram form M12-M14) in numpy, integrated with SciPy's solve_ivp.
 
 What a user would write instead of the FMU: the same equations, the same quadrature idea
 (Gauss-Legendre panels whose ends include every r/S, with an exact per-panel integration

@@ -1,6 +1,6 @@
 //! A time simulation of the pipe: the model's equation of motion in first-order form
 //! (eq. 34) advanced by an integrator, with held inputs, flow ramps and flow jumps
-//! (MODEL.md, "Unsteady flow at communication points"). No FMI here: the FMU wraps this.
+//! (docs/model.md, M26-M27). No FMI here: the FMU wraps this.
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -19,7 +19,7 @@ pub enum Reduction {
     /// The full nonlinear dynamics (exact or cubic, per `SimConfig::fidelity`).
     #[default]
     Full,
-    /// Linearised about the static equilibrium of the current loads (MODEL.md "Stability"):
+    /// Linearised about the static equilibrium of the current loads (docs/model.md, M22):
     /// `y' = A (y - y_s)`; exact kinematics of the outputs. A and y_s follow the loads.
     Linear,
     /// The static equilibrium of the loads at each communication point, warm-started from the

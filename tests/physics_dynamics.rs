@@ -95,8 +95,8 @@ fn nested_forms(params: &Params, q: &[f64], p: &[f64], l: &Loads) -> (Vec<Vec<f6
     (m, nvec)
 }
 
-/// Each reformulated integral of MODEL.md (Gram mass matrix, single-integral forces) equals the
-/// paper's nested form to a relative 1e-7 (the grid's own error is ~1e-9). S = 1 and S = 2
+/// Each reformulated integral of docs/model.md (Gram mass matrix M12, single-integral forces M14)
+/// equals the paper's nested form to a relative 1e-7 (the grid's own error is ~1e-9). S = 1 and S = 2
 /// (the grid's chi jump is resolved to one cell, so S = 2 gets 1e-4 on the magnetic term).
 #[test]
 fn reformulated_integrals_match_the_nested_forms() {

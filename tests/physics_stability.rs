@@ -1,4 +1,4 @@
-//! Stability acceptance checks against the paper's numbers (Sect. 3.1, MODEL.md).
+//! Stability acceptance checks against the paper's numbers (Sect. 3.1; docs/model.md, "What the paper reports").
 
 use std::f64::consts::PI;
 

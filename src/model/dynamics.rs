@@ -1,5 +1,5 @@
 //! Mass matrix (Gram form) and generalised forces of the discretised equation of motion
-//! `M(q) q_tt + N(q, p; v, dv/dtau, P, alpha) = 0` (MODEL.md, "Galerkin discretisation";
+//! `M(q) q_tt + N(q, p; v, dv/dtau, P, alpha) = 0` (docs/model.md, M9-M14;
 //! paper eq. 31-34), for the exact and the cubic-Taylor geometry.
 
 use nalgebra::{linalg::Cholesky, DMatrix, DVector};
@@ -91,7 +91,7 @@ impl Model {
     }
 
     /// Exact geometry: `M_ij = Int Phi^c_i Phi^c_j + Phi^s_i Phi^s_j` and the seven force terms
-    /// of MODEL.md, each nested integral turned into a single integral of cumulative ones.
+    /// of docs/model.md M14, each nested integral turned into a single integral of cumulative ones.
     fn evaluate_exact(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
         let (n, nq) = (self.disc.modes, self.quad.len());
         let th1 = self.fill_theta(q);
@@ -294,7 +294,7 @@ impl Model {
         Ok(())
     }
 
-    /// The mass matrix `M(q)` in Gram form (MODEL.md; equals the paper's eq. 32a).
+    /// The mass matrix `M(q)` in Gram form (docs/model.md M12; equals the paper's eq. 32a).
     pub fn mass_matrix(&mut self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         self.check_len(q)?;
         let zero = vec![0.0; q.len()];
@@ -315,7 +315,7 @@ impl Model {
         Ok(self.ws.mass.clone())
     }
 
-    /// The generalised force vector `N(q, p; loads)` (MODEL.md; paper eq. 32b plus the dv/dtau term).
+    /// The generalised force vector `N(q, p; loads)` (docs/model.md M14; paper eq. 32b plus the dv/dtau term).
     pub fn generalized_forces(&mut self, q: &[f64], p: &[f64], loads: &Loads) -> Result<DVector<f64>, ModelError> {
         self.check_len(q)?;
         self.check_len(p)?;
@@ -324,7 +324,7 @@ impl Model {
     }
 
     /// Momentum change of a jump `dv` of the flow between steps: `M Delta p = -sqrt(beta) dv g(q)`,
-    /// `g_i = Int [Phi^c_i sin th - Phi^s_i cos th]` (MODEL.md, "Unsteady flow"); updates p.
+    /// `g_i = Int [Phi^c_i sin th - Phi^s_i cos th]` (docs/model.md M26); updates p.
     pub fn apply_flow_jump(&mut self, q: &[f64], p: &mut [f64], dv: f64) -> Result<(), ModelError> {
         self.check_len(q)?;
         self.check_len(p)?;

@@ -4,7 +4,7 @@
 //!
 //! With `dPhi^c_i/dq_j = -Int_0^xi phi_i phi_j sin th`, `dPhi^s_i/dq_j = Int_0^xi phi_i phi_j cos th`,
 //! and `sum_l a_l Phi^c_l = Int_0^xi th_tt cos th` (th_tt = sum_l phi_l a_l), every term of
-//! MODEL.md's force vector and of `(dM/dq) a` becomes a single integral of cumulative integrals.
+//! the force vector (docs/model.md M14) and of `(dM/dq) a` becomes a single integral of cumulative integrals.
 
 use nalgebra::{linalg::Cholesky, DMatrix};
 

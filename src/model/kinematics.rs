@@ -1,4 +1,4 @@
-//! Kinematics of the centreline (paper eq. 2-3, MODEL.md "Tip outputs"): tip displacements
+//! Kinematics of the centreline (paper eq. 2-3, docs/model.md M28-M29): tip displacements
 //! and the shape `X(xi) = Int_0^xi cos th`, `Y(xi) = Int_0^xi sin th`. Always exact geometry,
 //! whatever the fidelity of the dynamics.
 

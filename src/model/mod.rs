@@ -1,4 +1,4 @@
-//! The physics of the HMS pipe conveying fluid (MODEL.md), plain safe Rust with no FMI in it.
+//! The physics of the HMS pipe conveying fluid (docs/model.md), plain safe Rust with no FMI in it.
 //!
 //! [`Model`] holds a Galerkin discretisation (basis tables on a quadrature rule) and a reusable
 //! workspace; the equations live in [`dynamics`] (mass matrix, forces), [`statics`],
@@ -26,7 +26,7 @@ use quadrature::Quadrature;
 /// Which form of the geometric nonlinearity to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum Fidelity {
-    /// The geometrically exact model (MODEL.md, eq. 21).
+    /// The geometrically exact model (docs/model.md M6; paper eq. 21).
     #[default]
     Exact,
     /// The equation of motion with sin and cos Taylor-expanded and every term truncated
@@ -34,7 +34,7 @@ pub enum Fidelity {
     Cubic,
 }
 
-/// Size of the Galerkin discretisation and of the quadrature (MODEL.md, "Quadrature").
+/// Size of the Galerkin discretisation and of the quadrature (docs/model.md, M17-M18).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Discretisation {
     /// Number of Galerkin modes N (eq. 23).
@@ -243,7 +243,7 @@ impl Model {
         &self.quad
     }
 
-    /// `lambda_i^2 / 2`, the diagonal bending stiffness (MODEL.md, Galerkin discretisation).
+    /// `lambda_i^2 / 2`, the diagonal bending stiffness (docs/model.md M8).
     pub fn half_lambda_sq(&self) -> &[f64] {
         &self.half_lambda_sq
     }

@@ -1,4 +1,4 @@
-//! Dimensionless groups of the model (MODEL.md, "Unknown and parameters"; paper eq. 20) and
+//! Dimensionless groups of the model (docs/model.md M2-M5; paper eq. 20) and
 //! their validation, plus the conversion from a physical pipe (paper eq. 20, 35, 36).
 
 use serde::{Deserialize, Serialize};
@@ -88,7 +88,7 @@ impl Default for Params {
 }
 
 /// The time-varying loads: flow velocity `v`, its rate `dv/dtau`, magnetic load `P` and
-/// field angle `alpha` (MODEL.md, eq. 21).
+/// field angle `alpha` (docs/model.md M6, M14).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Loads {
     pub v: f64,

@@ -1,6 +1,6 @@
 //! Composite Gauss-Legendre quadrature on panels whose ends include every segment boundary
 //! r/S (where chi jumps), with exact per-panel integration matrices for the cumulative
-//! integrals `Int_0^xi f` that the Gram form of MODEL.md needs.
+//! integrals `Int_0^xi f` that the Gram form needs (docs/model.md M11-M17).
 
 use super::params::ParamError;
 

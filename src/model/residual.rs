@@ -1,5 +1,5 @@
-//! The inertia residual `R(q, p, a) = M(q) a + N(q, p)` of the exact model (MODEL.md, Galerkin
-//! discretisation; paper eq. 31-34) without forming M: with `theta_tt = sum_l phi_l a_l`,
+//! The inertia residual `R(q, p, a) = M(q) a + N(q, p)` of the exact model (docs/model.md M15;
+//! paper eq. 31-34) without forming M: with `theta_tt = sum_l phi_l a_l`,
 //! `sum_j a_j Phi^c_j = Int_0^xi theta_tt cos theta` (and the same with sin), and every nested
 //! integral `Int W y C(f)` swapped into `Int f C^T(W y)`, R costs a few cumulative integrals
 //! and O(N Q) products where the acceleration costs 2N cumulative integrals and the O(N^2 Q)

@@ -1,4 +1,4 @@
-//! Linear stability about a static equilibrium (paper eq. 27-30, MODEL.md "Stability"):
+//! Linear stability about a static equilibrium (paper eq. 27-30, docs/model.md M21-M23):
 //! `M^d q_tt + C^d q_t + K^d q = 0`, eigenvalues of `[[0, I], [-M^-1 K, -M^-1 C]]`, and the
 //! critical flow velocity by a scan plus bisection on the largest real part.
 

@@ -52,7 +52,7 @@ impl Default for NewtonOptions {
 
 impl Model {
     /// The static residual `K(q)` (eq. 26) and, if asked, its Jacobian `dK/dq`, which is the
-    /// stiffness matrix `K^d` of the stability problem (MODEL.md, eq. 30c corrected).
+    /// stiffness matrix `K^d` of the stability problem (docs/model.md, M20).
     pub fn static_residual(&mut self, q: &[f64], loads: &Loads, jacobian: Option<&mut DMatrix<f64>>) -> Result<DVector<f64>, ModelError> {
         self.check_len(q)?;
         let (n, nq) = (self.disc.modes, self.quad.len());

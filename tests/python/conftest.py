@@ -25,7 +25,7 @@ from fmpy.logging import addLoggerProxy
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU = pathlib.Path(os.environ.get("MAGPIPE_FMU", ROOT / "target" / "fmu" / "MagPipe.fmu"))
 
-# The paper's acceptance scenes (MODEL.md, "What the paper reports").
+# The paper's acceptance scenes (docs/model.md, "What the paper reports").
 P_FIELD = 10.0
 ALPHA = math.pi / 3
 

@@ -274,7 +274,7 @@ impl Model {
         Ok(q.iter().zip(&phi).map(|(a, b)| a + sign * 1e-3 * b).collect())
     }
 
-    /// Whether the equilibrium q of the steady `loads` is stable (MODEL.md "Stability";
+    /// Whether the equilibrium q of the steady `loads` is stable (docs/model.md, section 6;
     /// at v = 0, K_q positive definite).
     pub fn is_stable(&mut self, q: &[f64], loads: &Loads) -> Result<bool, BranchError> {
         let mut t = Tracer { model: self, base: *loads, par: Parameter::FlowVelocity, memo: None };
