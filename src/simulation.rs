@@ -41,7 +41,7 @@ pub struct SimConfig {
     /// The most work one [`Simulation::advance`] may do (bounds the time of one FMI call).
     pub work_limit: WorkLimit,
     /// +1 or -1: at a symmetric branch point of the equilibria with two stable sides, the side
-    /// whose tip displacement eta1 has this sign (src/model/branches.rs, [`PathOptions::side`]).
+    /// whose tip displacement eta1 has this sign (src/model/branches/, [`PathOptions::side`]).
     pub buckling_side: f64,
 }
 
@@ -129,7 +129,7 @@ pub struct SimState {
 
 /// Cached results of the stability analyses, keyed by the loads they were computed for. Each
 /// is a function of its key and the configuration only (the branch rule of
-/// src/model/branches.rs), never of the history that led to the key.
+/// src/model/branches/), never of the history that led to the key.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AnalysisCache {
     /// (P, alpha) of `critical_velocity` and `instability`.
@@ -277,7 +277,7 @@ impl OdeSystem for PipeOde<'_> {
     }
 }
 
-/// The jumps of the branch rule (src/model/branches.rs): the exact dynamics at steady loads,
+/// The jumps of the branch rule (src/model/branches/): the exact dynamics at steady loads,
 /// integrated from rest until they are at rest at a stable equilibrium
 /// ([`Model::rest_point`], checked every [`SETTLE_CHUNK`] tau) or `budget` tau have passed.
 #[derive(Debug, Clone, Copy)]
@@ -584,7 +584,7 @@ impl Simulation {
     }
 
     /// Start at rest in the branch rule's equilibrium of the current loads
-    /// (src/model/branches.rs); returns whether it is stable (false: none is left).
+    /// (src/model/branches/); returns whether it is stable (false: none is left).
     pub fn start_at_equilibrium(&mut self) -> Result<bool, SimError> {
         self.state.field = (self.state.loads.p, self.state.loads.alpha);
         let q = self.equilibrium()?;
@@ -757,7 +757,7 @@ impl Simulation {
         Loads { p: self.state.field.0, alpha: self.state.field.1, ..self.state.loads }
     }
 
-    /// The branch rule's equilibrium of the current (steady) loads (src/model/branches.rs),
+    /// The branch rule's equilibrium of the current (steady) loads (src/model/branches/),
     /// with its stability margin, cached in the state.
     pub fn equilibrium(&mut self) -> Result<Vec<f64>, SimError> {
         let l = self.effective_loads();

@@ -1,4 +1,4 @@
-//! Branches of equilibria and the branch rule (src/model/branches.rs), against values computed
+//! Branches of equilibria and the branch rule (src/model/branches/), against values computed
 //! independently of the continuation: the one-mode Rayleigh quotient of the straight pipe,
 //! the extended system `K = 0, det K_q = 0` solved directly, energy minima, and the exact
 //! dynamics.

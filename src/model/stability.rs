@@ -148,7 +148,7 @@ impl Model {
 /// Options of the critical-velocity search.
 #[derive(Debug, Clone, Copy)]
 pub struct CriticalOptions {
-    /// Scan step in v (fine enough not to skip a crossing: see tests/stability.rs).
+    /// Scan step in v (fine enough not to skip a crossing: see tests/physics_stability.rs).
     pub step: f64,
     /// Largest v scanned.
     pub v_max: f64,

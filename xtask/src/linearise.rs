@@ -102,7 +102,7 @@ fn linearise_json(o: &Options) -> Result<String, String> {
     let mut model = Model::new(params, Discretisation::for_modes(o.modes), Fidelity::Exact).map_err(|e| e.to_string())?;
     let p = o.p_per_ba * o.ba;
     let loads = Loads::steady(o.v, p, o.alpha);
-    // The branch rule's equilibrium (src/model/branches.rs), as the FMU's initial_state = 1.
+    // The branch rule's equilibrium (src/model/branches/), as the FMU's initial_state = 1.
     let sol = model
         .path_equilibrium(&loads, &PathOptions::default(), &mut DynamicSettle::default())
         .map_err(|e| format!("no static equilibrium at v = {}, Ba = {} (P = {p}), alpha = {}: {e}", o.v, o.ba, o.alpha))?;
