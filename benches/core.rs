@@ -121,7 +121,7 @@ fn main() {
         });
         println!("  v_cr, straight-branch scan without the branch rule (P = {p}, alpha = {alpha:.3}): {:.2} ms", t / 1e6);
     }
-    println!("\n# the branch rule at N = 3 (src/model/branches.rs): v_cr along the path, as the FMU's critical_velocity");
+    println!("\n# the branch rule at N = 3 (src/model/branches/): v_cr along the path, as the FMU's critical_velocity");
     let pi = std::f64::consts::PI;
     let opts = PathOptions::default();
     for (s, p, alpha, what) in [

@@ -300,8 +300,9 @@ impl Tracer<'_> {
         Ok((best, t.clone()))
     }
 
-    /// Bisection in lambda of a Hopf crossing between the stable xa and the unstable xb
-    /// (a regular stretch of the branch: Newton at fixed lambda).
+    /// The Hopf crossing in lambda between the stable xa and the unstable xb, located by
+    /// Illinois regula falsi on the largest real part (a regular stretch of the branch: Newton
+    /// at fixed lambda).
     pub(super) fn locate_hopf(
         &mut self,
         xa: &Point,

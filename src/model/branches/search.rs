@@ -7,6 +7,10 @@ use super::BranchError;
 use crate::model::statics::NewtonOptions;
 use crate::model::{Loads, Model, ModelError};
 
+/// Iterations of one deflated Newton run: it converges quadratically once near a new root, so a
+/// run that has not converged by then is counted as finding none.
+const DEFLATED_ITERATIONS: usize = 20;
+
 impl Model {
     /// The distinct equilibria at the steady `loads` found by deflated Newton (Farrell,
     /// Birkisson & Funke 2015) from the straight pipe, the `known` ones, their mirror images
@@ -19,31 +23,48 @@ impl Model {
             seeds.push(k.clone());
             seeds.push(k.iter().map(|x| -x).collect());
         }
+        let mut first_mode_seeds = Vec::new();
         for mode in 0..n.min(2) {
             for amp in [0.5, 1.5, 3.0] {
                 for sign in [1.0, -1.0] {
                     let mut s = vec![0.0; n];
                     s[mode] = sign * amp;
+                    if mode == 0 {
+                        first_mode_seeds.push(seeds.len());
+                    }
                     seeds.push(s);
                 }
             }
         }
         let mut found: Vec<Vec<f64>> = Vec::new();
         let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-7);
-        // The seeds, then the mirror images of the roots found (equilibria themselves where
-        // alpha is a multiple of pi; elsewhere only starting points).
+        // First plain Newton from every seed (a few iterations each), then from the mirror images
+        // of the roots found (equilibria themselves where alpha is a multiple of pi; elsewhere
+        // only starting points); then deflated Newton from the seeds that led to a root already
+        // known, to look past it.
+        let mut repeated = Vec::new();
         let mut k = 0;
         while k < seeds.len() {
-            if let Some(q) = self.deflated_newton(&loads, &seeds[k], &found)? {
-                if !found.iter().any(|f| same(f, &q)) {
+            // (Newton's method with the step capped at 1 rad: deflation with no roots)
+            match self.deflated_newton(&loads, &seeds[k], &[])? {
+                Some(q) if !found.iter().any(|f| same(f, &q)) => {
                     let mirror: Vec<f64> = q.iter().map(|x| -x).collect();
                     if !seeds.iter().any(|s| same(s, &mirror)) {
                         seeds.push(mirror);
                     }
                     found.push(q);
                 }
+                _ => repeated.push(k),
             }
             k += 1;
+        }
+        // (the seeds along the first mode only: each deflated run costs up to 20 iterations)
+        for k in repeated.into_iter().filter(|&k| first_mode_seeds.contains(&k)) {
+            if let Some(q) = self.deflated_newton(&loads, &seeds[k], &found)? {
+                if !found.iter().any(|f| same(f, &q)) {
+                    found.push(q);
+                }
+            }
         }
         let mut out = Vec::with_capacity(found.len());
         for q in found {
@@ -59,7 +80,7 @@ impl Model {
         let n = self.modes();
         let mut q = seed.to_vec();
         let mut jac = DMatrix::zeros(n, n);
-        for _ in 0..60 {
+        for _ in 0..DEFLATED_ITERATIONS {
             let k = match self.static_residual(&q, loads, Some(&mut jac)) {
                 Ok(k) => k,
                 Err(ModelError::NonFinite { .. }) => return Ok(None),
