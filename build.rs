@@ -30,12 +30,12 @@ const REQUIRED: &[(&str, &str, &str)] = &[
     ("P_per_Ba", "Real", "parameter"),
     ("T0", "Real", "parameter"),
     ("L", "Real", "parameter"),
-    ("model", "Integer", "parameter"),
-    ("solver", "Integer", "parameter"),
+    ("model", "Enumeration", "parameter"),
+    ("solver", "Enumeration", "parameter"),
     ("tolerance", "Real", "parameter"),
     ("rk4_step", "Real", "parameter"),
     ("nodes_per_panel", "Integer", "parameter"),
-    ("initial_state", "Integer", "parameter"),
+    ("initial_state", "Enumeration", "parameter"),
     ("initial_perturbation", "Real", "parameter"),
     ("flow_impulse", "Boolean", "parameter"),
     ("coil_time_constant", "Real", "parameter"),
@@ -138,6 +138,26 @@ fn generate(text: &str, modes: usize) -> Result<String, Vec<String>> {
             units.insert(name, displays);
         }
     }
+    // Enumeration types: declared type name -> item values (FMI 2.0 accesses them as Integers).
+    let mut enumerations: HashMap<String, Vec<i32>> = HashMap::new();
+    if let Some(td) = child("TypeDefinitions") {
+        for st in td.children().filter(|n| n.has_tag_name("SimpleType")) {
+            let name = st.attribute("name").unwrap_or_default().to_string();
+            if let Some(en) = st.children().find(|n| n.has_tag_name("Enumeration")) {
+                let mut values = Vec::new();
+                for item in en.children().filter(|n| n.has_tag_name("Item")) {
+                    match item.attribute("value").and_then(|v| v.parse::<i32>().ok()) {
+                        Some(v) if item.attribute("name").is_some_and(|n| !n.is_empty()) => values.push(v),
+                        _ => errors.push(format!("enumeration {name}: every Item needs a name and an integer value")),
+                    }
+                }
+                if values.windows(2).any(|w| w[1] != w[0] + 1) {
+                    errors.push(format!("enumeration {name}: item values must be consecutive (the Rust side checks a range)"));
+                }
+                enumerations.insert(name, values);
+            }
+        }
+    }
     let categories: Vec<String> = child("LogCategories")
         .map(|lc| lc.children().filter(|n| n.has_tag_name("Category")).filter_map(|c| c.attribute("name")).map(String::from).collect())
         .unwrap_or_default();
@@ -169,10 +189,21 @@ fn generate(text: &str, modes: usize) -> Result<String, Vec<String>> {
             };
             let ty = t.tag_name().name().to_string();
             let start = t.attribute("start").map(String::from);
+            let items = if ty == "Enumeration" {
+                let declared = t.attribute("declaredType").unwrap_or_default();
+                let items = enumerations.get(declared).cloned();
+                if items.is_none() {
+                    errors.push(format!("variable {name}: Enumeration type {declared:?} is not in TypeDefinitions"));
+                }
+                items.unwrap_or_default()
+            } else {
+                Vec::new()
+            };
             if let Some(s) = &start {
                 let ok = match ty.as_str() {
                     "Real" => s.parse::<f64>().is_ok_and(f64::is_finite),
                     "Integer" => s.parse::<i32>().is_ok(),
+                    "Enumeration" => s.parse::<i32>().is_ok_and(|v| items.contains(&v)),
                     "Boolean" => s == "true" || s == "false",
                     _ => false,
                 };
@@ -381,7 +412,8 @@ fn generate(text: &str, modes: usize) -> Result<String, Vec<String>> {
             "    VariableInfo {{ name: {:?}, vr: {}, ty: VarType::{}, causality: Causality::{}, variability: {:?}, start: {start} }},",
             v.name,
             v.vr,
-            v.ty,
+            // FMI 2.0 reads and writes Enumerations with fmi2GetInteger / fmi2SetInteger.
+            if v.ty == "Enumeration" { "Integer" } else { &v.ty },
             capitalise(&v.causality),
             v.variability
         );
@@ -412,7 +444,7 @@ fn generate(text: &str, modes: usize) -> Result<String, Vec<String>> {
         let st = by_name[name].start.as_deref().unwrap_or_default();
         let (rty, lit) = match *ty {
             "Real" => ("f64", format!("{:?}", st.parse::<f64>().unwrap_or_default())),
-            "Integer" => ("i32", st.to_string()),
+            "Integer" | "Enumeration" => ("i32", st.to_string()),
             _ => ("bool", st.to_string()),
         };
         let _ = writeln!(w, "    pub const {}: {rty} = {lit};", ident(name));

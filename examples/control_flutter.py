@@ -5,7 +5,8 @@ static equilibrium stable with a margin, applies it, and the oscillation decays.
 
 The controller asks the FMU "what if" on a second, never-stepped instance of the same FMU
 (the planner): it sets candidate inputs there and reads critical_velocity (v_cr at that Ba,
-alpha) and stability_margin (largest Re of the eigenvalues at the current v, in 1/tau); those
+alpha) and stability_margin (largest Re of the eigenvalues at the current v, in 1/s; used here
+in 1/tau); those
 outputs depend on the inputs only. (The plant instance itself cannot answer what-ifs when it has
 a coil lag: its analyses describe the field the pipe feels now, which lags the command.) The
 plant's own critical_velocity and stability_margin are recorded and plotted.
@@ -52,10 +53,12 @@ class FlutterSupervisor:
         self.log = []
 
     def query(self, v, ba, alpha):
-        """critical_velocity and stability_margin for these inputs (the planner is not stepped)."""
+        """critical_velocity and stability_margin (converted from 1/s to 1/tau) for these inputs
+        (the planner is not stepped)."""
         self.planner.set(v=v, Ba=ba, alpha=alpha)
         self.queries += 1
-        return self.planner.get("critical_velocity", "stability_margin")
+        vcr, margin = self.planner.get("critical_velocity", "stability_margin")
+        return vcr, margin * self.planner.T0
 
     def choose(self, v):
         for level in range(1, int(round(BA_MAX / BA_STEP)) + 1):
@@ -99,6 +102,7 @@ def run(fmu: str | None = None, coil_tau: float = 0.0, t_on: float = T_ON, t_end
     planner = Pipe(fmu, name="planner", S=S, v=V)
     sup = FlutterSupervisor(planner)
     vcr0, margin0 = pipe.get("critical_velocity", "stability_margin")
+    margin0 *= pipe.T0  # 1/s -> 1/tau
     rows = []
     n = int(round(t_end / H))
     for k in range(n + 1):
@@ -108,6 +112,7 @@ def run(fmu: str | None = None, coil_tau: float = 0.0, t_on: float = T_ON, t_end
         eta1, theta1 = pipe.get("eta1", "theta1")
         if k % 10 == 0:  # the plant's own analyses, for the record (each new field costs a v_cr scan)
             vcr, margin = pipe.get("critical_velocity", "stability_margin")
+            margin *= pipe.T0  # 1/s -> 1/tau
         command = sup.update(t, pipe.inputs["v"], active=t >= t_on - 1e-12)
         if command is not None and emulator is not None:
             pipe.set(**dict(zip(("Ba", "alpha"), emulator(command[0], command[1], H))))

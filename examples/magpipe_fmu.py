@@ -61,7 +61,7 @@ def start_values(fmu: str | None = None) -> dict:
     out = {}
     for v in md.modelVariables:
         if v.start is not None:
-            out[v.name] = {"Real": float, "Integer": int}.get(v.type, lambda s: str(s).lower() in ("true", "1"))(v.start)
+            out[v.name] = {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda s: str(s).lower() in ("true", "1"))(v.start)
     return out
 
 
@@ -102,7 +102,7 @@ class Pipe:
             var = self.vars.get(name)
             if var is None:
                 raise KeyError(f"MagPipe has no variable {name!r}")
-            if var.type == "Integer":
+            if var.type in ("Integer", "Enumeration"):
                 self.fmu.setInteger([var.valueReference], [int(x)])
             elif var.type == "Boolean":
                 self.fmu.setBoolean([var.valueReference], [bool(x)])

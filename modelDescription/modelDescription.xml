@@ -66,6 +66,32 @@
     </Unit>
   </UnitDefinitions>
 
+  <TypeDefinitions>
+    <SimpleType name="ModelRung" description="The rung of the model ladder">
+      <Enumeration>
+        <Item name="exact" value="0" description="the geometrically exact model"/>
+        <Item name="cubic" value="1" description="the equation of motion truncated at third order in theta"/>
+        <Item name="linear" value="2" description="linearised about the equilibrium of the current inputs (co-simulation only)"/>
+        <Item name="quasistatic" value="3" description="the static equilibrium at each communication point (co-simulation only)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="Integrator" description="The co-simulation integrator">
+      <Enumeration>
+        <Item name="auto" value="0" description="DOP853 until stiffness is detected, then Radau IIA 5"/>
+        <Item name="rk4" value="1" description="classical Runge-Kutta 4 with the fixed step rk4_step"/>
+        <Item name="dopri5" value="2" description="Dormand-Prince 5(4)"/>
+        <Item name="radau5" value="3" description="Radau IIA order 5 (implicit)"/>
+        <Item name="dop853" value="4" description="Dormand-Prince 8(5,3)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="InitialState" description="The state at the start">
+      <Enumeration>
+        <Item name="straight" value="0" description="the straight pipe at rest"/>
+        <Item name="equilibrium" value="1" description="at rest in the equilibrium of the start inputs (the branch rule)"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+
   <LogCategories>
     <Category name="logStatusError" description="Errors: rejected calls and values, failed steps (always reported)"/>
     <Category name="logStatusWarning" description="Warnings: ignored input derivatives, failed stability analyses"/>
@@ -73,23 +99,23 @@
     <Category name="logAll" description="Every FMI call with its arguments"/>
   </LogCategories>
 
-  <DefaultExperiment startTime="0" stopTime="60" stepSize="0.01"/>
+  <DefaultExperiment startTime="0" stopTime="60" tolerance="1e-6" stepSize="0.01"/>
 
   <ModelVariables>
     <!-- 1 -->
     <ScalarVariable name="v" valueReference="0" causality="input" variability="continuous"
       description="Dimensionless flow velocity v = sqrt(M/EI) U L (U in m/s = v / (L sqrt(M/EI))); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step">
-      <Real start="0" unit="1" min="-100" max="100"/>
+      <Real start="0" quantity="DimensionlessFlowVelocity" unit="1" min="0" max="20"/>
     </ScalarVariable>
     <!-- 2 -->
     <ScalarVariable name="Ba" valueReference="1" causality="input" variability="continuous"
       description="Magnitude of the applied uniform magnetic field B^a; the dimensionless magnetic load is P = P_per_Ba * Ba">
-      <Real start="0" unit="T" displayUnit="mT"/>
+      <Real start="0" quantity="MagneticFluxDensity" unit="T" displayUnit="mT" min="-0.0829" max="0.0829"/>
     </ScalarVariable>
     <!-- 3 -->
     <ScalarVariable name="alpha" valueReference="2" causality="input" variability="continuous"
       description="Angle between the applied field and the undeformed pipe axis x0 (gravity points along +x0)">
-      <Real start="0" unit="rad" displayUnit="deg" min="-1000" max="1000"/>
+      <Real start="0" quantity="Angle" unit="rad" displayUnit="deg" min="-1000" max="1000"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="beta" valueReference="10" causality="parameter" variability="fixed" initial="exact"
@@ -124,22 +150,22 @@
     <!-- 10 -->
     <ScalarVariable name="T0" valueReference="14" causality="parameter" variability="fixed" initial="exact"
       description="Time scale T0 = L^2 sqrt((m+M)/EI): FMU time t = T0 tau; default from the elastomer pipe carrying water (docs/fmu.md)">
-      <Real start="0.951601166276" unit="s" min="1e-9"/>
+      <Real start="0.951601166276" quantity="Time" unit="s" min="1e-9"/>
     </ScalarVariable>
     <!-- 11 -->
     <ScalarVariable name="L" valueReference="15" causality="parameter" variability="fixed" initial="exact"
       description="Pipe length (scales tip_x, tip_y, shape_x, shape_y to metres)">
-      <Real start="0.47" unit="m" displayUnit="mm" min="0"/>
+      <Real start="0.47" quantity="Length" unit="m" displayUnit="mm" min="0"/>
     </ScalarVariable>
     <!-- 12 -->
     <ScalarVariable name="model" valueReference="22" causality="parameter" variability="fixed" initial="exact"
       description="Model ladder: 0 = exact, 1 = cubic Taylor truncation, 2 = linearised about the static equilibrium of the current inputs, 3 = quasistatic (static equilibrium at each communication point; valid below v_cr for slow inputs)">
-      <Integer start="0" min="0" max="3"/>
+      <Enumeration declaredType="ModelRung" start="0"/>
     </ScalarVariable>
     <!-- 13 -->
     <ScalarVariable name="solver" valueReference="23" causality="parameter" variability="fixed" initial="exact"
       description="Time integrator: 0 = automatic (DOP853, switching once to Radau IIA 5 when its steps are limited by stability), 1 = RK4 with fixed step rk4_step, 2 = DOPRI5, 3 = Radau IIA 5 (implicit), 4 = DOP853; the adaptive ones use relative tolerance 'tolerance'">
-      <Integer start="0" min="0" max="4"/>
+      <Enumeration declaredType="Integrator" start="0"/>
     </ScalarVariable>
     <!-- 14 -->
     <ScalarVariable name="tolerance" valueReference="16" causality="parameter" variability="fixed" initial="exact"
@@ -158,8 +184,8 @@
     </ScalarVariable>
     <!-- 17 -->
     <ScalarVariable name="initial_state" valueReference="25" causality="parameter" variability="fixed" initial="exact"
-      description="Initial condition: 0 = straight pipe at rest, 1 = at rest in the static equilibrium of the start inputs">
-      <Integer start="0" min="0" max="1"/>
+      description="Initial condition: 0 = straight pipe at rest, 1 = at rest in the equilibrium of the start inputs by the branch rule (fmi2Warning where no stable one is left)">
+      <Enumeration declaredType="InitialState" start="0"/>
     </ScalarVariable>
     <!-- 18 -->
     <ScalarVariable name="initial_perturbation" valueReference="18" causality="parameter" variability="fixed" initial="exact"
@@ -184,242 +210,242 @@
     <!-- 22 -->
     <ScalarVariable name="theta1" valueReference="102" causality="output" variability="continuous" initial="calculated"
       description="Tip rotation theta(1)">
-      <Real unit="rad" displayUnit="deg"/>
+      <Real quantity="Angle" unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 23 -->
     <ScalarVariable name="tip_x" valueReference="103" causality="output" variability="continuous" initial="calculated"
       description="Tip position along x0: L (1 + zeta1)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 24 -->
     <ScalarVariable name="tip_y" valueReference="104" causality="output" variability="continuous" initial="calculated"
       description="Tip position across the axis: L eta1">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 25 -->
     <ScalarVariable name="critical_velocity" valueReference="105" causality="output" variability="continuous" initial="calculated"
       description="Critical flow velocity v_cr (dimensionless) at the current Ba and alpha: loss of stability of the static equilibrium; 30 (the end of the scan) if stable up to v = 30">
-      <Real unit="1"/>
+      <Real quantity="DimensionlessFlowVelocity" unit="1"/>
     </ScalarVariable>
     <!-- 26 -->
     <ScalarVariable name="stability_margin" valueReference="106" causality="output" variability="continuous" initial="calculated"
-      description="Largest real part of the eigenvalues (in 1/tau) of the linearisation about the static equilibrium of the current inputs; positive means that equilibrium is unstable">
-      <Real unit="1"/>
+      description="Largest real part of the eigenvalues, in 1/s, of the linearisation about the equilibrium of the current inputs (the branch rule); positive means that equilibrium is unstable, -1/margin is the slowest decay time of small motions about it">
+      <Real quantity="GrowthRate" unit="1/s"/>
     </ScalarVariable>
     <!-- 27 -->
     <ScalarVariable name="shape_x[0]" valueReference="200" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 0/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 28 -->
     <ScalarVariable name="shape_x[1]" valueReference="201" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 1/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="shape_x[2]" valueReference="202" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 2/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="shape_x[3]" valueReference="203" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 3/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="shape_x[4]" valueReference="204" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 4/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 32 -->
     <ScalarVariable name="shape_x[5]" valueReference="205" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 5/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 33 -->
     <ScalarVariable name="shape_x[6]" valueReference="206" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 6/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="shape_x[7]" valueReference="207" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 7/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="shape_x[8]" valueReference="208" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 8/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="shape_x[9]" valueReference="209" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 9/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="shape_x[10]" valueReference="210" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 10/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="shape_x[11]" valueReference="211" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 11/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="shape_x[12]" valueReference="212" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 12/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 40 -->
     <ScalarVariable name="shape_x[13]" valueReference="213" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 13/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 41 -->
     <ScalarVariable name="shape_x[14]" valueReference="214" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 14/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 42 -->
     <ScalarVariable name="shape_x[15]" valueReference="215" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 15/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 43 -->
     <ScalarVariable name="shape_x[16]" valueReference="216" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 16/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 44 -->
     <ScalarVariable name="shape_x[17]" valueReference="217" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 17/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 45 -->
     <ScalarVariable name="shape_x[18]" valueReference="218" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 18/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 46 -->
     <ScalarVariable name="shape_x[19]" valueReference="219" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 19/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 47 -->
     <ScalarVariable name="shape_x[20]" valueReference="220" causality="output" variability="continuous" initial="calculated"
       description="Centreline x0 coordinate at xi = 20/20: L Int_0^xi cos(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 48 -->
     <ScalarVariable name="shape_y[0]" valueReference="300" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 0/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 49 -->
     <ScalarVariable name="shape_y[1]" valueReference="301" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 1/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 50 -->
     <ScalarVariable name="shape_y[2]" valueReference="302" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 2/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 51 -->
     <ScalarVariable name="shape_y[3]" valueReference="303" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 3/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 52 -->
     <ScalarVariable name="shape_y[4]" valueReference="304" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 4/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 53 -->
     <ScalarVariable name="shape_y[5]" valueReference="305" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 5/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 54 -->
     <ScalarVariable name="shape_y[6]" valueReference="306" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 6/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 55 -->
     <ScalarVariable name="shape_y[7]" valueReference="307" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 7/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 56 -->
     <ScalarVariable name="shape_y[8]" valueReference="308" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 8/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 57 -->
     <ScalarVariable name="shape_y[9]" valueReference="309" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 9/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 58 -->
     <ScalarVariable name="shape_y[10]" valueReference="310" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 10/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 59 -->
     <ScalarVariable name="shape_y[11]" valueReference="311" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 11/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 60 -->
     <ScalarVariable name="shape_y[12]" valueReference="312" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 12/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 61 -->
     <ScalarVariable name="shape_y[13]" valueReference="313" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 13/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 62 -->
     <ScalarVariable name="shape_y[14]" valueReference="314" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 14/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 63 -->
     <ScalarVariable name="shape_y[15]" valueReference="315" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 15/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 64 -->
     <ScalarVariable name="shape_y[16]" valueReference="316" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 16/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 65 -->
     <ScalarVariable name="shape_y[17]" valueReference="317" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 17/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 66 -->
     <ScalarVariable name="shape_y[18]" valueReference="318" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 18/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 67 -->
     <ScalarVariable name="shape_y[19]" valueReference="319" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 19/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 68 -->
     <ScalarVariable name="shape_y[20]" valueReference="320" causality="output" variability="continuous" initial="calculated"
       description="Centreline transverse coordinate at xi = 20/20: L Int_0^xi sin(theta)">
-      <Real unit="m" displayUnit="mm"/>
+      <Real quantity="Length" unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- 69 -->
     <ScalarVariable name="coil_time_constant" valueReference="19" causality="parameter" variability="fixed" initial="exact"
       description="Coil time constant: the applied field (Ba, alpha) follows its command as an exact first-order lag with this time constant; 0 = no lag (the field jumps with the command). Co-simulation only (Model Exchange requires 0)">
-      <Real start="0" unit="s" displayUnit="ms" min="0"/>
+      <Real start="0" quantity="Time" unit="s" displayUnit="ms" min="0"/>
     </ScalarVariable>
     <!-- 70 -->
     <ScalarVariable name="max_rhs_per_step" valueReference="26" causality="parameter" variability="fixed" initial="exact"

@@ -126,7 +126,8 @@ fn the_fmu_reproduces_the_core_simulation_bit_for_bit() {
     }
     let a = sim.analysis().unwrap();
     assert_eq!(f.real(vr::CRITICAL_VELOCITY), a.critical_velocity);
-    assert_eq!(f.real(vr::STABILITY_MARGIN), a.stability_margin);
+    // The FMU reports the margin per second: the core's per tau over T0.
+    assert_eq!(f.real(vr::STABILITY_MARGIN), a.stability_margin / start::T0);
 }
 
 #[test]

@@ -54,8 +54,10 @@ fn setup_ok(f: &mut Fmu, ints: &[(u32, i32)], reals: &[(u32, f64)]) {
     for &(r, x) in ints {
         assert_eq!(f.set_integer(&[r], &[x]), OK, "fmi2SetInteger({r})");
     }
+    // (fmi2Warning for inputs outside the validated ranges, as the fold inputs are)
     for &(r, x) in reals {
-        assert_eq!(f.set_real(&[r], &[x]), OK, "fmi2SetReal({r})");
+        let s = f.set_real(&[r], &[x]);
+        assert!(s == OK || s == WARNING, "fmi2SetReal({r}) returned {s}");
     }
 }
 
@@ -132,8 +134,12 @@ fn faults() -> Vec<Fault> {
                 let [v, ba, alpha] = fold_inputs();
                 vec![ok, f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
-            statuses: &[OK, OK, WARNING, OK],
-            words: &["no stable static equilibrium at v = 30", "the quasistatic model (model = 3) is not valid here"],
+            statuses: &[OK, WARNING, WARNING, OK],
+            words: &[
+                "outside the validated range [0, 20]",
+                "no stable static equilibrium at v = 30",
+                "the quasistatic model (model = 3) is not valid here",
+            ],
         },
         Fault {
             name: "statics: linear rung (model = 2) about an unstable equilibrium",
@@ -143,8 +149,8 @@ fn faults() -> Vec<Fault> {
                 let [v, ba, alpha] = fold_inputs();
                 vec![f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
-            statuses: &[OK, WARNING, OK],
-            words: &["no stable static equilibrium at v = 30", "linearised about the unstable one"],
+            statuses: &[WARNING, WARNING, OK],
+            words: &["outside the validated |P| <= 20", "no stable static equilibrium at v = 30", "linearised about the unstable one"],
         },
         Fault {
             name: "statics: stability outputs of the cubic model where its mass matrix fails",
@@ -158,8 +164,8 @@ fn faults() -> Vec<Fault> {
                 // The outputs keep their last values: a step still works.
                 vec![set, read, f.step(0.01)]
             },
-            statuses: &[OK, WARNING, OK],
-            words: &["stability analysis at v = 30", "keep their last values"],
+            statuses: &[WARNING, WARNING, OK],
+            words: &["outside the validated range [0, 20]", "stability analysis at v = 30", "keep their last values"],
         },
         Fault {
             name: "step-size underflow: 1e13 s at rest, then flutter at tau ~ 1e13",
@@ -231,6 +237,7 @@ fn after_an_error_only_reset_or_a_saved_state_bring_the_instance_back() {
     let [v, ba, alpha] = fold_inputs();
     let mut f = Fmu::logged("error");
     setup_ok(&mut f, &[(vr::S, FOLD_S), (vr::MODEL, 1), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
+    f.take_messages(); // the warnings of inputs outside the validated ranges
     let (s, before_init) = f.get_state();
     assert_eq!(s, OK);
     assert_eq!(f.setup(), OK);

@@ -165,6 +165,8 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetReal(v = NaN)", false, Box::new(move |c| unsafe { fmi2SetReal(c, &vr::V, 1, &nan) })),
         ("fmi2SetReal(v = +inf)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &f64::INFINITY) })),
         ("fmi2SetReal(v = 1e300)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &1e300) })),
+        ("fmi2SetReal(v = -1, an aspirating pipe)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &-1.0) })),
+        ("fmi2SetReal(Ba = 10, millitesla typed as tesla)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::BA, 1, &10.0) })),
         ("fmi2SetReal(T0 = -1)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::T0, 1, &-1.0) })),
         ("fmi2SetReal(tolerance = 0)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::TOLERANCE, 1, &0.0) })),
         ("fmi2SetReal(unknown vr 9999)", false, Box::new(|c| unsafe { fmi2SetReal(c, &9999, 1, &1.0) })),

@@ -49,6 +49,14 @@ pub enum Interface {
 /// Phases in which a simulation state exists.
 const INITIALISED: [Phase; 5] = [Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::EventMode, Phase::ContinuousTimeMode];
 
+/// The flow velocities over which the model and its numerics were verified (the paper's range up
+/// to v = 12, the integrator failure tests up to v = 20; docs/fmu.md, "Validated ranges").
+pub const VALIDATED_V: (f64, f64) = (0.0, 20.0);
+
+/// The largest |P| over which they were verified (the paper's P <= 15; statics, branches and
+/// quadrature tests up to P = 20; docs/fmu.md, "Validated ranges").
+pub const VALIDATED_P: f64 = 20.0;
+
 /// The FMU's parameters (all `fixed`: set before initialisation).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -260,6 +268,8 @@ pub struct Instance {
     warned_quasistatic: bool,
     /// initial_state = 1 found no stable equilibrium (fmi2ExitInitializationMode warns).
     initial_unstable: bool,
+    /// v, P outside the validated ranges (warned once per excursion).
+    warned_range: (bool, bool),
     interface: Interface,
     /// Model Exchange: derivatives of the current state for these loads.
     derivatives: Option<(Loads, Vec<f64>)>,
@@ -287,6 +297,7 @@ impl Instance {
             warned_derivatives: false,
             warned_quasistatic: false,
             initial_unstable: false,
+            warned_range: (false, false),
             interface,
             derivatives: None,
         }
@@ -429,6 +440,7 @@ impl Instance {
         self.analysis_failed_for = None;
         self.warned_derivatives = false;
         self.warned_quasistatic = false;
+        self.warned_range = (false, false);
         self.derivatives = None;
         self.logger.reset();
         Ok(Outcome::Ok)
@@ -519,7 +531,51 @@ impl Instance {
             check_real(info.name, x, &params, &inputs)?;
         }
         self.commit(params, inputs);
-        Ok(Outcome::Ok)
+        Ok(self.check_validated_range())
+    }
+
+    /// fmi2Warning and a message, once per excursion, when v or the magnetic load P of the inputs
+    /// leave the range in which the model and its numerics were verified
+    /// ([`VALIDATED_V`], [`VALIDATED_P`]) but stay meaningful (their refusal bounds are
+    /// `Loads::validate`'s).
+    fn check_validated_range(&mut self) -> Outcome {
+        let (v, p) = (self.inputs.v, self.params.p_per_ba * self.inputs.ba);
+        let mut outcome = Outcome::Ok;
+        let v_out = !(VALIDATED_V.0..=VALIDATED_V.1).contains(&v);
+        if v_out && !self.warned_range.0 {
+            let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
+            self.logger.log(
+                Level::Warning,
+                Category::Warning,
+                &format!(
+                    "v = {} is outside the validated range [{}, {}]{why}; the results are computed but not verified there",
+                    Num(v),
+                    VALIDATED_V.0,
+                    VALIDATED_V.1
+                ),
+            );
+            outcome = Outcome::Warning;
+        }
+        let p_out = p.abs() > VALIDATED_P;
+        if p_out && !self.warned_range.1 {
+            let ba = self.inputs.ba;
+            self.logger.log(
+                Level::Warning,
+                Category::Warning,
+                &format!(
+                    "Ba = {} T gives the magnetic load P = {}, outside the validated |P| <= {VALIDATED_P} (|Ba| <= {} T for P_per_Ba = {}); the results are computed but not verified there (Ba is in tesla: {} mT would be Ba = {})",
+                    Num(ba),
+                    Num(p),
+                    Num(VALIDATED_P / self.params.p_per_ba.abs()),
+                    Num(self.params.p_per_ba),
+                    Num(ba),
+                    Num(ba * 1e-3)
+                ),
+            );
+            outcome = Outcome::Warning;
+        }
+        self.warned_range = (v_out, p_out);
+        outcome
     }
 
     /// fmi2SetInteger.
@@ -694,7 +750,8 @@ impl Instance {
         }
         if r == vr::CRITICAL_VELOCITY || r == vr::STABILITY_MARGIN {
             let (vcr, margin, outcome) = self.analysis_output()?;
-            return Ok((if r == vr::CRITICAL_VELOCITY { vcr } else { margin }, outcome));
+            // The core's margin is per tau; the output per second (t = T0 tau).
+            return Ok((if r == vr::CRITICAL_VELOCITY { vcr } else { margin / self.params.t0 }, outcome));
         }
         let length = self.params.length;
         let Some(sim) = self.sim.as_mut() else {

@@ -49,7 +49,7 @@ def start(md):
     for v in md.modelVariables:
         if v.start is None:
             continue
-        out[v.name] = {"Real": float, "Integer": int}.get(v.type, lambda s: s in ("true", "1", True))(v.start)
+        out[v.name] = {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda s: s in ("true", "1", True))(v.start)
     return out
 
 

@@ -81,3 +81,14 @@ def test_the_quasistatic_rung_snaps_through_the_fold_and_logs_it(slave, start, T
         s.step(T0)
     assert first > 0.5 and s.get("eta1")[0] < -0.5
     assert "snapped" in s.text() and "alpha = 3." in s.text(), s.text()[-500:]
+
+
+def test_inputs_outside_the_validated_ranges_warn_once(slave, start):
+    s = slave(logging_on=True)
+    s.init()
+    s.set(v=-1.0)
+    s.set(v=-2.0)  # the same excursion: no second message
+    s.set(Ba=10.0)  # 10 mT typed as tesla
+    text = s.text()
+    assert text.count("outside the validated range [0, 20]") == 1 and "aspirating" in text
+    assert "outside the validated |P| <= 20" in text and "10 mT would be Ba = 0.01" in text

@@ -21,14 +21,16 @@ OUT = ["eta1", "zeta1", "theta1", "tip_y", "critical_velocity", "stability_margi
 
 def test_libcosim_matches_fmpy(fmu_path, Ba10):
     log_output_level(CosimLogLevel.ERROR)
-    step_ns, steps = 10_000_000, 500  # 0.01 s steps, 5 s (flutter growing from the equilibrium)
+    step_ns, steps = 10_000_000, 500  # 0.01 s steps, 5 s (flutter growing from the straight pipe)
     start = {"v": 10.0, "Ba": Ba10, "alpha": ALPHA, "initial_perturbation": 1e-3}
     ex = CosimExecution.from_step_size(step_size=step_ns)
     index = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=fmu_path, instance_name="pipe"))
     refs = {v.name.decode(): v.reference for v in ex.slave_variables(index)}
     for name, x in start.items():
         assert ex.real_initial_value(index, refs[name], x)
-    assert ex.integer_initial_value(index, refs["initial_state"], 1)
+    # libcosimpy lists no Enumeration variables (model, solver, initial_state keep their start
+    # values there), so both runs start from the straight pipe with the perturbation.
+    assert "initial_state" not in refs
     series = CosimObserver.create_time_series()
     assert ex.add_observer(observer=series)
     for name in OUT:
@@ -38,7 +40,7 @@ def test_libcosim_matches_fmpy(fmu_path, Ba10):
     assert ex.simulate_until(target_time=steps * step_ns)
     cosim = dict(zip(OUT, last.last_real_values(index, [refs[n] for n in OUT])))
 
-    fmpy = simulate_fmu(fmu_path, stop_time=steps * step_ns * 1e-9, output_interval=step_ns * 1e-9, start_values=dict(start, initial_state=1), output=OUT)
+    fmpy = simulate_fmu(fmu_path, stop_time=steps * step_ns * 1e-9, output_interval=step_ns * 1e-9, start_values=start, output=OUT)
     assert abs(fmpy["time"][-1] - 5.0) < 1e-9
     for name in OUT:
         # libcosim's step sizes differ from FMPy's in the last bits (they are differences of

@@ -72,11 +72,11 @@ def test_equilibrium_and_margin_agree_with_fmu(case):
     S, op, _, lin = case
     pipe = Pipe(S=S, initial_state=1, **op)
     y0 = np.array(pipe.get(*OUT))
-    margin = pipe.get1("stability_margin")  # 1/tau
+    margin = pipe.get1("stability_margin")  # 1/s
     pipe.free()
     assert np.allclose(y0, lin.y_s, atol=1e-9)
     assert lin.raw["stable"] and margin < 0
-    assert max(lin.eigenvalues.real) * lin.T0 == pytest.approx(margin, rel=1e-6, abs=1e-9)
+    assert max(lin.eigenvalues.real) == pytest.approx(margin, rel=1e-6, abs=1e-9)
 
 
 @pytest.mark.parametrize("name", ["v", "Ba", "alpha"])

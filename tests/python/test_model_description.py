@@ -48,6 +48,23 @@ def test_variables_causality_and_units(md):
         assert by_name[name].unit == "m" and by_name[name].displayUnit == "mm"
     assert by_name["alpha"].displayUnit == "deg"
     assert (by_name["S"].type, by_name["N"].type, by_name["flow_impulse"].type) == ("Integer", "Integer", "Boolean")
+    # The choices are Enumerations with named items (read and written as Integers).
+    types = {t.name: t for t in md.typeDefinitions}
+    for name, declared, items in [
+        ("model", "ModelRung", ["exact", "cubic", "linear", "quasistatic"]),
+        ("solver", "Integrator", ["auto", "rk4", "dopri5", "radau5", "dop853"]),
+        ("initial_state", "InitialState", ["straight", "equilibrium"]),
+    ]:
+        v = by_name[name]
+        assert v.type == "Enumeration" and v.declaredType.name == declared, name
+        assert [(i.name, int(i.value)) for i in types[declared].items] == [(n, k) for k, n in enumerate(items)]
+    # Quantities, the validated input ranges and the margin per second.
+    assert (by_name["Ba"].quantity, by_name["alpha"].quantity, by_name["tip_y"].quantity) == ("MagneticFluxDensity", "Angle", "Length")
+    assert (float(by_name["v"].min), float(by_name["v"].max)) == (0.0, 20.0)
+    ppb = float(by_name["P_per_Ba"].start)
+    assert math.isclose(float(by_name["Ba"].max), 20.0 / ppb, rel_tol=1e-3) and float(by_name["Ba"].min) == -float(by_name["Ba"].max)
+    assert by_name["stability_margin"].unit == "1/s"
+    assert md.defaultExperiment.tolerance is not None and float(md.defaultExperiment.tolerance) == 1e-6
     # Every variable is described; every unit used is declared with its display units.
     units = {u.name: {d.name for d in u.displayUnits} for u in md.unitDefinitions}
     for v in md.modelVariables:
