@@ -125,6 +125,8 @@ pub struct SimState {
     /// The quasistatic rung is on an unstable equilibrium with no stable one found (its next
     /// steps follow it by Newton alone until it is stable again).
     pub quasistatic_unstable: bool,
+    /// The equilibrium the linear rung is linearised about (empty until its first step).
+    pub linear_reference: Vec<f64>,
 }
 
 /// Cached results of the stability analyses, keyed by the loads they were computed for. Each
@@ -437,6 +439,16 @@ struct LinearCache {
     y_s: Vec<f64>,
 }
 
+/// `det K_q > 0` for the stiffness matrix K_q of an equilibrium (and K_q positive definite at
+/// v = 0, where that is the whole stability test): what the quasistatic and linear rungs check
+/// at every step.
+fn statically_stable(kq: &DMatrix<f64>, loads: &Loads) -> bool {
+    if loads.v == 0.0 {
+        return (0.5 * (kq + kq.transpose())).cholesky().is_some();
+    }
+    kq.clone().lu().determinant() > 0.0
+}
+
 /// Largest |q_i| (rad) a state may hold. Beyond it the pipe has wound round hundreds of times,
 /// the quadrature (about 3.5 nodes per mode) no longer resolves sin th, and sin and cos fall
 /// into their slow argument reduction: a restored state with q1 = -9.8e8 made one step of
@@ -502,6 +514,7 @@ impl Simulation {
                 analysis: AnalysisCache::default(),
                 field: (0.0, 0.0),
                 quasistatic_unstable: false,
+                linear_reference: Vec::new(),
             },
             linear: None,
             path: None,
@@ -555,6 +568,10 @@ impl Simulation {
             return Err(SimError::InvalidState(format!("{} state entries, expected {}", state.y.len(), 2 * self.modes())));
         }
         check_coordinates(&state.y[..self.modes()])?;
+        if !(state.linear_reference.is_empty() || state.linear_reference.len() == self.modes()) {
+            return Err(SimError::InvalidState(format!("a linear reference of {} entries", state.linear_reference.len())));
+        }
+        check_coordinates(&state.linear_reference)?;
         if !state.tau.is_finite()
             || state.y.iter().any(|v| !v.is_finite())
             || !state.integrator.h_next.is_finite()
@@ -709,7 +726,10 @@ impl Simulation {
         let steady = Loads { v_rate: 0.0, ..*loads };
         let newton = self.model.newton_static(&steady, q_prev, Default::default());
         if let Ok(sol) = &newton {
-            if self.model.is_stable(&sol.q, &steady)? {
+            // The branch is kept while det K_q > 0 (necessary for stability: the eigenvalues of
+            // the linearisation multiply to det(M^-1 K_q)); a fold or branch point between the
+            // two loads flips it. A Hopf crossing keeps it: the FMU checks the eigenvalues.
+            if statically_stable(&sol.stiffness, &steady) {
                 self.state.quasistatic_unstable = false;
                 return Ok((sol.q.clone(), sol.iterations as u64));
             }
@@ -793,13 +813,28 @@ impl Simulation {
         Ok(self.state.analysis.stable_equilibria)
     }
 
-    /// Recompute A and y_s of the linear rung when the loads changed.
+    /// Recompute A and y_s of the linear rung when the loads changed. The reference follows the
+    /// inputs as the quasistatic rung does (the branch rule applied along the input history:
+    /// warm-started, snapping where its branch is lost), from the branch rule's equilibrium at the
+    /// first step; it is part of the state, so a restored run continues bit-identically.
     fn update_linearisation(&mut self) -> Result<(), SimError> {
         let loads = Loads { v_rate: 0.0, ..self.effective_loads() };
-        if self.linear.as_ref().is_some_and(|c| c.loads == loads) {
+        let n = self.modes();
+        if self.linear.as_ref().is_some_and(|c| c.loads == loads) && self.state.linear_reference.len() == n {
             return Ok(());
         }
-        let q_s = self.equilibrium()?;
+        let q_s = if self.state.linear_reference.len() == n {
+            let previous = self.state.linear_reference.clone();
+            self.quasistatic_step(&loads, &previous)?.0
+        } else {
+            let q = self.equilibrium()?;
+            if !self.state.analysis.equilibrium_stable {
+                self.state.quasistatic_unstable = true;
+                self.quasistatic_note = Some(QuasistaticNote::Unstable { loads });
+            }
+            q
+        };
+        self.state.linear_reference = q_s.clone();
         let a = self.model.linearise(&q_s, &loads)?.state_matrix()?;
         let mut y_s = q_s;
         y_s.resize(2 * self.modes(), 0.0);

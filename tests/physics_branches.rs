@@ -410,3 +410,41 @@ fn continuation_in_alpha_finds_the_fold_where_the_quasistatic_rung_snaps() {
         trace.points[turn.saturating_sub(2)..(turn + 3).min(trace.points.len())].iter().map(|(a, _, s)| (*a, *s)).collect();
     assert!(!after.is_empty() && after.iter().all(|(_, _, stable)| !*stable), "past the fold {alpha_fold}: {around:?}");
 }
+
+#[test]
+fn linear_rung_reference_follows_the_inputs_through_the_fold_and_restores_bit_identically() {
+    // The alpha sweep of the quasistatic test with the linear rung: its reference snaps with the
+    // field (ending on the eta1 < 0 side) and a state saved mid-run continues bit for bit.
+    let cfg = SimConfig { reduction: Reduction::Linear, method: Method::Dop853 { rtol: 1e-8, atol: 1e-10 }, ..SimConfig::default() };
+    let mut sim = Simulation::new(cfg).unwrap();
+    sim.set_loads(1.0, 15.0, 2.6, false).unwrap();
+    sim.start_at_equilibrium().unwrap();
+    let steps = 400;
+    let mut saved = None;
+    let mut snapped = false;
+    let mut after_save = Vec::new();
+    for k in 1..=steps {
+        let alpha = 2.6 + 1.4 * k as f64 / steps as f64;
+        sim.set_loads(1.0, 15.0, alpha, false).unwrap();
+        sim.advance(1.0).unwrap();
+        snapped |= matches!(sim.take_quasistatic_note(), Some(magpipe::simulation::QuasistaticNote::Jump { .. }));
+        if k == 150 {
+            saved = Some(sim.state().clone());
+        }
+        if k > 150 {
+            after_save.extend(sim.state().y.iter().map(|x| x.to_bits()));
+        }
+    }
+    assert!(snapped, "the reference snapped through the fold");
+    assert!(sim.tip().unwrap().eta1 < -0.5, "{}", sim.tip().unwrap().eta1);
+    let mut again = Simulation::new(cfg).unwrap();
+    again.restore(saved.unwrap()).unwrap();
+    let mut replay = Vec::new();
+    for k in 151..=steps {
+        let alpha = 2.6 + 1.4 * k as f64 / steps as f64;
+        again.set_loads(1.0, 15.0, alpha, false).unwrap();
+        again.advance(1.0).unwrap();
+        replay.extend(again.state().y.iter().map(|x| x.to_bits()));
+    }
+    assert_eq!(replay, after_save);
+}

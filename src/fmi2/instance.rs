@@ -988,30 +988,15 @@ impl Instance {
     /// unstable one.
     fn check_quasistatic_validity(&mut self) -> Outcome {
         let Some(sim) = self.sim.as_mut() else { return Outcome::Ok };
-        if sim.config().reduction == Reduction::Linear {
-            // The linear rung integrates about the branch rule's equilibrium of the inputs.
-            if sim.state().analysis.equilibrium_stable {
-                self.warned_quasistatic = false;
-                return Outcome::Ok;
-            }
-            if self.warned_quasistatic {
-                return Outcome::Ok;
-            }
-            self.warned_quasistatic = true;
-            let l = sim.state().loads;
-            self.logger.log(
-                Level::Warning,
-                Category::Warning,
-                &format!(
-                    "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {}: the linear model (model = 2) is linearised about the unstable one; use model = 0",
-                    self.time, l.v, l.p, l.alpha
-                ),
-            );
-            return Outcome::Warning;
-        }
-        if sim.config().reduction != Reduction::Quasistatic {
-            return Outcome::Ok;
-        }
+        let rung = match sim.config().reduction {
+            Reduction::Quasistatic => "the quasistatic equilibrium",
+            Reduction::Linear => "the linear model's reference equilibrium",
+            Reduction::Full => return Outcome::Ok,
+        };
+        let advice = match sim.config().reduction {
+            Reduction::Linear => "the linear model (model = 2) is linearised about the unstable one",
+            _ => "the quasistatic state is the unstable equilibrium and the quasistatic model (model = 3) is not valid here",
+        };
         match sim.take_quasistatic_note() {
             Some(QuasistaticNote::Jump { loads, eta1_before, eta1 }) => {
                 self.warned_quasistatic = false;
@@ -1019,7 +1004,7 @@ impl Instance {
                     Level::Warning,
                     Category::Warning,
                     &format!(
-                        "t = {} s: the quasistatic equilibrium lost its branch (a fold or branch point) before v = {}, P = {}, alpha = {}; the pipe snapped from eta1 = {eta1_before:.6} to the stable equilibrium the dynamics settle on, eta1 = {eta1:.6}",
+                        "t = {} s: {rung} lost its branch (a fold or branch point) before v = {}, P = {}, alpha = {}; the pipe snapped from eta1 = {eta1_before:.6} to the stable equilibrium the dynamics settle on, eta1 = {eta1:.6}",
                         self.time, loads.v, loads.p, loads.alpha
                     ),
                 );
@@ -1034,15 +1019,51 @@ impl Instance {
                     Level::Warning,
                     Category::Warning,
                     &format!(
-                        "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): the quasistatic state is the unstable equilibrium and the quasistatic model (model = 3) is not valid here; use model = 0",
+                        "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): {advice}; use model = 0",
                         self.time, loads.v, loads.p, loads.alpha
                     ),
                 );
                 Outcome::Warning
             }
             None => {
-                self.warned_quasistatic = false;
-                Outcome::Ok
+                // Statically stable (the rung's own check); a Hopf crossing shows in the
+                // eigenvalues at the state.
+                let l = sim.effective_loads();
+                let n = sim.modes();
+                let q = match sim.config().reduction {
+                    Reduction::Linear if sim.state().linear_reference.len() == n => sim.state().linear_reference.clone(),
+                    _ => sim.q()[..n].to_vec(),
+                };
+                let margin = sim.model().stability_at(&q, &Loads { v_rate: 0.0, ..l }).map(|r| r.max_real);
+                match margin {
+                    Ok(m) if m > 0.0 => {
+                        if self.warned_quasistatic {
+                            return Outcome::Ok;
+                        }
+                        self.warned_quasistatic = true;
+                        self.logger.log(
+                            Level::Warning,
+                            Category::Warning,
+                            &format!(
+                                "t = {} s: {rung} at v = {}, P = {}, alpha = {} is unstable by flutter (largest real part {:.3e} per tau > 0): {advice}; use model = 0",
+                                self.time, l.v, l.p, l.alpha, m
+                            ),
+                        );
+                        Outcome::Warning
+                    }
+                    Ok(_) => {
+                        self.warned_quasistatic = false;
+                        Outcome::Ok
+                    }
+                    Err(e) => {
+                        self.logger.log(
+                            Level::Warning,
+                            Category::Warning,
+                            &format!("t = {} s: stability of {rung} unknown: {e}", self.time),
+                        );
+                        Outcome::Ok
+                    }
+                }
             }
         }
     }
@@ -1185,8 +1206,12 @@ impl Instance {
             if !finite {
                 return Err(bad("non-finite or negative values in the simulation state".into()));
             }
+            if !(sim.linear_reference.is_empty() || sim.linear_reference.len() == n) {
+                return Err(bad(format!("a linear reference of {} entries for N = {n} modes", sim.linear_reference.len())));
+            }
             crate::simulation::check_coordinates(&sim.y[..n])
                 .and_then(|()| crate::simulation::check_coordinates(&sim.analysis.static_q))
+                .and_then(|()| crate::simulation::check_coordinates(&sim.linear_reference))
                 .map_err(|e| bad(e.to_string()))?;
             if !(sim.analysis.static_q.is_empty() || sim.analysis.static_q.len() == n) {
                 return Err(bad(format!("a static equilibrium of {} entries for N = {n} modes", sim.analysis.static_q.len())));

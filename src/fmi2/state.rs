@@ -28,8 +28,9 @@ use crate::simulation::SimState;
 /// The first bytes of every serialized MagPipe state.
 pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
 /// The current format version (2: coil_time_constant and the Model Exchange phases; 3:
-/// max_rhs_per_step; 4: buckling_side, the branch rule's analysis cache and quasistatic flag).
-pub const VERSION: u32 = 4;
+/// max_rhs_per_step; 4: buckling_side, the branch rule's analysis cache and quasistatic flag; 5: the linear rung's
+/// reference equilibrium).
+pub const VERSION: u32 = 5;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
 

@@ -33,6 +33,8 @@ pub struct StaticSolution {
     pub residual: f64,
     /// Newton iterations of the last solve.
     pub iterations: usize,
+    /// `dK/dq` at q^s (the stiffness matrix K^d of the stability problem).
+    pub stiffness: DMatrix<f64>,
 }
 
 /// Options of the Newton iteration.
@@ -128,7 +130,7 @@ impl Model {
         let mut norm = r.amax();
         for it in 0..opts.max_iterations {
             if norm <= opts.tolerance {
-                return Ok(StaticSolution { q, residual: norm, iterations: it });
+                return Ok(StaticSolution { q, residual: norm, iterations: it, stiffness: jac });
             }
             let Some(dq) = jac.clone().lu().solve(&(-&r)) else {
                 break;
@@ -155,7 +157,7 @@ impl Model {
             if !accepted {
                 // At the rounding floor the residual no longer decreases: accept if tiny.
                 if norm <= 1e3 * opts.tolerance {
-                    return Ok(StaticSolution { q, residual: norm, iterations: it });
+                    return Ok(StaticSolution { q, residual: norm, iterations: it, stiffness: jac });
                 }
                 return Err(StaticsError::NoConvergence { v: loads.v, p: loads.p, alpha: loads.alpha, residual: norm, iterations: it });
             }
@@ -166,7 +168,7 @@ impl Model {
             norm = r.amax();
         }
         if norm <= opts.tolerance {
-            return Ok(StaticSolution { q, residual: norm, iterations: opts.max_iterations });
+            return Ok(StaticSolution { q, residual: norm, iterations: opts.max_iterations, stiffness: jac });
         }
         Err(StaticsError::NoConvergence { v: loads.v, p: loads.p, alpha: loads.alpha, residual: norm, iterations: opts.max_iterations })
     }
@@ -204,7 +206,7 @@ impl Model {
                     prev = Some((s, std::mem::replace(&mut q, sol.q)));
                     s = s_next;
                     if s >= 1.0 {
-                        return Ok(StaticSolution { q, residual: sol.residual, iterations: sol.iterations });
+                        return Ok(StaticSolution { q, residual: sol.residual, iterations: sol.iterations, stiffness: sol.stiffness });
                     }
                     ds = (ds * 2.0).min(1.0);
                 }
