@@ -1010,21 +1010,10 @@ impl Instance {
                 );
                 Outcome::Ok
             }
-            Some(QuasistaticNote::Unstable { loads }) => {
-                if self.warned_quasistatic {
-                    return Outcome::Ok;
-                }
-                self.warned_quasistatic = true;
-                self.logger.log(
-                    Level::Warning,
-                    Category::Warning,
-                    &format!(
-                        "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): {advice}; use model = 0",
-                        self.time, loads.v, loads.p, loads.alpha
-                    ),
-                );
-                Outcome::Warning
-            }
+            Some(QuasistaticNote::Unstable { loads }) => self.warn_rung_once(format!(
+                "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): {advice}; use model = 0",
+                self.time, loads.v, loads.p, loads.alpha
+            )),
             None => {
                 // Statically stable (the rung's own check); a Hopf crossing shows in the
                 // eigenvalues at the state.
@@ -1036,21 +1025,10 @@ impl Instance {
                 };
                 let margin = sim.model().stability_at(&q, &Loads { v_rate: 0.0, ..l }).map(|r| r.max_real);
                 match margin {
-                    Ok(m) if m > 0.0 => {
-                        if self.warned_quasistatic {
-                            return Outcome::Ok;
-                        }
-                        self.warned_quasistatic = true;
-                        self.logger.log(
-                            Level::Warning,
-                            Category::Warning,
-                            &format!(
-                                "t = {} s: {rung} at v = {}, P = {}, alpha = {} is unstable by flutter (largest real part {:.3e} per tau > 0): {advice}; use model = 0",
-                                self.time, l.v, l.p, l.alpha, m
-                            ),
-                        );
-                        Outcome::Warning
-                    }
+                    Ok(m) if m > 0.0 => self.warn_rung_once(format!(
+                        "t = {} s: {rung} at v = {}, P = {}, alpha = {} is unstable by flutter (largest real part {:.3e} per tau > 0): {advice}; use model = 0",
+                        self.time, l.v, l.p, l.alpha, m
+                    )),
                     Ok(_) => {
                         self.warned_quasistatic = false;
                         Outcome::Ok
@@ -1066,6 +1044,17 @@ impl Instance {
                 }
             }
         }
+    }
+
+    /// Log `message` as a warning and return fmi2Warning, once per excursion of the reduced
+    /// rung into an unstable equilibrium.
+    fn warn_rung_once(&mut self, message: String) -> Outcome {
+        if self.warned_quasistatic {
+            return Outcome::Ok;
+        }
+        self.warned_quasistatic = true;
+        self.logger.log(Level::Warning, Category::Warning, &message);
+        Outcome::Warning
     }
 
     /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
