@@ -439,16 +439,6 @@ struct LinearCache {
     y_s: Vec<f64>,
 }
 
-/// `det K_q > 0` for the stiffness matrix K_q of an equilibrium (and K_q positive definite at
-/// v = 0, where that is the whole stability test): what the quasistatic and linear rungs check
-/// at every step.
-fn statically_stable(kq: &DMatrix<f64>, loads: &Loads) -> bool {
-    if loads.v == 0.0 {
-        return (0.5 * (kq + kq.transpose())).cholesky().is_some();
-    }
-    kq.clone().lu().determinant() > 0.0
-}
-
 /// Largest |q_i| (rad) a state may hold. Beyond it the pipe has wound round hundreds of times,
 /// the quadrature (about 3.5 nodes per mode) no longer resolves sin th, and sin and cos fall
 /// into their slow argument reduction: a restored state with q1 = -9.8e8 made one step of
@@ -729,7 +719,7 @@ impl Simulation {
             // The branch is kept while det K_q > 0 (necessary for stability: the eigenvalues of
             // the linearisation multiply to det(M^-1 K_q)); a fold or branch point between the
             // two loads flips it. A Hopf crossing keeps it: the FMU checks the eigenvalues.
-            if statically_stable(&sol.stiffness, &steady) {
+            if Model::statically_stable(&sol.stiffness, steady.v) {
                 self.state.quasistatic_unstable = false;
                 return Ok((sol.q.clone(), sol.iterations as u64));
             }

@@ -169,8 +169,7 @@ impl Tracer<'_> {
         let q = x.as_slice()[..n].to_vec();
         if loads.v == 0.0 {
             let (_, kq, _) = self.system(x)?;
-            let sym = 0.5 * (&kq + kq.transpose());
-            return Ok((sym.cholesky().is_some(), None));
+            return Ok((Model::statically_stable(&kq, 0.0), None));
         }
         let rep = self.model.stability_at(&q, &loads)?;
         Ok((rep.max_real <= UNSTABLE_REAL, Some(rep)))

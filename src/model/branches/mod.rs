@@ -274,6 +274,17 @@ impl Model {
         Ok(q.iter().zip(&phi).map(|(a, b)| a + sign * 1e-3 * b).collect())
     }
 
+    /// Whether an equilibrium with stiffness matrix `kq` (= dK/dq) passes the static test:
+    /// `det K_q > 0`, necessary for stability since the eigenvalues of the linearisation
+    /// multiply to det(M^-1 K_q); at v = 0, where the problem is conservative, `K_q` positive
+    /// definite, which is the whole test.
+    pub fn statically_stable(kq: &DMatrix<f64>, v: f64) -> bool {
+        if v == 0.0 {
+            return (0.5 * (kq + kq.transpose())).cholesky().is_some();
+        }
+        kq.clone().lu().determinant() > 0.0
+    }
+
     /// Whether the equilibrium q of the steady `loads` is stable (docs/model.md, section 6;
     /// at v = 0, K_q positive definite).
     pub fn is_stable(&mut self, q: &[f64], loads: &Loads) -> Result<bool, BranchError> {

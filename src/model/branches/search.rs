@@ -1,5 +1,5 @@
-//! The branch search: every equilibrium at fixed loads that deflated Newton finds from a set of
-//! seeds (the count of stable ones is the FMU's `stable_equilibria`).
+//! The branch search: every equilibrium at fixed loads that Newton's method, then deflated
+//! Newton, find from a set of seeds (the count of stable ones is the FMU's `stable_equilibria`).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -7,14 +7,15 @@ use super::BranchError;
 use crate::model::statics::NewtonOptions;
 use crate::model::{Loads, Model, ModelError};
 
-/// Iterations of one deflated Newton run: it converges quadratically once near a new root, so a
-/// run that has not converged by then is counted as finding none.
+/// Iterations of one Newton run, plain or deflated: it converges quadratically once near a root,
+/// so a run that has not converged by then is counted as finding none.
 const DEFLATED_ITERATIONS: usize = 20;
 
 impl Model {
-    /// The distinct equilibria at the steady `loads` found by deflated Newton (Farrell,
-    /// Birkisson & Funke 2015) from the straight pipe, the `known` ones, their mirror images
-    /// and seeds along the first two modes, each with its stability.
+    /// The distinct equilibria at the steady `loads`, each with its stability: Newton's method
+    /// (steps capped at 1 rad) from the straight pipe, the `known` ones, their mirror images,
+    /// seeds along the first two modes and the mirror image of every root found, then deflated
+    /// Newton (Farrell, Birkisson & Funke 2015) from the first-mode seeds that led to a known root.
     pub fn equilibria(&mut self, loads: &Loads, known: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, bool)>, BranchError> {
         let n = self.modes();
         let loads = Loads { v_rate: 0.0, ..*loads };
