@@ -1,463 +1,486 @@
-//! Reads `modelDescription/modelDescription.xml`, checks it, and generates the Rust table of its
-//! variables (`$OUT_DIR/variables.rs`, included by `src/fmi2/variables.rs`). The FMU code uses
-//! only the generated constants for value references, so the XML and the Rust side cannot
-//! disagree: a variable the Rust side needs that is missing, has another type or causality, a
-//! duplicate value reference, or a wrong ModelStructure fails the build with a message.
+//! The FMU's variables from their one list, `modelDescription/variables.rs`, in three passes:
+//! - parse: emit the FMI 2.0 model description for the build's N (`modelDescription/fmi2.rs`)
+//!   and read it back as XML (what an importer will see);
+//! - check: the frame (capabilities, units, types, log categories) against the list, and the
+//!   list against itself (unique names and value references, typed start values inside their
+//!   bounds, units declared); any inconsistency fails the build with a message;
+//! - emit: `$OUT_DIR/variables.rs`, included by `src/fmu/variables.rs`: value references, start
+//!   values, one enum per type and causality, the `Parameters` and `Inputs` structs with their
+//!   typed accessors and bounds. The Rust side uses nothing else for variables.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-const XML: &str = "modelDescription/modelDescription.xml";
-
-#[path = "modelDescription/expand.rs"]
+#[path = "modelDescription/variables.rs"]
 #[allow(dead_code)]
-mod expand;
+mod variables;
+
+#[path = "modelDescription/fmi2.rs"]
+#[allow(dead_code)]
+mod fmi2;
+
+use variables::{Causality, Kind, Variable, VARIABLES};
+
 const MODEL_IDENTIFIER: &str = "MagPipe";
-/// Number of centreline points of `shape_x[k]`, `shape_y[k]`.
-const SHAPE_POINTS: usize = 21;
-
-/// The variables the Rust side reads or writes: (name, type, causality).
-const REQUIRED: &[(&str, &str, &str)] = &[
-    ("v", "Real", "input"),
-    ("Ba", "Real", "input"),
-    ("alpha", "Real", "input"),
-    ("beta", "Real", "parameter"),
-    ("gamma", "Real", "parameter"),
-    ("mu", "Real", "parameter"),
-    ("S", "Integer", "parameter"),
-    ("N", "Integer", "parameter"),
-    ("P_per_Ba", "Real", "parameter"),
-    ("T0", "Real", "parameter"),
-    ("L", "Real", "parameter"),
-    ("model", "Enumeration", "parameter"),
-    ("solver", "Enumeration", "parameter"),
-    ("tolerance", "Real", "parameter"),
-    ("rk4_step", "Real", "parameter"),
-    ("nodes_per_panel", "Integer", "parameter"),
-    ("initial_state", "Enumeration", "parameter"),
-    ("initial_perturbation", "Real", "parameter"),
-    ("flow_impulse", "Boolean", "parameter"),
-    ("coil_time_constant", "Real", "parameter"),
-    ("max_rhs_per_step", "Integer", "parameter"),
-    ("buckling_side", "Integer", "parameter"),
-    ("instability", "Integer", "output"),
-    ("stable_equilibria", "Integer", "output"),
-    ("zeta1", "Real", "output"),
-    ("eta1", "Real", "output"),
-    ("theta1", "Real", "output"),
-    ("tip_x", "Real", "output"),
-    ("tip_y", "Real", "output"),
-    ("critical_velocity", "Real", "output"),
-    ("stability_margin", "Real", "output"),
-];
-
-struct Var {
-    index: usize,
-    name: String,
-    vr: u32,
-    ty: String,
-    causality: String,
-    variability: String,
-    start: Option<String>,
-}
+const LOG_CATEGORIES: [&str; 4] = ["logStatusError", "logStatusWarning", "logSolver", "logAll"];
 
 fn main() {
-    println!("cargo:rerun-if-changed={XML}");
-    println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-changed=modelDescription/expand.rs");
+    for file in ["build.rs", "modelDescription/variables.rs", "modelDescription/fmi2.rs", "modelDescription/fmi2.xml"] {
+        println!("cargo:rerun-if-changed={file}");
+    }
     println!("cargo:rerun-if-env-changed=MAGPIPE_MODES");
-    let template = std::fs::read_to_string(XML).unwrap_or_else(|e| fail(&format!("cannot read {XML}: {e}")));
-    let modes = expand::modes_from_env(std::env::var("MAGPIPE_MODES").ok().as_deref()).unwrap_or_else(|e| fail(&e));
-    let text = expand::expand(&template, modes).unwrap_or_else(|e| fail(&e));
-    let code = match generate(&text, modes) {
-        Ok(code) => code,
-        Err(errors) => fail(&errors.join("\n  ")),
-    };
+    let modes = variables::modes_from_env(std::env::var("MAGPIPE_MODES").ok().as_deref()).unwrap_or_else(|e| fail(&[e]));
+    let text = fmi2::model_description(modes).unwrap_or_else(|e| fail(&[e]));
+    let frame = parse(&text).unwrap_or_else(|e| fail(&[e]));
+    let errors = check(&frame);
+    if !errors.is_empty() {
+        fail(&errors);
+    }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("variables.rs");
-    std::fs::write(&out, code).unwrap_or_else(|e| fail(&format!("cannot write {}: {e}", out.display())));
+    std::fs::write(&out, emit(&frame, &text, modes)).unwrap_or_else(|e| fail(&[format!("cannot write {}: {e}", out.display())]));
 }
 
-fn fail(msg: &str) -> ! {
-    eprintln!("error: {XML} is inconsistent with the Rust side of the FMU:\n  {msg}");
+fn fail(errors: &[String]) -> ! {
+    eprintln!("error: modelDescription/variables.rs and the frame modelDescription/fmi2.xml are inconsistent:\n  {}", errors.join("\n  "));
     std::process::exit(1)
 }
 
-fn generate(text: &str, modes: usize) -> Result<String, Vec<String>> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| vec![format!("XML parse error: {e}")])?;
+// ----- parse ---------------------------------------------------------------------------------
+
+/// What the emitted description declares besides the list's own rows.
+struct Frame {
+    guid: String,
+    fmi_version: String,
+    /// (element, attribute) -> value of the CoSimulation and ModelExchange capability flags.
+    flags: HashMap<(String, String), String>,
+    event_indicators: Option<String>,
+    /// Unit name -> its display units.
+    units: HashMap<String, HashSet<String>>,
+    /// Enumeration type -> item values, in order.
+    enumerations: HashMap<String, Vec<i32>>,
+    categories: Vec<String>,
+    /// (name, value reference) of every ScalarVariable, in order.
+    scalars: Vec<(String, u32)>,
+}
+
+fn parse(text: &str) -> Result<Frame, String> {
+    let doc = roxmltree::Document::parse(text).map_err(|e| format!("XML parse error: {e}"))?;
     let root = doc.root_element();
-    let mut errors = Vec::new();
-    if root.tag_name().name() != "fmiModelDescription" {
-        return Err(vec!["the root element must be fmiModelDescription".into()]);
+    let child = |name: &str| root.children().find(|n| n.has_tag_name(name));
+    let mut flags = HashMap::new();
+    for element in ["CoSimulation", "ModelExchange"] {
+        for a in child(element).iter().flat_map(|e| e.attributes()) {
+            flags.insert((element.to_string(), a.name().to_string()), a.value().to_string());
+        }
     }
-    if root.attribute("fmiVersion") != Some("2.0") {
+    let mut units = HashMap::new();
+    for u in child("UnitDefinitions").iter().flat_map(|ud| ud.children().filter(|n| n.has_tag_name("Unit"))) {
+        let displays =
+            u.children().filter(|n| n.has_tag_name("DisplayUnit")).filter_map(|d| d.attribute("name")).map(String::from).collect();
+        units.insert(u.attribute("name").unwrap_or_default().to_string(), displays);
+    }
+    let mut enumerations = HashMap::new();
+    for st in child("TypeDefinitions").iter().flat_map(|td| td.children().filter(|n| n.has_tag_name("SimpleType"))) {
+        if let Some(en) = st.children().find(|n| n.has_tag_name("Enumeration")) {
+            let values = en
+                .children()
+                .filter(|n| n.has_tag_name("Item"))
+                .map(|item| item.attribute("value").and_then(|v| v.parse::<i32>().ok()).unwrap_or(i32::MIN))
+                .collect();
+            enumerations.insert(st.attribute("name").unwrap_or_default().to_string(), values);
+        }
+    }
+    let categories = child("LogCategories")
+        .iter()
+        .flat_map(|lc| lc.children().filter(|n| n.has_tag_name("Category")))
+        .filter_map(|c| c.attribute("name"))
+        .map(String::from)
+        .collect();
+    let scalars = child("ModelVariables")
+        .iter()
+        .flat_map(|mv| mv.children().filter(|n| n.has_tag_name("ScalarVariable")))
+        .map(|sv| {
+            (
+                sv.attribute("name").unwrap_or_default().to_string(),
+                sv.attribute("valueReference").and_then(|v| v.parse().ok()).unwrap_or(u32::MAX),
+            )
+        })
+        .collect();
+    Ok(Frame {
+        guid: root.attribute("guid").unwrap_or_default().to_string(),
+        fmi_version: root.attribute("fmiVersion").unwrap_or_default().to_string(),
+        flags,
+        event_indicators: root.attribute("numberOfEventIndicators").map(String::from),
+        units,
+        enumerations,
+        categories,
+        scalars,
+    })
+}
+
+// ----- check ---------------------------------------------------------------------------------
+
+fn check(frame: &Frame) -> Vec<String> {
+    let mut errors = Vec::new();
+    if frame.fmi_version != "2.0" {
         errors.push("fmiVersion must be \"2.0\"".into());
     }
-    let guid = root.attribute("guid").unwrap_or_default().to_string();
-    if guid.is_empty() {
-        errors.push("the guid attribute is missing".into());
+    if frame.guid.len() != 38 {
+        errors.push(format!("the GUID {:?} must be {{8-4-4-4-12}} hex digits", frame.guid));
     }
-    let child = |name: &str| root.children().find(|n| n.has_tag_name(name));
-    match child("CoSimulation") {
-        Some(cs) => {
-            if cs.attribute("modelIdentifier") != Some(MODEL_IDENTIFIER) {
-                errors.push(format!("CoSimulation/@modelIdentifier must be {MODEL_IDENTIFIER}"));
-            }
-            for flag in ["canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate", "canInterpolateInputs"] {
-                if cs.attribute(flag) != Some("true") {
-                    errors.push(format!("CoSimulation/@{flag} must be true (the Rust side implements it)"));
-                }
-            }
+    let flag = |element: &str, name: &str| frame.flags.get(&(element.to_string(), name.to_string())).map(String::as_str);
+    for element in ["CoSimulation", "ModelExchange"] {
+        if flag(element, "modelIdentifier") != Some(MODEL_IDENTIFIER) {
+            errors.push(format!("{element}/@modelIdentifier must be {MODEL_IDENTIFIER}"));
         }
-        None => errors.push("the CoSimulation element is missing".into()),
     }
-    match child("ModelExchange") {
-        Some(me) => {
-            if me.attribute("modelIdentifier") != Some(MODEL_IDENTIFIER) {
-                errors.push(format!("ModelExchange/@modelIdentifier must be {MODEL_IDENTIFIER}"));
-            }
-            for flag in ["canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative"] {
-                if me.attribute(flag) != Some("true") {
-                    errors.push(format!("ModelExchange/@{flag} must be true (the Rust side implements it)"));
-                }
-            }
+    for (element, name) in [
+        ("CoSimulation", "canHandleVariableCommunicationStepSize"),
+        ("CoSimulation", "canGetAndSetFMUstate"),
+        ("CoSimulation", "canSerializeFMUstate"),
+        ("CoSimulation", "canInterpolateInputs"),
+        ("ModelExchange", "canGetAndSetFMUstate"),
+        ("ModelExchange", "canSerializeFMUstate"),
+        ("ModelExchange", "providesDirectionalDerivative"),
+    ] {
+        if flag(element, name) != Some("true") {
+            errors.push(format!("{element}/@{name} must be true (the Rust side implements it)"));
         }
-        None => errors.push("the ModelExchange element is missing".into()),
     }
-    if root.attribute("numberOfEventIndicators") != Some("0") {
+    if frame.event_indicators.as_deref() != Some("0") {
         errors.push("numberOfEventIndicators must be 0 (the model has no events)".into());
     }
+    if frame.categories != LOG_CATEGORIES {
+        errors.push(format!("LogCategories must be {LOG_CATEGORIES:?} in this order (src/fmu/logging.rs), found {:?}", frame.categories));
+    }
+    for (name, values) in &frame.enumerations {
+        if values.is_empty() || values.windows(2).any(|w| w[1] != w[0] + 1) || values.contains(&i32::MIN) {
+            errors.push(format!("enumeration {name}: item values must be consecutive integers (the Rust side checks a range)"));
+        }
+    }
+    let mut names = HashSet::new();
+    let mut vrs = HashSet::new();
+    for (name, vr) in &frame.scalars {
+        if !names.insert(name.as_str()) {
+            errors.push(format!("duplicate variable name {name}"));
+        }
+        if !vrs.insert(*vr) {
+            errors.push(format!("duplicate valueReference {vr} ({name})"));
+        }
+    }
+    for v in VARIABLES {
+        errors.extend(check_variable(v, frame));
+    }
+    errors
+}
 
-    // Units and display units declared.
-    let mut units: HashMap<String, HashSet<String>> = HashMap::new();
-    if let Some(ud) = child("UnitDefinitions") {
-        for u in ud.children().filter(|n| n.has_tag_name("Unit")) {
-            let name = u.attribute("name").unwrap_or_default().to_string();
-            let displays =
-                u.children().filter(|n| n.has_tag_name("DisplayUnit")).filter_map(|d| d.attribute("name")).map(String::from).collect();
-            units.insert(name, displays);
-        }
+fn check_variable(v: &Variable, frame: &Frame) -> Vec<String> {
+    let mut errors = Vec::new();
+    let name = v.name;
+    if v.description.trim().is_empty() {
+        errors.push(format!("{name}: every variable needs a description"));
     }
-    // Enumeration types: declared type name -> item values (FMI 2.0 accesses them as Integers).
-    let mut enumerations: HashMap<String, Vec<i32>> = HashMap::new();
-    if let Some(td) = child("TypeDefinitions") {
-        for st in td.children().filter(|n| n.has_tag_name("SimpleType")) {
-            let name = st.attribute("name").unwrap_or_default().to_string();
-            if let Some(en) = st.children().find(|n| n.has_tag_name("Enumeration")) {
-                let mut values = Vec::new();
-                for item in en.children().filter(|n| n.has_tag_name("Item")) {
-                    match item.attribute("value").and_then(|v| v.parse::<i32>().ok()) {
-                        Some(v) if item.attribute("name").is_some_and(|n| !n.is_empty()) => values.push(v),
-                        _ => errors.push(format!("enumeration {name}: every Item needs a name and an integer value")),
-                    }
-                }
-                if values.windows(2).any(|w| w[1] != w[0] + 1) {
-                    errors.push(format!("enumeration {name}: item values must be consecutive (the Rust side checks a range)"));
-                }
-                enumerations.insert(name, values);
-            }
-        }
+    if !v.field.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_') || v.field.is_empty() {
+        errors.push(format!("{name}: field {:?} must be a snake_case Rust name", v.field));
     }
-    let categories: Vec<String> = child("LogCategories")
-        .map(|lc| lc.children().filter(|n| n.has_tag_name("Category")).filter_map(|c| c.attribute("name")).map(String::from).collect())
-        .unwrap_or_default();
-    for needed in ["logStatusError", "logStatusWarning", "logSolver", "logAll"] {
-        if !categories.iter().any(|c| c == needed) {
-            errors.push(format!("LogCategories must declare {needed}"));
-        }
+    match (v.causality, v.start) {
+        (Causality::Output, Some(_)) => errors.push(format!("output {name} is calculated: it must not have a start value")),
+        (Causality::Input | Causality::Parameter, None) => errors.push(format!("{name} needs a start value")),
+        _ => {}
     }
-
-    // Variables.
-    let mut vars = Vec::new();
-    if let Some(mv) = child("ModelVariables") {
-        for (i, sv) in mv.children().filter(|n| n.has_tag_name("ScalarVariable")).enumerate() {
-            let index = i + 1;
-            let name = sv.attribute("name").unwrap_or_default().to_string();
-            let vr = match sv.attribute("valueReference").map(str::parse::<u32>) {
-                Some(Ok(vr)) => vr,
-                _ => {
-                    errors.push(format!("variable {index} ({name}): missing or invalid valueReference"));
-                    continue;
-                }
-            };
-            if sv.attribute("description").is_none_or(|d| d.trim().is_empty()) {
-                errors.push(format!("variable {name}: every variable needs a description"));
-            }
-            let Some(t) = sv.children().find(|n| n.is_element()) else {
-                errors.push(format!("variable {name}: no type element"));
-                continue;
-            };
-            let ty = t.tag_name().name().to_string();
-            let start = t.attribute("start").map(String::from);
-            let items = if ty == "Enumeration" {
-                let declared = t.attribute("declaredType").unwrap_or_default();
-                let items = enumerations.get(declared).cloned();
-                if items.is_none() {
-                    errors.push(format!("variable {name}: Enumeration type {declared:?} is not in TypeDefinitions"));
-                }
-                items.unwrap_or_default()
-            } else {
+    if v.count != 1 && v.causality != Causality::Output {
+        errors.push(format!("{name}: only outputs can be arrays"));
+    }
+    let number =
+        |s: &str| if s == "@MODES" { Some(variables::DEFAULT_MODES as f64) } else { s.parse::<f64>().ok().filter(|x| x.is_finite()) };
+    let (min, max) = (v.min.map(number), v.max.map(number));
+    if min == Some(None) || max == Some(None) {
+        errors.push(format!("{name}: min and max must be finite numbers"));
+    }
+    let (min, max) = (min.flatten(), max.flatten());
+    let items = match v.kind {
+        Kind::Enumeration { declared_type } => match frame.enumerations.get(declared_type) {
+            Some(items) => items.clone(),
+            None => {
+                errors.push(format!("{name}: Enumeration type {declared_type:?} is not in the frame's TypeDefinitions"));
                 Vec::new()
-            };
-            if let Some(s) = &start {
-                let ok = match ty.as_str() {
-                    "Real" => s.parse::<f64>().is_ok_and(f64::is_finite),
-                    "Integer" => s.parse::<i32>().is_ok(),
-                    "Enumeration" => s.parse::<i32>().is_ok_and(|v| items.contains(&v)),
-                    "Boolean" => s == "true" || s == "false",
-                    _ => false,
-                };
-                if !ok {
-                    errors.push(format!("variable {name}: start value {s:?} is not a valid {ty}"));
-                }
             }
-            if ty == "Real" {
-                if let Some(u) = t.attribute("unit") {
-                    match units.get(u) {
-                        None => errors.push(format!("variable {name}: unit {u} is not in UnitDefinitions")),
-                        Some(displays) => {
-                            if let Some(d) = t.attribute("displayUnit") {
-                                if !displays.contains(d) {
-                                    errors.push(format!("variable {name}: displayUnit {d} is not declared for unit {u}"));
-                                }
-                            }
-                        }
-                    }
-                } else {
-                    errors.push(format!("variable {name}: every Real variable declares a unit"));
-                }
-            }
-            vars.push(Var {
-                index,
-                name,
-                vr,
-                ty,
-                causality: sv.attribute("causality").unwrap_or("local").to_string(),
-                variability: sv.attribute("variability").unwrap_or("continuous").to_string(),
-                start,
-            });
-        }
-    } else {
-        errors.push("the ModelVariables element is missing".into());
-    }
-
-    let mut by_name: HashMap<&str, &Var> = HashMap::new();
-    let mut by_vr: HashMap<u32, &Var> = HashMap::new();
-    for v in &vars {
-        if by_name.insert(&v.name, v).is_some() {
-            errors.push(format!("duplicate variable name {}", v.name));
-        }
-        if let Some(other) = by_vr.insert(v.vr, v) {
-            errors.push(format!("duplicate valueReference {} ({} and {})", v.vr, other.name, v.name));
-        }
-        match (v.causality.as_str(), v.start.is_some()) {
-            ("input" | "parameter", false) => errors.push(format!("{} {} needs a start value", v.causality, v.name)),
-            ("output", true) => errors.push(format!("output {} is calculated: it must not have a start value", v.name)),
-            _ => {}
-        }
-    }
-    for (name, ty, causality) in REQUIRED {
-        match by_name.get(name) {
-            None => errors.push(format!("the Rust side needs variable {name} ({ty}, {causality})")),
-            Some(v) if v.ty != *ty || v.causality != *causality => {
-                errors.push(format!("variable {name} must be {ty} with causality {causality}, found {} {}", v.ty, v.causality))
-            }
-            _ => {}
-        }
-    }
-    let mut shape_first = BTreeMap::new();
-    for array in ["shape_x", "shape_y"] {
-        let mut first = None;
-        for k in 0..SHAPE_POINTS {
-            let name = format!("{array}[{k}]");
-            match by_name.get(name.as_str()) {
-                Some(v) if v.ty == "Real" && v.causality == "output" => {
-                    let f = *first.get_or_insert(v.vr);
-                    if v.vr != f + k as u32 {
-                        errors.push(format!(
-                            "{array}[k] must have consecutive value references: {name} has {}, expected {}",
-                            v.vr,
-                            f + k as u32
-                        ));
-                    }
-                }
-                _ => errors.push(format!("the Rust side needs Real output {name}")),
-            }
-        }
-        if by_name.contains_key(format!("{array}[{SHAPE_POINTS}]").as_str()) {
-            errors.push(format!("{array} has more than {SHAPE_POINTS} points"));
-        }
-        shape_first.insert(array, first.unwrap_or(0));
-    }
-    let known_names: HashSet<&str> =
-        REQUIRED.iter().map(|r| r.0).chain(vars.iter().filter(|v| v.name.starts_with("shape_")).map(|v| v.name.as_str())).collect();
-    // The continuous states and their derivatives: names, value references and order.
-    let mut state_indices = Vec::new();
-    let mut derivative_indices = Vec::new();
-    for (prefix, first, what) in [
-        ("q", expand::Q_VR_FIRST, "state"),
-        ("p", expand::P_VR_FIRST, "state"),
-        ("der(q", expand::DER_Q_VR_FIRST, "derivative"),
-        ("der(p", expand::DER_P_VR_FIRST, "derivative"),
-    ] {
-        for i in 0..modes {
-            let name = if what == "state" { format!("{prefix}[{}]", i + 1) } else { format!("{prefix}[{}])", i + 1) };
-            match by_name.get(name.as_str()) {
-                Some(v) if v.ty == "Real" && v.causality == "local" && v.vr == first + i as u32 => {
-                    if what == "state" {
-                        state_indices.push(v.index)
-                    } else {
-                        derivative_indices.push(v.index)
-                    }
-                }
-                _ => errors.push(format!("the Rust side needs local Real {name} with valueReference {}", first + i as u32)),
-            }
-        }
-    }
-    let known_names: HashSet<&str> =
-        known_names.into_iter().chain(vars.iter().filter(|v| v.causality == "local").map(|v| v.name.as_str())).collect();
-    for v in &vars {
-        if !known_names.contains(v.name.as_str()) {
-            errors.push(format!("variable {} is not known to the Rust side (add it to build.rs and src/fmi2)", v.name));
-        }
-    }
-
-    // ModelStructure: Outputs and InitialUnknowns list exactly the outputs, by index, in order.
-    let outputs: Vec<usize> = vars.iter().filter(|v| v.causality == "output").map(|v| v.index).collect();
-    let initial_unknowns: Vec<usize> = outputs.iter().chain(&state_indices).chain(&derivative_indices).copied().collect();
-    let n_vars = vars.len();
-    match child("ModelStructure") {
-        None => errors.push("the ModelStructure element is missing".into()),
-        Some(ms) => {
-            for (section, what, expected) in [
-                ("Outputs", "outputs", &outputs),
-                ("Derivatives", "state derivatives", &derivative_indices),
-                ("InitialUnknowns", "initial unknowns (outputs, states, derivatives)", &initial_unknowns),
-            ] {
-                let listed: Vec<(usize, Option<String>)> = ms
-                    .children()
-                    .find(|n| n.has_tag_name(section))
-                    .map(|s| {
-                        s.children()
-                            .filter(|n| n.has_tag_name("Unknown"))
-                            .map(|u| {
-                                (
-                                    u.attribute("index").and_then(|i| i.parse().ok()).unwrap_or(0),
-                                    u.attribute("dependencies").map(String::from),
-                                )
-                            })
-                            .collect()
-                    })
-                    .unwrap_or_default();
-                let indices: Vec<usize> = listed.iter().map(|l| l.0).collect();
-                if indices != *expected {
-                    errors.push(format!(
-                        "ModelStructure/{section} must list the {what} by index in order: expected {expected:?}, found {indices:?}"
-                    ));
-                }
-                for (idx, deps) in &listed {
-                    for d in deps.as_deref().unwrap_or("").split_whitespace() {
-                        match d.parse::<usize>() {
-                            Ok(j) if (1..=n_vars).contains(&j) => {
-                                let dv = &vars[j - 1];
-                                let is_state = state_indices.contains(&j);
-                                let allowed = if section == "Outputs" || section == "Derivatives" {
-                                    dv.causality == "input" || is_state
-                                } else {
-                                    dv.causality == "input" || dv.causality == "parameter"
-                                };
-                                if !allowed {
-                                    errors.push(format!(
-                                        "ModelStructure/{section}: unknown {idx} depends on {} ({}), which is not an input or a state",
-                                        dv.name, dv.causality
-                                    ));
-                                }
-                            }
-                            _ => errors.push(format!("ModelStructure/{section}: unknown {idx} has invalid dependency {d:?}")),
-                        }
-                    }
-                }
-            }
-        }
-    }
-    if !errors.is_empty() {
-        return Err(errors);
-    }
-
-    // Generate.
-    let mut s = String::new();
-    let w = &mut s;
-    let _ = writeln!(w, "// Generated by build.rs from {XML}. Do not edit.");
-    let _ = writeln!(w, "/// The FMU's GUID (fmi2Instantiate checks it).");
-    let _ = writeln!(w, "pub const GUID: &str = {guid:?};");
-    let _ = writeln!(w, "/// CoSimulation/@modelIdentifier: the shared library is binaries/<platform>/{MODEL_IDENTIFIER}.so.");
-    let _ = writeln!(w, "pub const MODEL_IDENTIFIER: &str = {MODEL_IDENTIFIER:?};");
-    let _ = writeln!(w, "/// The log categories declared in the XML, in order.");
-    let _ = writeln!(w, "pub const LOG_CATEGORIES: [&str; {}] = {categories:?};", categories.len());
-    let _ = writeln!(w, "/// Number of centreline points of shape_x / shape_y.");
-    let _ = writeln!(w, "pub const SHAPE_POINTS: usize = {SHAPE_POINTS};");
-    let _ = writeln!(w, "/// N of this build (MAGPIPE_MODES, default 3): Model Exchange has 2 N continuous states.");
-    let _ = writeln!(w, "pub const ME_MODES: usize = {modes};");
-    let _ = writeln!(w, "/// The model description of this build (the expanded template).");
-    let _ = writeln!(w, "pub const MODEL_DESCRIPTION: &str = {text:?};");
-    let _ = writeln!(w, "/// Every variable of the XML, in ModelVariables order (index = position + 1).");
-    let _ = writeln!(w, "pub const VARIABLES: [VariableInfo; {}] = [", vars.len());
-    for v in &vars {
-        let start = match &v.start {
-            None => "None".to_string(),
-            Some(st) => format!("Some({st:?})"),
+        },
+        _ => Vec::new(),
+    };
+    if let Some(s) = v.start {
+        let ok = match v.kind {
+            Kind::Real { .. } => s.parse::<f64>().is_ok_and(f64::is_finite),
+            Kind::Integer => s == "@MODES" || s.parse::<i32>().is_ok(),
+            Kind::Enumeration { .. } => s.parse::<i32>().is_ok_and(|x| items.contains(&x)),
+            Kind::Boolean => s == "true" || s == "false",
         };
+        if !ok {
+            errors.push(format!("{name}: start value {s:?} is not a valid value of its type"));
+        }
+        if let Some(x) = number(s) {
+            if min.is_some_and(|m| x < m) || max.is_some_and(|m| x > m) {
+                errors.push(format!("{name}: start value {s} is outside [{:?}, {:?}]", v.min, v.max));
+            }
+        }
+    }
+    if let (Some(a), Some(b)) = (min, max) {
+        if a > b {
+            errors.push(format!("{name}: min {a} > max {b}"));
+        }
+    }
+    if let Kind::Real { unit, display_unit, .. } = v.kind {
+        match frame.units.get(unit) {
+            None => errors.push(format!("{name}: unit {unit} is not in the frame's UnitDefinitions")),
+            Some(displays) => {
+                if let Some(d) = display_unit.filter(|d| !displays.contains(*d)) {
+                    errors.push(format!("{name}: displayUnit {d} is not declared for unit {unit}"));
+                }
+            }
+        }
+    } else if matches!(v.kind, Kind::Boolean | Kind::Enumeration { .. }) && (v.min.is_some() || v.max.is_some()) {
+        errors.push(format!("{name}: Booleans and Enumerations take no min or max (the items are the range)"));
+    }
+    errors
+}
+
+// ----- emit ----------------------------------------------------------------------------------
+
+fn camel(field: &str) -> String {
+    field
+        .split('_')
+        .map(|w| {
+            let mut c = w.chars();
+            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
+        })
+        .collect()
+}
+
+fn upper(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' }).collect()
+}
+
+fn rust_type(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Real { .. } => "f64",
+        Kind::Integer | Kind::Enumeration { .. } => "i32",
+        Kind::Boolean => "bool",
+    }
+}
+
+/// The FMI 2.0 type a variable is read and written with (Enumerations as Integers).
+fn access_type(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Real { .. } => "Real",
+        Kind::Integer | Kind::Enumeration { .. } => "Integer",
+        Kind::Boolean => "Boolean",
+    }
+}
+
+fn literal(v: &Variable, modes: usize) -> String {
+    let s = v.start.unwrap_or_default();
+    match v.kind {
+        Kind::Real { .. } => format!("{:?}", s.parse::<f64>().unwrap_or_default()),
+        _ if s == "@MODES" => modes.to_string(),
+        _ => s.to_string(),
+    }
+}
+
+fn bound(x: Option<&str>, modes: usize) -> String {
+    match x {
+        None => "None".into(),
+        Some("@MODES") => format!("Some({modes}.0)"),
+        Some(s) => format!("Some({:?})", s.parse::<f64>().unwrap_or_default()),
+    }
+}
+
+fn rows<'a>(causality: Causality, ty: &'a str) -> impl Iterator<Item = &'static Variable> + 'a {
+    VARIABLES.iter().filter(move |v| v.causality == causality && access_type(v.kind) == ty)
+}
+
+/// `pub enum <name>` over the rows, with `name()`, `vr()`, `bounds()` and `ALL` (scalars only).
+fn emit_enum(w: &mut String, name: &str, doc: &str, list: &[&Variable], frame: &Frame, modes: usize) {
+    let _ = writeln!(w, "/// {doc}");
+    let _ = writeln!(w, "#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]\npub enum {name} {{");
+    for v in list {
+        let _ = writeln!(w, "    /// {}", v.description.replace("{k}", "k").replace("{last}", &(v.count - 1).to_string()));
+        if v.count == 1 {
+            let _ = writeln!(w, "    {},", camel(v.field));
+        } else {
+            let _ = writeln!(w, "    {}(usize),", camel(v.field));
+        }
+    }
+    let _ = writeln!(w, "}}\nimpl {name} {{");
+    let scalars: Vec<&&Variable> = list.iter().filter(|v| v.count == 1).collect();
+    if scalars.len() == list.len() {
+        let _ = writeln!(w, "    /// Every variable of this kind, in ModelVariables order.");
+        let all: Vec<String> = list.iter().map(|v| format!("{name}::{}", camel(v.field))).collect();
+        let _ = writeln!(w, "    pub const ALL: [{name}; {}] = [{}];", list.len(), all.join(", "));
+    }
+    let arm = |v: &Variable| if v.count == 1 { camel(v.field) } else { format!("{}(_)", camel(v.field)) };
+    let _ = writeln!(w, "    /// The name in the model description (arrays: without the index).\n    pub fn name(self) -> &'static str {{\n        match self {{");
+    for v in list {
+        let _ = writeln!(w, "            {name}::{} => {:?},", arm(v), v.name);
+    }
+    let _ = writeln!(w, "        }}\n    }}");
+    let _ = writeln!(w, "    /// The value reference.\n    pub fn vr(self) -> u32 {{\n        match self {{");
+    for v in list {
+        if v.count == 1 {
+            let _ = writeln!(w, "            {name}::{} => {},", camel(v.field), v.vr);
+        } else {
+            let _ = writeln!(w, "            {name}::{}(k) => {} + k as u32,", camel(v.field), v.vr);
+        }
+    }
+    let _ = writeln!(w, "        }}\n    }}");
+    let _ =
+        writeln!(w, "    /// The variable of a value reference.\n    pub fn from_vr(vr: u32) -> Option<{name}> {{\n        match vr {{");
+    for v in list {
+        if v.count == 1 {
+            let _ = writeln!(w, "            {} => Some({name}::{}),", v.vr, camel(v.field));
+        } else {
+            let _ = writeln!(
+                w,
+                "            {}..={} => Some({name}::{}((vr - {}) as usize)),",
+                v.vr,
+                v.vr + v.count as u32 - 1,
+                camel(v.field),
+                v.vr
+            );
+        }
+    }
+    let _ = writeln!(w, "            _ => None,\n        }}\n    }}");
+    if list.iter().all(|v| v.causality != Causality::Output) {
+        let _ = writeln!(w, "    /// The (min, max) of the model description (Enumerations: the first and last item).\n    pub fn bounds(self) -> (Option<f64>, Option<f64>) {{\n        match self {{");
+        for v in list {
+            let (lo, hi) = match v.kind {
+                Kind::Enumeration { declared_type } => {
+                    let items = &frame.enumerations[declared_type];
+                    (format!("Some({}.0)", items[0]), format!("Some({}.0)", items[items.len() - 1]))
+                }
+                _ => (bound(v.min, modes), bound(v.max, modes)),
+            };
+            let _ = writeln!(w, "            {name}::{} => ({lo}, {hi}),", camel(v.field));
+        }
+        let _ = writeln!(w, "        }}\n    }}");
+    }
+    let _ = writeln!(w, "}}\n");
+}
+
+/// A struct with one field per row, its Default from the start values and typed accessors.
+fn emit_struct(w: &mut String, name: &str, doc: &str, causality: Causality, modes: usize) {
+    let fields: Vec<&Variable> = VARIABLES.iter().filter(|v| v.causality == causality).collect();
+    let _ = writeln!(w, "/// {doc}");
+    let _ = writeln!(w, "#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]\npub struct {name} {{");
+    for v in &fields {
+        let _ = writeln!(w, "    /// {} ({})\n    pub {}: {},", v.description, v.name, v.field, rust_type(v.kind));
+    }
+    let _ = writeln!(w, "}}\nimpl Default for {name} {{\n    fn default() -> Self {{\n        {name} {{");
+    for v in &fields {
+        let _ = writeln!(w, "            {}: {},", v.field, literal(v, modes));
+    }
+    let _ = writeln!(w, "        }}\n    }}\n}}\nimpl {name} {{");
+    let prefix = if causality == Causality::Input { "RealInput" } else { "" };
+    for (ty, rust, en) in [("Real", "f64", "Real"), ("Integer", "i32", "Integer"), ("Boolean", "bool", "Boolean")] {
+        let list: Vec<&&Variable> = fields.iter().filter(|v| access_type(v.kind) == ty).collect();
+        if list.is_empty() {
+            continue;
+        }
+        let enum_name = if causality == Causality::Input { prefix.to_string() } else { format!("{en}Parameter") };
+        let getter = ty.to_ascii_lowercase();
         let _ = writeln!(
             w,
-            "    VariableInfo {{ name: {:?}, vr: {}, ty: VarType::{}, causality: Causality::{}, variability: {:?}, start: {start} }},",
-            v.name,
-            v.vr,
-            // FMI 2.0 reads and writes Enumerations with fmi2GetInteger / fmi2SetInteger.
-            if v.ty == "Enumeration" { "Integer" } else { &v.ty },
-            capitalise(&v.causality),
-            v.variability
+            "    /// The value of a {ty} {}.\n    pub fn {getter}(&self, var: {enum_name}) -> {rust} {{\n        match var {{",
+            name.to_ascii_lowercase()
+        );
+        for v in &list {
+            let _ = writeln!(w, "            {enum_name}::{} => self.{},", camel(v.field), v.field);
+        }
+        let _ = writeln!(w, "        }}\n    }}");
+        let _ = writeln!(w, "    /// Store a {ty} value (unchecked: see src/fmu/validation.rs).\n    pub fn set_{getter}(&mut self, var: {enum_name}, x: {rust}) {{\n        match var {{");
+        for v in &list {
+            let _ = writeln!(w, "            {enum_name}::{} => self.{} = x,", camel(v.field), v.field);
+        }
+        let _ = writeln!(w, "        }}\n    }}");
+    }
+    let _ = writeln!(w, "}}\n");
+}
+
+fn emit(frame: &Frame, text: &str, modes: usize) -> String {
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "// Generated by build.rs from modelDescription/variables.rs. Do not edit.");
+    let _ = writeln!(
+        w,
+        "/// The FMU's GUID (fmi2Instantiate checks it; a hash of the model description).\npub const GUID: &str = {:?};",
+        frame.guid
+    );
+    let _ = writeln!(w, "/// The modelIdentifier: the shared library is binaries/<platform>/{MODEL_IDENTIFIER}.so.\npub const MODEL_IDENTIFIER: &str = {MODEL_IDENTIFIER:?};");
+    let _ = writeln!(
+        w,
+        "/// The log categories of the model description, in order.\npub const LOG_CATEGORIES: [&str; {}] = {LOG_CATEGORIES:?};",
+        LOG_CATEGORIES.len()
+    );
+    let _ =
+        writeln!(w, "/// Number of centreline points of shape_x / shape_y.\npub const SHAPE_POINTS: usize = {};", variables::SHAPE_POINTS);
+    let _ = writeln!(
+        w,
+        "/// N of this build (MAGPIPE_MODES, default 3): Model Exchange has 2 N continuous states.\npub const ME_MODES: usize = {modes};"
+    );
+    let _ = writeln!(w, "/// The FMI 2.0 model description of this build.\npub const MODEL_DESCRIPTION: &str = {text:?};");
+    let _ = writeln!(
+        w,
+        "/// Every scalar of ModelVariables, in order (index = position + 1).\npub const VARIABLES: [VariableInfo; {}] = [",
+        fmi2::scalars().len()
+    );
+    for sc in fmi2::scalars() {
+        let v = sc.variable;
+        let causality = match v.causality {
+            Causality::Input => "Input",
+            Causality::Parameter => "Parameter",
+            Causality::Output => "Output",
+        };
+        let start =
+            v.start.map_or("None".to_string(), |st| format!("Some({:?})", if st == "@MODES" { modes.to_string() } else { st.to_string() }));
+        let _ = writeln!(
+            w,
+            "    VariableInfo {{ name: {:?}, vr: {}, ty: VarType::{}, causality: Causality::{causality}, start: {start} }},",
+            sc.name,
+            sc.vr,
+            access_type(v.kind)
         );
     }
     let _ = writeln!(w, "];");
-    let _ = writeln!(w, "/// Value references, one constant per variable the Rust side uses.");
-    let _ = writeln!(w, "pub mod vr {{");
-    for (name, _, _) in REQUIRED {
-        let _ = writeln!(w, "    pub const {}: u32 = {};", ident(name), by_name[name].vr);
+    let _ = writeln!(w, "/// Value references, one constant per variable (arrays: the first element).\npub mod vr {{");
+    for v in VARIABLES {
+        let suffix = if v.count == 1 { "" } else { "_FIRST" };
+        let _ = writeln!(w, "    pub const {}{suffix}: u32 = {};", upper(v.name), v.vr);
     }
-    for (array, first) in &shape_first {
-        let _ = writeln!(w, "    /// Value reference of {array}[0]; {array}[k] is this plus k.");
-        let _ = writeln!(w, "    pub const {}_FIRST: u32 = {first};", ident(array));
+    for (name, first) in [
+        ("Q", variables::Q_VR_FIRST),
+        ("P", variables::P_VR_FIRST),
+        ("DER_Q", variables::DER_Q_VR_FIRST),
+        ("DER_P", variables::DER_P_VR_FIRST),
+    ] {
+        let _ = writeln!(w, "    /// Value reference of the first of the N variables {name} (the others follow).\n    pub const {name}_FIRST: u32 = {first};");
     }
-    for (name, first) in
-        [("Q", expand::Q_VR_FIRST), ("P", expand::P_VR_FIRST), ("DER_Q", expand::DER_Q_VR_FIRST), ("DER_P", expand::DER_P_VR_FIRST)]
-    {
-        let _ = writeln!(w, "    /// Value reference of the first of the N variables {name} (the others follow).");
-        let _ = writeln!(w, "    pub const {name}_FIRST: u32 = {first};");
+    let _ = writeln!(w, "}}\n/// Start values of the inputs and parameters, typed.\npub mod start {{");
+    for v in VARIABLES.iter().filter(|v| v.causality != Causality::Output) {
+        let _ = writeln!(w, "    pub const {}: {} = {};", upper(v.name), rust_type(v.kind), literal(v, modes));
     }
-    let _ = writeln!(w, "}}");
-    let _ = writeln!(w, "/// Start values of the inputs and parameters, typed.");
-    let _ = writeln!(w, "pub mod start {{");
-    for (name, ty, causality) in REQUIRED {
-        if *causality == "output" {
-            continue;
-        }
-        let st = by_name[name].start.as_deref().unwrap_or_default();
-        let (rty, lit) = match *ty {
-            "Real" => ("f64", format!("{:?}", st.parse::<f64>().unwrap_or_default())),
-            "Integer" | "Enumeration" => ("i32", st.to_string()),
-            _ => ("bool", st.to_string()),
-        };
-        let _ = writeln!(w, "    pub const {}: {rty} = {lit};", ident(name));
+    let _ = writeln!(w, "}}\n");
+    for (name, doc, causality, ty) in [
+        ("RealInput", "The Real inputs.", Causality::Input, "Real"),
+        ("RealParameter", "The Real parameters.", Causality::Parameter, "Real"),
+        ("IntegerParameter", "The Integer parameters (and Enumerations, read as Integers).", Causality::Parameter, "Integer"),
+        ("BooleanParameter", "The Boolean parameters.", Causality::Parameter, "Boolean"),
+        ("RealOutput", "The Real outputs.", Causality::Output, "Real"),
+        ("IntegerOutput", "The Integer outputs.", Causality::Output, "Integer"),
+    ] {
+        let list: Vec<&Variable> = rows(causality, ty).collect();
+        emit_enum(w, name, doc, &list, frame, modes);
     }
-    let _ = writeln!(w, "}}");
-    Ok(s)
-}
-
-fn capitalise(s: &str) -> String {
-    let mut c = s.chars();
-    c.next().map(|f| f.to_uppercase().chain(c).collect()).unwrap_or_default()
-}
-
-fn ident(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' }).collect()
+    emit_struct(w, "Parameters", "The FMU's parameters (all fixed: set before initialisation).", Causality::Parameter, modes);
+    emit_struct(w, "Inputs", "The inputs as last set.", Causality::Input, modes);
+    s
 }

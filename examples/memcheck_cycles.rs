@@ -11,8 +11,8 @@ use std::process::ExitCode;
 use std::ptr;
 
 use magpipe::fmi2::ffi::*;
-use magpipe::fmi2::variables::{vr, GUID};
 use magpipe::fmi2::*;
+use magpipe::fmu::variables::{vr, GUID};
 
 fn vm_rss_kib() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;

@@ -1,14 +1,16 @@
 //! magpipe: the geometrically exact model of a cantilevered hard-magnetic soft pipe conveying
 //! fluid in a uniform magnetic field (Chen, Wang & Peng), as an FMI 2.0 co-simulation FMU.
 //!
-//! Floors, every arrow pointing down: [`fmi2`] (the only unsafe code) uses [`simulation`],
-//! which joins the physics in [`model`] with the integrators in [`solver`].
+//! Floors, every arrow pointing down: [`fmi2`] (the `extern "C"` shims, the only unsafe code)
+//! calls the version-independent instance of [`fmu`], which uses [`simulation`], which joins
+//! the physics in [`model`] with the integrators in [`solver`].
 
 // Numerical code: Butcher tables keep the published digits (Hairer's DOP853 coefficients have
 // more than f64 holds), and index loops over several arrays at once read like the formulas.
 #![allow(clippy::excessive_precision, clippy::needless_range_loop)]
 
 pub mod fmi2;
+pub mod fmu;
 pub mod model;
 pub mod simulation;
 pub mod solver;

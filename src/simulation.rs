@@ -129,6 +129,45 @@ pub struct SimState {
     pub linear_reference: Vec<f64>,
 }
 
+impl SimState {
+    /// Whether this state can belong to a simulation of `modes` modes: sizes, finite numbers,
+    /// coordinates within [`MAX_COORDINATE`], loads the model accepts, analysis outputs in range.
+    pub fn validate(&self, modes: usize) -> Result<(), SimError> {
+        let bad = |why: String| Err(SimError::InvalidState(why));
+        let n = modes;
+        if self.y.len() != 2 * n {
+            return bad(format!("{} state entries for N = {n} modes (expected {})", self.y.len(), 2 * n));
+        }
+        for (what, v) in [("linear reference", &self.linear_reference), ("static equilibrium", &self.analysis.static_q)] {
+            if !(v.is_empty() || v.len() == n) {
+                return bad(format!("a {what} of {} entries for N = {n} modes", v.len()));
+            }
+        }
+        let i = &self.integrator;
+        let finite = self.tau.is_finite()
+            && self.y.iter().all(|x| x.is_finite())
+            && [i.h_next, i.err_prev, i.h_prev].iter().all(|x| x.is_finite() && *x >= 0.0)
+            && self.analysis.static_q.iter().all(|x| x.is_finite());
+        if !finite {
+            return bad("non-finite or negative values in the simulation state".into());
+        }
+        check_coordinates(&self.y[..n])?;
+        check_coordinates(&self.analysis.static_q)?;
+        check_coordinates(&self.linear_reference)?;
+        if !(0..=2).contains(&self.analysis.instability) || self.analysis.stable_equilibria < 0 {
+            return bad(format!(
+                "instability {} (0, 1 or 2) or stable_equilibria {} (>= 0) out of range",
+                self.analysis.instability, self.analysis.stable_equilibria
+            ));
+        }
+        self.loads.validate().map_err(|e| SimError::InvalidState(format!("held loads: {e}")))?;
+        Loads { p: self.field.0, alpha: self.field.1, ..self.loads }
+            .validate()
+            .map_err(|e| SimError::InvalidState(format!("field: {e}")))?;
+        Ok(())
+    }
+}
+
 /// Cached results of the stability analyses, keyed by the loads they were computed for. Each
 /// is a function of its key and the configuration only (the branch rule of
 /// src/model/branches/), never of the history that led to the key.
@@ -267,14 +306,7 @@ impl OdeSystem for PipeOde<'_> {
         let Some(j) = self.model.acceleration_jacobian(q, p, &loads)? else {
             return Ok(false);
         };
-        jac.fill(0.0);
-        for i in 0..n {
-            jac[(i, n + i)] = 1.0;
-            for k in 0..n {
-                jac[(n + i, k)] = j.d_dq[(i, k)];
-                jac[(n + i, n + k)] = j.d_dp[(i, k)];
-            }
-        }
+        crate::model::jacobian::fill_first_order(&j.d_dq, &j.d_dp, jac);
         Ok(true)
     }
 }
@@ -552,25 +584,9 @@ impl Simulation {
         &self.state.y[self.modes()..]
     }
 
-    /// Replace the state after checking its size and that every number is finite.
+    /// Replace the state after checking it ([`SimState::validate`]).
     pub fn restore(&mut self, state: SimState) -> Result<(), SimError> {
-        if state.y.len() != 2 * self.modes() {
-            return Err(SimError::InvalidState(format!("{} state entries, expected {}", state.y.len(), 2 * self.modes())));
-        }
-        check_coordinates(&state.y[..self.modes()])?;
-        if !(state.linear_reference.is_empty() || state.linear_reference.len() == self.modes()) {
-            return Err(SimError::InvalidState(format!("a linear reference of {} entries", state.linear_reference.len())));
-        }
-        check_coordinates(&state.linear_reference)?;
-        if !state.tau.is_finite()
-            || state.y.iter().any(|v| !v.is_finite())
-            || !state.integrator.h_next.is_finite()
-            || state.integrator.h_next < 0.0
-        {
-            return Err(SimError::InvalidState("non-finite values".into()));
-        }
-        state.loads.validate().map_err(|e| SimError::InvalidState(e.to_string()))?;
-        Loads { p: state.field.0, alpha: state.field.1, ..state.loads }.validate().map_err(|e| SimError::InvalidState(e.to_string()))?;
+        state.validate(self.modes())?;
         self.state = state;
         self.integrator.state = self.state.integrator;
         self.linear = None;
@@ -765,6 +781,37 @@ impl Simulation {
     /// The loads the pipe feels now: the held flow and the actual (lagged) field.
     pub fn effective_loads(&self) -> Loads {
         Loads { p: self.state.field.0, alpha: self.state.field.1, ..self.state.loads }
+    }
+
+    /// The loads of the right-hand side now: the held flow without its ramp and the field the
+    /// pipe feels (Model Exchange's view: the master integrates, the inputs are held).
+    fn rhs_loads(&self) -> Loads {
+        Loads { v_rate: 0.0, ..self.effective_loads() }
+    }
+
+    /// `dy/dtau = (p, a(q, p))` at the current state under [`Simulation::effective_loads`]
+    /// without the ramp of v (eq. 34 in first-order form, the right-hand side the integrators use).
+    pub fn derivatives(&mut self, out: &mut [f64]) -> Result<(), SimError> {
+        let loads = self.rhs_loads();
+        let tau = self.state.tau;
+        let y = self.state.y.clone();
+        let mut ode = PipeOde { model: &mut self.model, loads, tau0: tau, lag: None };
+        ode.rhs(tau, &y, out).map_err(|e| SimError::InvalidState(format!("right-hand side at tau = {tau}: {e}")))
+    }
+
+    /// `d(dy/dtau)/d(y, v, P, alpha)` at the current state (2N x (2N + 3)): the first-order
+    /// block `[[0, I], [da/dq, da/dp]]` ([`Model::acceleration_derivatives`]) beside the input
+    /// columns `[0; da/du]` ([`Model::input_jacobian`]), under the loads of [`Simulation::derivatives`].
+    pub fn jacobian(&mut self) -> Result<DMatrix<f64>, SimError> {
+        let loads = self.rhs_loads();
+        let n = self.modes();
+        let (q, p) = self.state.y.split_at(n);
+        let (da_dq, da_dp) = self.model.acceleration_derivatives(q, p, &loads)?;
+        let inputs = self.model.input_jacobian(q, p, &loads)?;
+        let mut j = DMatrix::zeros(2 * n, 2 * n + 3);
+        crate::model::jacobian::fill_first_order(&da_dq, &da_dp, &mut j);
+        j.view_mut((n, 2 * n), (n, 3)).copy_from(&inputs);
+        Ok(j)
     }
 
     /// The branch rule's equilibrium of the current (steady) loads (src/model/branches/),

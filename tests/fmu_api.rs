@@ -8,8 +8,8 @@ use std::ptr;
 
 use fmu_common::*;
 use magpipe::fmi2::ffi::*;
-use magpipe::fmi2::variables::{start, vr, GUID, SHAPE_POINTS};
 use magpipe::fmi2::*;
+use magpipe::fmu::variables::{start, vr, GUID, SHAPE_POINTS};
 use magpipe::model::kinematics::ShapeSampler;
 use magpipe::model::Params;
 use magpipe::simulation::{SimConfig, Simulation};

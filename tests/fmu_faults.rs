@@ -10,7 +10,7 @@ mod fmu_common;
 use fmu_common::*;
 use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::fmi2GetInteger;
-use magpipe::fmi2::variables::{start, vr};
+use magpipe::fmu::variables::{start, vr};
 use magpipe::model::Discretisation;
 use magpipe::simulation::{SimConfig, SimError, Simulation, WorkLimit, AUTO_WORK};
 

@@ -26,10 +26,10 @@ use std::ptr;
 use fmu_common::*;
 use fuzz_harness::*;
 use magpipe::fmi2::ffi::*;
-use magpipe::fmi2::instance::Phase;
-use magpipe::fmi2::state::{self, HEADER_LEN};
-use magpipe::fmi2::variables::{vr, GUID};
 use magpipe::fmi2::*;
+use magpipe::fmu::state::{self, HEADER_LEN};
+use magpipe::fmu::variables::{vr, GUID};
+use magpipe::fmu::Phase;
 
 #[test]
 fn thousands_of_random_call_sequences_keep_every_invariant() {

@@ -13,7 +13,7 @@ mod fmu_common;
 use std::hint::black_box;
 
 use fmu_common::*;
-use magpipe::fmi2::variables::{start, vr, SHAPE_POINTS};
+use magpipe::fmu::variables::{start, vr, SHAPE_POINTS};
 use magpipe::model::kinematics::ShapeSampler;
 use magpipe::simulation::{SimConfig, Simulation};
 use magpipe::solver::Method;

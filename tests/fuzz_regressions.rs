@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use fmu_common::*;
 use fuzz_harness::*;
-use magpipe::fmi2::variables::vr;
+use magpipe::fmu::variables::vr;
 
 fn dir(kind: &str, target: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join(kind).join(target)
@@ -156,7 +156,7 @@ fn trivial_inputs_keep_every_invariant() {
 #[test]
 fn t0_below_its_declared_min_is_refused() {
     let bytes = fs::read(dir("regressions", "deserialize_state").join("timeout-c786b8b0ed3a0e9119d2e909a13b66cc742d812f")).unwrap();
-    let snapshot = magpipe::fmi2::state::decode(&state_bytes(&bytes)).expect("well-formed and checksummed");
+    let snapshot = magpipe::fmu::state::decode(&state_bytes(&bytes)).expect("well-formed and checksummed");
     assert!(snapshot.params.t0 > 0.0 && snapshot.params.t0 < 1e-90, "{}", snapshot.params.t0);
     assert_eq!(deserialize_state(&bytes), ERROR);
     let mut f = Fmu::new("t0");

@@ -13,18 +13,15 @@
 #![allow(clippy::missing_safety_doc)]
 
 pub mod ffi;
-pub mod instance;
-pub mod logging;
-pub mod state;
-pub mod variables;
 
 use std::ffi::{c_char, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use ffi::*;
 
-use instance::{FmuError, FmuResult, Instance, Interface, Outcome};
-use logging::{Category, Level, Logger};
+use crate::fmu::logging::{Category, Level, Logger, Sink};
+use crate::fmu::variables;
+use crate::fmu::{FmuError, FmuResult, Instance, Interface, Outcome};
 
 /// Marks a live instance (checked on every call; cleared by fmi2FreeInstance).
 const MAGIC: u64 = 0x4d61_6750_6970_6532; // "MagPipe2"
@@ -39,6 +36,58 @@ struct Component {
 }
 
 const _: () = assert!(std::mem::offset_of!(Component, magic) == 0);
+
+fn level_status(level: Level) -> fmi2Status {
+    match level {
+        Level::Ok => fmi2Status_fmi2OK,
+        Level::Warning => fmi2Status_fmi2Warning,
+        Level::Discard => fmi2Status_fmi2Discard,
+        Level::Error => fmi2Status_fmi2Error,
+    }
+}
+
+/// The importer's logger callback with its environment pointer.
+struct Callback {
+    logger: unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
+    environment: fmi2ComponentEnvironment,
+    instance_name: std::ffi::CString,
+}
+
+// SAFETY: the callback and its environment pointer are handed to us by the importer for this
+// instance; the FMI standard has the importer call one instance from one thread at a time, and
+// a logger callback must be callable from whichever thread calls the instance.
+unsafe impl Send for Callback {}
+
+/// A C string of `s` with any interior NUL replaced.
+fn to_cstring(s: &str) -> std::ffi::CString {
+    std::ffi::CString::new(s.replace('\0', "\u{FFFD}")).unwrap_or_default()
+}
+
+impl Callback {
+    /// Deliver one message: passed as the argument of a `"%s"` format, so no text of ours is
+    /// ever read as a format string.
+    fn log(&self, level: Level, category: &str, message: &str) {
+        let (msg, cat) = (to_cstring(message), to_cstring(category));
+        const FORMAT: &[u8] = b"%s\0";
+        // SAFETY: the importer gave us this logger for this instance. Every pointer passed is a
+        // valid NUL-terminated string that outlives the call, as the variadic C signature expects.
+        unsafe {
+            (self.logger)(
+                self.environment,
+                self.instance_name.as_ptr(),
+                level_status(level),
+                cat.as_ptr(),
+                FORMAT.as_ptr() as *const c_char,
+                msg.as_ptr(),
+            );
+        }
+    }
+}
+
+/// The instance's log sink.
+fn sink(callback: Callback) -> Sink {
+    Box::new(move |level, category, message| callback.log(level, category, message))
+}
 
 fn status(outcome: Outcome) -> fmi2Status {
     match outcome {
@@ -199,7 +248,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let (logger_fn, env) = callbacks.map_or((None, std::ptr::null_mut()), |f| (f.logger, f.componentEnvironment));
         // SAFETY: NUL-terminated strings of the importer, or NULL.
         let name = unsafe { c_str(instanceName) };
-        let logger = Logger::new(logger_fn, env, name.unwrap_or(""), loggingOn != 0);
+        let instance_name = name.unwrap_or("");
+        let callback = logger_fn.map(|logger| Callback { logger, environment: env, instance_name: to_cstring(instance_name) });
+        let logger = Logger::new(callback.map(sink), instance_name, loggingOn != 0);
         let refuse = |msg: String| {
             logger.log(Level::Error, Category::Error, &format!("fmi2Instantiate: {msg}"));
             std::ptr::null_mut()
@@ -217,7 +268,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Some(g) if g == variables::GUID => {}
             g => return refuse(format!("GUID {g:?} does not match this FMU's {}", variables::GUID)),
         }
-        let inst = Instance::new(logger, interface);
+        let inst = Instance::new(logger, interface, "fmi2");
         trace(&inst, || format!("fmi2Instantiate({:?}): instantiated", inst.logger.instance_name()));
         Box::into_raw(Box::new(Component { magic: MAGIC, instance: inst })) as fmi2Component
     }));

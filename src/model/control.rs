@@ -29,34 +29,22 @@ pub struct StateSpace {
 }
 
 impl Model {
-    /// Linearise about the equilibrium `q_s` of steady `loads`. dN/dP and dN/d(dv/dtau) are
-    /// exact differences (N is affine in both), dN/dv an exact central difference (N is
-    /// quadratic in v), dN/dalpha a central difference with step 1e-5 (error ~1e-11).
+    /// Linearise about the equilibrium `q_s` of steady `loads`: `B` from [`Model::input_jacobian`]
+    /// at rest, `E` from the exact difference in dv/dtau (N is affine in it).
     pub fn state_space(&mut self, q_s: &[f64], loads: &Loads) -> Result<StateSpace, ModelError> {
         let n = self.modes();
         let loads = Loads { v_rate: 0.0, ..*loads };
         let lin = self.linearise(q_s, &loads)?;
         let a = lin.state_matrix()?;
         let zero = vec![0.0; n];
-        let mut force = |l: Loads| self.generalized_forces(q_s, &zero, &l);
-        let dn_dv = (force(Loads { v: loads.v + 1.0, ..loads })? - force(Loads { v: loads.v - 1.0, ..loads })?) * 0.5;
-        let dn_dp = force(Loads { p: loads.p + 1.0, ..loads })? - force(loads)?;
-        let h = 1e-5;
-        let dn_da = (force(Loads { alpha: loads.alpha + h, ..loads })? - force(Loads { alpha: loads.alpha - h, ..loads })?) / (2.0 * h);
-        let dn_drate = force(Loads { v_rate: 1.0, ..loads })? - force(loads)?;
-        let chol = lin.mass.clone().cholesky().ok_or(ModelError::MassNotPositiveDefinite { max_q: f64::NAN })?;
+        let inputs = self.input_jacobian(q_s, &zero, &loads)?;
         let mut b = DMatrix::zeros(2 * n, 3);
-        for (col, dn) in [dn_dv, dn_dp, dn_da].iter().enumerate() {
-            let acc = -chol.solve(dn);
-            for i in 0..n {
-                b[(n + i, col)] = acc[i];
-            }
-        }
+        b.view_mut((n, 0), (n, 3)).copy_from(&inputs);
+        let dn_drate =
+            self.generalized_forces(q_s, &zero, &Loads { v_rate: 1.0, ..loads })? - self.generalized_forces(q_s, &zero, &loads)?;
+        let chol = lin.mass.clone().cholesky().ok_or(ModelError::MassNotPositiveDefinite { max_q: f64::NAN })?;
         let mut e = DVector::zeros(2 * n);
-        let acc = -chol.solve(&dn_drate);
-        for i in 0..n {
-            e[n + i] = acc[i];
-        }
+        e.rows_mut(n, n).copy_from(&-chol.solve(&dn_drate));
         let (c, y_s) = self.output_jacobian(q_s)?;
         Ok(StateSpace {
             loads,

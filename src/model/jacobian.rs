@@ -114,4 +114,68 @@ impl Model {
         }
         Ok(Some(AccelerationJacobian { d_dq, d_dp, acceleration: a }))
     }
+
+    /// `da/d(v, P, alpha)` at (q, p), N x 3: `-M^-1 dN/du`. dN/dP is an exact difference (N is
+    /// affine in P), dN/dv an exact central difference of step 1 (N is quadratic in v),
+    /// dN/dalpha a central difference with step 1e-5 (error ~1e-11).
+    pub fn input_jacobian(&mut self, q: &[f64], p: &[f64], loads: &Loads) -> Result<DMatrix<f64>, ModelError> {
+        let n = self.modes();
+        let mut force = |l: Loads| self.generalized_forces(q, p, &l);
+        let dn_dv = (force(Loads { v: loads.v + 1.0, ..*loads })? - force(Loads { v: loads.v - 1.0, ..*loads })?) * 0.5;
+        let dn_dp = force(Loads { p: loads.p + 1.0, ..*loads })? - force(*loads)?;
+        let h = 1e-5;
+        let dn_da = (force(Loads { alpha: loads.alpha + h, ..*loads })? - force(Loads { alpha: loads.alpha - h, ..*loads })?) / (2.0 * h);
+        let chol = self.mass_matrix(q)?.cholesky().ok_or(ModelError::MassNotPositiveDefinite { max_q: f64::NAN })?;
+        let mut b = DMatrix::zeros(n, 3);
+        for (col, dn) in [dn_dv, dn_dp, dn_da].iter().enumerate() {
+            b.set_column(col, &-chol.solve(dn));
+        }
+        Ok(b)
+    }
+
+    /// `da/dq`, `da/dp` at (q, p): analytic for the exact model ([`Model::acceleration_jacobian`]),
+    /// central differences of the acceleration (relative step 1e-6) for the cubic one.
+    pub fn acceleration_derivatives(&mut self, q: &[f64], p: &[f64], loads: &Loads) -> Result<(DMatrix<f64>, DMatrix<f64>), ModelError> {
+        if let Some(j) = self.acceleration_jacobian(q, p, loads)? {
+            return Ok((j.d_dq, j.d_dp));
+        }
+        let n = self.modes();
+        let mut y: Vec<f64> = q.iter().chain(p).copied().collect();
+        let (mut d_dq, mut d_dp) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+        for c in 0..2 * n {
+            let h = 1e-6 * y[c].abs().max(1.0);
+            let y0 = y[c];
+            y[c] = y0 + h;
+            self.acceleration(&y[..n], &y[n..], loads, &mut plus)?;
+            y[c] = y0 - h;
+            self.acceleration(&y[..n], &y[n..], loads, &mut minus)?;
+            y[c] = y0;
+            let target = if c < n { &mut d_dq } else { &mut d_dp };
+            for i in 0..n {
+                target[(i, c % n)] = (plus[i] - minus[i]) / (2.0 * h);
+            }
+        }
+        Ok((d_dq, d_dp))
+    }
+}
+
+/// Write the first-order system matrix `[[0, I], [da/dq, da/dp]]` of `q' = p, p' = a(q, p)`
+/// into the top-left 2N x 2N block of `out` (docs/model.md, the state-space form).
+pub fn fill_first_order(da_dq: &DMatrix<f64>, da_dp: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = da_dq.nrows();
+    out.view_mut((0, 0), (2 * n, 2 * n)).fill(0.0);
+    for i in 0..n {
+        out[(i, n + i)] = 1.0;
+    }
+    out.view_mut((n, 0), (n, n)).copy_from(da_dq);
+    out.view_mut((n, n), (n, n)).copy_from(da_dp);
+}
+
+/// The first-order system matrix `[[0, I], [da/dq, da/dp]]` (2N x 2N).
+pub fn first_order_matrix(da_dq: &DMatrix<f64>, da_dp: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = da_dq.nrows();
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    fill_first_order(da_dq, da_dp, &mut a);
+    a
 }

@@ -31,18 +31,8 @@ pub struct Linearisation {
 impl Linearisation {
     /// The first-order system matrix `[[0, I], [-M^-1 K, -M^-1 C]]` (states q, p).
     pub fn state_matrix(&self) -> Result<DMatrix<f64>, ModelError> {
-        let n = self.mass.nrows();
         let ch = self.mass.clone().cholesky().ok_or(ModelError::MassNotPositiveDefinite { max_q: f64::NAN })?;
-        let mk = ch.solve(&self.stiffness);
-        let mc = ch.solve(&self.damping);
-        let mut a = DMatrix::zeros(2 * n, 2 * n);
-        for i in 0..n {
-            a[(i, n + i)] = 1.0;
-            for j in 0..n {
-                a[(n + i, j)] = -mk[(i, j)];
-                a[(n + i, n + j)] = -mc[(i, j)];
-            }
-        }
+        let a = super::jacobian::first_order_matrix(&-ch.solve(&self.stiffness), &-ch.solve(&self.damping));
         Ok(a)
     }
 

@@ -7,8 +7,8 @@ use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr;
 
 use magpipe::fmi2::ffi::*;
-use magpipe::fmi2::variables::{vr, GUID, SHAPE_POINTS};
 use magpipe::fmi2::*;
+use magpipe::fmu::variables::{vr, GUID, SHAPE_POINTS};
 
 pub const OK: fmi2Status = fmi2Status_fmi2OK;
 pub const WARNING: fmi2Status = fmi2Status_fmi2Warning;
@@ -242,5 +242,5 @@ impl Drop for Fmu {
 
 /// T0 of the default parameters.
 pub fn t0() -> f64 {
-    magpipe::fmi2::variables::start::T0
+    magpipe::fmu::variables::start::T0
 }

@@ -24,10 +24,10 @@ use std::sync::OnceLock;
 
 use crate::fmu_common::*;
 use magpipe::fmi2::ffi::*;
-use magpipe::fmi2::instance::Phase;
-use magpipe::fmi2::state::{self, HEADER_LEN};
-use magpipe::fmi2::variables::{vr, GUID};
 use magpipe::fmi2::*;
+use magpipe::fmu::state::{self, HEADER_LEN};
+use magpipe::fmu::variables::{vr, GUID};
+use magpipe::fmu::Phase;
 
 // ----- the source of choices --------------------------------------------------------------------
 
@@ -363,7 +363,7 @@ pub fn crafted(rng: &mut Rng, good: &[u8]) -> Vec<u8> {
         0 => s.time = x,
         1 => s.params.modes = int_value(rng, vr::N),
         2 => s.inputs.v = x,
-        3 => s.inputs.dv_dt = x,
+        3 => s.rates.dv_dt = x,
         4 => s.params.t0 = x,
         5 => {
             s.phase = rng.pick(&[
@@ -1038,7 +1038,7 @@ pub fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
 /// A co-simulation instance after three steps, its state serialized.
 pub fn stepped_with_state() -> (Fmu, Vec<u8>) {
     let mut f = Fmu::new("regression");
-    assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[10.0, 10.0 / magpipe::fmi2::variables::start::P_PER_BA, 1.0]), OK);
+    assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[10.0, 10.0 / magpipe::fmu::variables::start::P_PER_BA, 1.0]), OK);
     f.init();
     for _ in 0..3 {
         assert_eq!(f.step(0.01), OK);

@@ -21,7 +21,7 @@
 use std::fs;
 use std::path::PathBuf;
 
-use magpipe::fmi2::variables::start;
+use magpipe::fmu::variables::start;
 use magpipe::model::branches::PathOptions;
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
 use magpipe::simulation::DynamicSettle;

@@ -29,9 +29,13 @@ const REQUIREMENTS: &str = "tests/python/requirements.txt";
 
 type Result<T> = std::result::Result<T, String>;
 
-#[path = "../../modelDescription/expand.rs"]
+#[path = "../../modelDescription/variables.rs"]
 #[allow(dead_code)]
-mod expand;
+mod variables;
+
+#[path = "../../modelDescription/fmi2.rs"]
+#[allow(dead_code)]
+mod fmi2;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -99,7 +103,7 @@ fn platform() -> Result<(&'static str, &'static str, &'static str)> {
 /// `--modes N` of `cargo xtask fmu` (default 3).
 fn fmu_modes(args: &[String]) -> Result<usize> {
     match args {
-        [] => Ok(expand::DEFAULT_MODES),
+        [] => Ok(variables::DEFAULT_MODES),
         [flag, n] if flag == "--modes" => n.parse().map_err(|e| format!("--modes {n}: {e}")),
         _ => Err("usage: cargo xtask fmu [--modes N]".into()),
     }
@@ -107,28 +111,26 @@ fn fmu_modes(args: &[String]) -> Result<usize> {
 
 /// The default FMU (N = 3): target/fmu/MagPipe.fmu.
 fn fmu() -> Result<PathBuf> {
-    fmu_for(expand::DEFAULT_MODES)
+    fmu_for(variables::DEFAULT_MODES)
 }
 
 /// Release build of the library for N modes (MAGPIPE_MODES; Model Exchange has 2N states),
-/// zipped with the model description expanded for N: target/fmu/MagPipe.fmu for the default
+/// zipped with the model description emitted for N (modelDescription/fmi2.rs): target/fmu/MagPipe.fmu for the default
 /// N = 3, target/fmu/N<N>/MagPipe.fmu otherwise.
 fn fmu_for(modes: usize) -> Result<PathBuf> {
     let mut build = cargo();
     build.args(["build", "--release", "-p", "magpipe", "--lib"]);
-    if modes == expand::DEFAULT_MODES {
+    if modes == variables::DEFAULT_MODES {
         build.env_remove("MAGPIPE_MODES");
     } else {
         build.env("MAGPIPE_MODES", modes.to_string());
     }
-    let template = fs::read_to_string(root().join("modelDescription/modelDescription.xml"))
-        .map_err(|e| format!("cannot read the model description: {e}"))?;
-    let xml_text = expand::expand(&template, modes)?;
+    let xml_text = fmi2::model_description(modes)?;
     run(&mut build)?;
     let (plat, built, name) = platform()?;
     let lib = target_dir().join("release").join(built);
     let out_dir =
-        if modes == expand::DEFAULT_MODES { target_dir().join("fmu") } else { target_dir().join("fmu").join(format!("N{modes}")) };
+        if modes == variables::DEFAULT_MODES { target_dir().join("fmu") } else { target_dir().join("fmu").join(format!("N{modes}")) };
     fs::create_dir_all(&out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let out = out_dir.join("MagPipe.fmu");
     let read = |p: &Path| fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));

@@ -1,13 +1,10 @@
-//! Log categories and the call of the environment's logger.
+//! Log categories, their filter, and the hand-over of messages to the importer's logger.
 //!
-//! The FMU formats every message itself and hands it to the (variadic C) logger as the argument
-//! of a `"%s"` format, so no text of ours is ever read as a format string. Messages of
-//! `logStatusError` are always delivered (an error the environment cannot see is of no use);
-//! the other categories follow `loggingOn` of fmi2Instantiate and fmi2SetDebugLogging.
-
-use std::ffi::{c_char, CString};
-
-use super::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+//! The instance formats every message itself and hands it to a [`Sink`], which the FMI layer
+//! builds from the importer's callback (src/fmi2/: as the argument of a `"%s"` format, so no
+//! text of ours is ever read as a format string). Messages of `logStatusError` are always
+//! delivered (an error the environment cannot see is of no use); the other categories follow
+//! `loggingOn` of instantiation and the debug-logging call.
 
 use super::variables::LOG_CATEGORIES;
 
@@ -61,31 +58,16 @@ pub enum Level {
     Error,
 }
 
-impl Level {
-    fn status(self) -> fmi2Status {
-        use super::ffi::*;
-        match self {
-            Level::Ok => fmi2Status_fmi2OK,
-            Level::Warning => fmi2Status_fmi2Warning,
-            Level::Discard => fmi2Status_fmi2Discard,
-            Level::Error => fmi2Status_fmi2Error,
-        }
-    }
-}
+/// Where delivered messages go: (status level, category name, message).
+pub type Sink = Box<dyn Fn(Level, &str, &str) + Send>;
 
-/// The environment's logger callback plus the filter of categories.
+/// The importer's logger plus the filter of categories.
 pub struct Logger {
-    callback: fmi2CallbackLogger,
-    environment: fmi2ComponentEnvironment,
-    instance_name: CString,
+    sink: Option<Sink>,
+    instance_name: String,
     enabled: u8,
     logging_on_at_instantiate: bool,
 }
-
-// SAFETY: the callback and its environment pointer are handed to us by the importer for this
-// instance; the FMI standard has the importer call one instance from one thread at a time, and
-// a logger callback must be callable from whichever thread calls the instance.
-unsafe impl Send for Logger {}
 
 impl std::fmt::Debug for Logger {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -94,17 +76,16 @@ impl std::fmt::Debug for Logger {
 }
 
 impl Logger {
-    /// A logger for an instance; `callback` may be None (messages are dropped).
-    pub fn new(callback: fmi2CallbackLogger, environment: fmi2ComponentEnvironment, instance_name: &str, logging_on: bool) -> Logger {
-        let mut l =
-            Logger { callback, environment, instance_name: to_cstring(instance_name), enabled: 0, logging_on_at_instantiate: logging_on };
+    /// A logger for an instance; `sink` may be None (messages are dropped).
+    pub fn new(sink: Option<Sink>, instance_name: &str, logging_on: bool) -> Logger {
+        let mut l = Logger { sink, instance_name: instance_name.to_string(), enabled: 0, logging_on_at_instantiate: logging_on };
         l.reset();
         l
     }
 
     /// A logger that drops every message (for instances driven from Rust).
     pub fn silent(instance_name: &str) -> Logger {
-        Logger::new(None, std::ptr::null_mut(), instance_name, false)
+        Logger::new(None, instance_name, false)
     }
 
     /// Back to the filter of fmi2Instantiate: every category if loggingOn was true, else
@@ -119,7 +100,7 @@ impl Logger {
 
     /// The instance name given to fmi2Instantiate.
     pub fn instance_name(&self) -> &str {
-        self.instance_name.to_str().unwrap_or("")
+        &self.instance_name
     }
 
     /// fmi2SetDebugLogging: `categories` empty means all of them. Returns the unknown names.
@@ -152,7 +133,7 @@ impl Logger {
     /// Whether a message of this category would be delivered (check before formatting).
     #[inline]
     pub fn enabled(&self, category: Category) -> bool {
-        self.callback.is_some() && (category == Category::Error || self.enabled & category.bit() != 0)
+        self.sink.is_some() && (category == Category::Error || self.enabled & category.bit() != 0)
     }
 
     /// Deliver a message.
@@ -160,27 +141,8 @@ impl Logger {
         if !self.enabled(category) {
             return;
         }
-        let Some(callback) = self.callback else { return };
-        let msg = to_cstring(message);
-        let cat = to_cstring(category.name());
-        const FORMAT: &[u8] = b"%s\0";
-        // SAFETY: the importer gave us this logger for this instance. Every pointer passed is a
-        // valid NUL-terminated string that outlives the call, and the message is passed as the
-        // argument of a "%s" format, as the variadic C signature expects.
-        unsafe {
-            callback(
-                self.environment,
-                self.instance_name.as_ptr(),
-                level.status(),
-                cat.as_ptr(),
-                FORMAT.as_ptr() as *const c_char,
-                msg.as_ptr(),
-            );
+        if let Some(sink) = &self.sink {
+            sink(level, category.name(), message);
         }
     }
-}
-
-/// A C string of `s` with any interior NUL replaced.
-fn to_cstring(s: &str) -> CString {
-    CString::new(s.replace('\0', "\u{FFFD}")).unwrap_or_default()
 }

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::instance::{Experiment, Inputs, Parameters, Phase};
+use super::data::{Experiment, InputRates, Inputs, Parameters, Phase};
 use super::variables::GUID;
 use crate::simulation::SimState;
 
@@ -29,8 +29,9 @@ use crate::simulation::SimState;
 pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
 /// The current format version (2: coil_time_constant and the Model Exchange phases; 3:
 /// max_rhs_per_step; 4: buckling_side, the branch rule's analysis cache and quasistatic flag; 5: the linear rung's
-/// reference equilibrium).
-pub const VERSION: u32 = 5;
+/// reference equilibrium; 6: the input rates apart from the inputs). States of another model
+/// description are refused by their GUID, which is a hash of it.
+pub const VERSION: u32 = 6;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
 
@@ -40,6 +41,7 @@ pub struct Snapshot {
     pub phase: Phase,
     pub params: Parameters,
     pub inputs: Inputs,
+    pub rates: InputRates,
     pub experiment: Experiment,
     pub time: f64,
     pub last_successful_time: f64,
@@ -109,13 +111,14 @@ pub fn decode(bytes: &[u8]) -> Result<Snapshot, StateError> {
     if found != expected {
         return Err(StateError::Checksum { found, expected });
     }
-    let ((guid, snapshot), rest): ((String, Snapshot), &[u8]) =
-        postcard::take_from_bytes(payload).map_err(|e| StateError::Malformed(e.to_string()))?;
-    if !rest.is_empty() {
-        return Err(StateError::Malformed(format!("{} trailing bytes", rest.len())));
-    }
+    // The GUID first: a state of another description may not even decode as this one's.
+    let (guid, rest): (String, &[u8]) = postcard::take_from_bytes(payload).map_err(|e| StateError::Malformed(e.to_string()))?;
     if guid != GUID {
         return Err(StateError::OtherModel(guid));
+    }
+    let (snapshot, rest): (Snapshot, &[u8]) = postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
+    if !rest.is_empty() {
+        return Err(StateError::Malformed(format!("{} trailing bytes", rest.len())));
     }
     Ok(snapshot)
 }
@@ -129,6 +132,7 @@ mod tests {
             phase: Phase::StepComplete,
             params: Parameters::default(),
             inputs: Inputs { v: 3.5, ..Inputs::default() },
+            rates: InputRates::default(),
             experiment: Experiment::default(),
             time: 1.25,
             last_successful_time: 1.25,

@@ -1,0 +1,229 @@
+//! The one list of MagPipe's variables: name, value reference, type, causality, unit, range,
+//! start value and description. Everything else follows from it: build.rs checks it and emits
+//! the FMI 2.0 model description (from the template `modelDescription/fmi2.xml`, see
+//! `modelDescription/fmi2.rs`) and the typed Rust side (`src/fmu/variables.rs`: one enum of the
+//! variables of each type and causality, the `Parameters` and `Inputs` structs, their accessors
+//! and ranges). `cargo xtask fmu` ships the same emitted XML.
+//!
+//! Adding a parameter is one entry here plus the code that uses its field. Plain data only: this
+//! file is compiled into build.rs, xtask and the library alike.
+
+/// The variable's type and its type-specific attributes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// A Real: `unit` (declared in the template's UnitDefinitions), optional display unit and quantity.
+    Real {
+        unit: &'static str,
+        display_unit: Option<&'static str>,
+        quantity: Option<&'static str>,
+    },
+    Integer,
+    Boolean,
+    /// An Enumeration of a SimpleType of the template's TypeDefinitions (FMI 2.0 reads it as an Integer).
+    Enumeration {
+        declared_type: &'static str,
+    },
+}
+
+/// FMI causality (with the variability and initial that go with it here).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// Continuous input, start value required.
+    Input,
+    /// Fixed parameter (`initial="exact"`), set before initialisation.
+    Parameter,
+    /// Output computed from the state and inputs (`initial="calculated"`); `discrete` for Integers.
+    Output,
+}
+
+/// What an output depends on (ModelStructure/Outputs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dependencies {
+    /// Not an output.
+    None,
+    /// The shape only: the states q.
+    Shape,
+    /// The field inputs Ba and alpha (analyses of the equilibrium at the current field).
+    Field,
+    /// All three inputs.
+    Inputs,
+}
+
+/// One variable, or an array of `count` scalars `name[0]`..`name[count-1]` with consecutive
+/// value references from `vr` (FMI 2.0 lists them as scalars).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variable {
+    /// The name in the model description.
+    pub name: &'static str,
+    /// The Rust name: field of `Parameters` / `Inputs`, and (in CamelCase) the enum variant.
+    pub field: &'static str,
+    pub vr: u32,
+    pub kind: Kind,
+    pub causality: Causality,
+    /// Start value as written in the XML (`@MODES` = N of the build); None for outputs.
+    pub start: Option<&'static str>,
+    /// Inclusive bounds as written in the XML. For parameters they are enforced (fmi2Error
+    /// outside); for inputs they are the validated range (fmi2Warning outside; the model's own
+    /// validation refuses meaningless values).
+    pub min: Option<&'static str>,
+    pub max: Option<&'static str>,
+    pub dependencies: Dependencies,
+    /// 1 for a scalar; the number of elements of an array.
+    pub count: usize,
+    /// For arrays, `{k}` is replaced by the index and `{last}` by `count - 1`.
+    pub description: &'static str,
+}
+
+const DIMENSIONLESS: Kind = Kind::Real { unit: "1", display_unit: None, quantity: None };
+const LENGTH: Kind = Kind::Real { unit: "m", display_unit: Some("mm"), quantity: Some("Length") };
+const ANGLE: Kind = Kind::Real { unit: "rad", display_unit: Some("deg"), quantity: Some("Angle") };
+
+const fn input(
+    name: &'static str,
+    field: &'static str,
+    vr: u32,
+    kind: Kind,
+    start: &'static str,
+    range: (&'static str, &'static str),
+    description: &'static str,
+) -> Variable {
+    Variable {
+        name,
+        field,
+        vr,
+        kind,
+        causality: Causality::Input,
+        start: Some(start),
+        min: Some(range.0),
+        max: Some(range.1),
+        dependencies: Dependencies::None,
+        count: 1,
+        description,
+    }
+}
+
+const fn parameter(
+    name: &'static str,
+    field: &'static str,
+    vr: u32,
+    kind: Kind,
+    start: &'static str,
+    range: (Option<&'static str>, Option<&'static str>),
+    description: &'static str,
+) -> Variable {
+    Variable {
+        name,
+        field,
+        vr,
+        kind,
+        causality: Causality::Parameter,
+        start: Some(start),
+        min: range.0,
+        max: range.1,
+        dependencies: Dependencies::None,
+        count: 1,
+        description,
+    }
+}
+
+const fn output(
+    name: &'static str,
+    field: &'static str,
+    vr: u32,
+    kind: Kind,
+    dependencies: Dependencies,
+    count: usize,
+    description: &'static str,
+) -> Variable {
+    Variable { name, field, vr, kind, causality: Causality::Output, start: None, min: None, max: None, dependencies, count, description }
+}
+
+/// Number of centreline points of `shape_x[k]`, `shape_y[k]`.
+pub const SHAPE_POINTS: usize = 21;
+
+/// Every variable, in the order of ModelVariables (the continuous states of Model Exchange
+/// follow them; see `modelDescription/fmi2.rs`).
+pub const VARIABLES: &[Variable] = &[
+    input("v", "v", 0, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, "0", ("0", "20"),
+        "Dimensionless flow velocity v = sqrt(M/EI) U L (U in m/s = v / (L sqrt(M/EI))); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step"),
+    input("Ba", "ba", 1, Kind::Real { unit: "T", display_unit: Some("mT"), quantity: Some("MagneticFluxDensity") }, "0", ("-0.0829", "0.0829"),
+        "Magnitude of the applied uniform magnetic field B^a; the dimensionless magnetic load is P = P_per_Ba * Ba"),
+    input("alpha", "alpha", 2, ANGLE, "0", ("-1000", "1000"),
+        "Angle between the applied field and the undeformed pipe axis x0 (gravity points along +x0)"),
+    parameter("beta", "beta", 10, DIMENSIONLESS, "0.142", (Some("0"), Some("1")),
+        "Mass ratio beta = M/(m+M) of fluid to pipe plus fluid (paper's value)"),
+    parameter("gamma", "gamma", 11, DIMENSIONLESS, "18.9", (Some("-10000"), Some("10000")),
+        "Gravity group gamma = (m+M) L^3 g / EI (paper's value)"),
+    parameter("mu", "mu", 12, DIMENSIONLESS, "0.005", (Some("0"), Some("10")),
+        "Kelvin-Voigt damping group mu = sqrt(EI/(m+M)) a / L^2 (paper's value)"),
+    parameter("S", "segments", 20, Kind::Integer, "1", (Some("1"), Some("64")),
+        "Number of equal segments with alternating magnetisation"),
+    parameter("N", "modes", 21, Kind::Integer, "@MODES", (Some("1"), Some("32")),
+        "Number of Galerkin modes (structural: fixes the size of the state; set before initialisation)"),
+    parameter("P_per_Ba", "p_per_ba", 13, Kind::Real { unit: "1/T", display_unit: None, quantity: None }, "241.358611401", (None, None),
+        "Magnetic load per tesla of applied field, A L^2 B^r / (EI mu_0); default from the elastomer pipe carrying water (docs/fmu.md)"),
+    parameter("T0", "t0", 14, Kind::Real { unit: "s", display_unit: None, quantity: Some("Time") }, "0.951601166276", (Some("1e-9"), None),
+        "Time scale T0 = L^2 sqrt((m+M)/EI): FMU time t = T0 tau; default from the elastomer pipe carrying water (docs/fmu.md)"),
+    parameter("L", "length", 15, LENGTH, "0.47", (Some("0"), None),
+        "Pipe length (scales tip_x, tip_y, shape_x, shape_y to metres)"),
+    parameter("model", "model", 22, Kind::Enumeration { declared_type: "ModelRung" }, "0", (None, None),
+        "Model ladder: 0 = exact, 1 = cubic Taylor truncation, 2 = linearised about the static equilibrium of the current inputs, 3 = quasistatic (static equilibrium at each communication point; valid below v_cr for slow inputs)"),
+    parameter("solver", "solver", 23, Kind::Enumeration { declared_type: "Integrator" }, "0", (None, None),
+        "Time integrator: 0 = automatic (DOP853, switching once to Radau IIA 5 when its steps are limited by stability), 1 = RK4 with fixed step rk4_step, 2 = DOPRI5, 3 = Radau IIA 5 (implicit), 4 = DOP853; the adaptive ones use relative tolerance 'tolerance'"),
+    parameter("tolerance", "tolerance", 16, DIMENSIONLESS, "1e-06", (Some("1e-14"), Some("1")),
+        "Relative tolerance of the adaptive integrator (absolute tolerance = tolerance / 100); a tolerance given to fmi2SetupExperiment overrides it"),
+    parameter("rk4_step", "rk4_step", 17, DIMENSIONLESS, "0.01", (Some("0"), None),
+        "Largest RK4 step in units of tau (solver = 1)"),
+    parameter("nodes_per_panel", "nodes_per_panel", 24, Kind::Integer, "0", (Some("0"), Some("64")),
+        "Gauss-Legendre nodes per quadrature panel; 0 = the measured default for N"),
+    parameter("initial_state", "initial_state", 25, Kind::Enumeration { declared_type: "InitialState" }, "0", (None, None),
+        "Initial condition: 0 = straight pipe at rest, 1 = at rest in the equilibrium of the start inputs by the branch rule (fmi2Warning where no stable one is left)"),
+    parameter("initial_perturbation", "initial_perturbation", 18, DIMENSIONLESS, "0", (Some("-10"), Some("10")),
+        "Added to the first generalised coordinate q1 at initialisation (lets flutter start from an unstable equilibrium)"),
+    parameter("flow_impulse", "flow_impulse", 30, Kind::Boolean, "true", (None, None),
+        "If true, a jump of v between communication steps applies the exact momentum change M dp = -sqrt(beta) dv g(q); if false, v jumps without impulse"),
+    output("zeta1", "zeta1", 100, DIMENSIONLESS, Dependencies::Shape, 1,
+        "Longitudinal tip displacement, dimensionless: zeta1 = Int_0^1 cos(theta) dxi - 1"),
+    output("eta1", "eta1", 101, DIMENSIONLESS, Dependencies::Shape, 1,
+        "Transverse tip displacement, dimensionless: eta1 = Int_0^1 sin(theta) dxi"),
+    output("theta1", "theta1", 102, ANGLE, Dependencies::Shape, 1, "Tip rotation theta(1)"),
+    output("tip_x", "tip_x", 103, LENGTH, Dependencies::Shape, 1, "Tip position along x0: L (1 + zeta1)"),
+    output("tip_y", "tip_y", 104, LENGTH, Dependencies::Shape, 1, "Tip position across the axis: L eta1"),
+    output("critical_velocity", "critical_velocity", 105, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, Dependencies::Field, 1,
+        "Critical flow velocity v_cr (dimensionless) at the current Ba and alpha: loss of stability of the static equilibrium; 30 (the end of the scan) if stable up to v = 30"),
+    output("stability_margin", "stability_margin", 106, Kind::Real { unit: "1/s", display_unit: None, quantity: Some("GrowthRate") }, Dependencies::Inputs, 1,
+        "Largest real part of the eigenvalues, in 1/s, of the linearisation about the equilibrium of the current inputs (the branch rule); positive means that equilibrium is unstable, -1/margin is the slowest decay time of small motions about it"),
+    output("shape_x", "shape_x", 200, LENGTH, Dependencies::Shape, SHAPE_POINTS,
+        "Centreline x0 coordinate at xi = {k}/{last}: L Int_0^xi cos(theta)"),
+    output("shape_y", "shape_y", 300, LENGTH, Dependencies::Shape, SHAPE_POINTS,
+        "Centreline transverse coordinate at xi = {k}/{last}: L Int_0^xi sin(theta)"),
+    parameter("coil_time_constant", "coil_time_constant", 19, Kind::Real { unit: "s", display_unit: Some("ms"), quantity: Some("Time") }, "0", (Some("0"), None),
+        "Coil time constant: the applied field (Ba, alpha) follows its command as an exact first-order lag with this time constant; 0 = no lag (the field jumps with the command). Co-simulation only (Model Exchange requires 0)"),
+    parameter("max_rhs_per_step", "max_rhs_per_step", 26, Kind::Integer, "0", (Some("0"), None),
+        "Work limit of one fmi2DoStep: at most this many right-hand-side evaluations (an analytic Jacobian counts as 20); beyond it the step returns fmi2Discard with a message. 0 = automatic: 5e7 / (N x quadrature nodes), a few seconds per step at every N"),
+    parameter("buckling_side", "buckling_side", 27, Kind::Integer, "1", (Some("-1"), Some("1")),
+        "Side taken at a symmetric branch point of the static equilibria where both sides are stable (e.g. S = 1, alpha = pi past P = 7.45): +1 the side with eta1 > 0, -1 the side with eta1 < 0 (0 is refused)"),
+    output("instability", "instability", 107, Kind::Integer, Dependencies::Field, 1,
+        "How the equilibrium of the current Ba and alpha loses stability at critical_velocity as v rises: 0 stable up to v = 30, 1 flutter (Hopf), 2 divergence or fold with no stable equilibrium to go to"),
+    output("stable_equilibria", "stable_equilibria", 108, Kind::Integer, Dependencies::Inputs, 1,
+        "Number of stable static equilibria the branch search finds at the current inputs; 2 or more: bistable, the pipe can snap between them"),
+];
+
+/// The continuous states of Model Exchange, after [`VARIABLES`]: q[i] = `Q_VR_FIRST` + i - 1,
+/// then p, der(q), der(p) at +1000 each (i = 1..N).
+pub const Q_VR_FIRST: u32 = 1001;
+pub const P_VR_FIRST: u32 = 2001;
+pub const DER_Q_VR_FIRST: u32 = 3001;
+pub const DER_P_VR_FIRST: u32 = 4001;
+/// Default N of a build (MAGPIPE_MODES unset).
+pub const DEFAULT_MODES: usize = 3;
+/// Largest N a build accepts (the core's MAX_MODES is larger; state tables stay readable).
+pub const MAX_BUILD_MODES: usize = 32;
+
+/// N of this build from the MAGPIPE_MODES environment variable (default 3).
+pub fn modes_from_env(value: Option<&str>) -> Result<usize, String> {
+    match value {
+        None | Some("") => Ok(DEFAULT_MODES),
+        Some(s) => s.trim().parse::<usize>().map_err(|e| format!("MAGPIPE_MODES = {s:?}: {e}")),
+    }
+}

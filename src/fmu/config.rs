@@ -1,0 +1,69 @@
+//! The simulation configuration that the parameters describe, and what each interface allows.
+
+use super::data::{Experiment, Parameters};
+use super::error::FmuError;
+use super::variables::ME_MODES;
+use crate::model::{Discretisation, Fidelity, Params};
+use crate::simulation::{Reduction, SimConfig, WorkLimit};
+use crate::solver::Method;
+
+/// The simulation configuration that parameters and experiment describe (the core validates it).
+pub(super) fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimConfig, FmuError> {
+    let (fidelity, reduction) = model_rung(p.model)?;
+    let modes = usize::try_from(p.modes).map_err(|_| FmuError::bad("N", p.modes, "must be >= 1"))?;
+    // 0 = the core's measured default for N (and S).
+    let nodes = usize::try_from(p.nodes_per_panel).map_err(|_| FmuError::bad("nodes_per_panel", p.nodes_per_panel, "must be >= 0"))?;
+    let tolerance = experiment.tolerance.unwrap_or(p.tolerance);
+    let method = Method::from_settings(p.solver, tolerance, p.rk4_step).map_err(|e| FmuError::Initialisation(e.into()))?;
+    let segments = u32::try_from(p.segments).map_err(|_| FmuError::bad("S", p.segments, "must be >= 1"))?;
+    Ok(SimConfig {
+        params: Params { beta: p.beta, gamma: p.gamma, mu: p.mu, segments },
+        disc: Discretisation { modes, nodes_per_panel: nodes, panels_per_segment: 0 },
+        fidelity,
+        method,
+        reduction,
+        // Seconds to tau. With a lag the core's analyses (critical_velocity, stability_margin)
+        // describe the field the pipe feels now, which lags the inputs.
+        coil_time_constant: p.coil_time_constant / p.t0,
+        work_limit: match u64::try_from(p.max_rhs_per_step) {
+            Ok(0) => WorkLimit::Auto,
+            Ok(n) => WorkLimit::Rhs(n),
+            Err(_) => return Err(FmuError::bad("max_rhs_per_step", p.max_rhs_per_step, "must be >= 0")),
+        },
+        buckling_side: f64::from(p.buckling_side),
+    })
+}
+
+/// Model Exchange integrates the full model's states with the master's solver: the exact or
+/// cubic model, N of this build, and no coil lag (whose field would be two more states).
+pub(super) fn check_model_exchange(p: &Parameters) -> Result<(), FmuError> {
+    if !matches!(p.model, 0 | 1) {
+        return Err(FmuError::bad("model", p.model, "Model Exchange integrates the full model: model must be 0 (exact) or 1 (cubic); the linear and quasistatic rungs (2, 3) are co-simulation only"));
+    }
+    if usize::try_from(p.modes).ok() != Some(ME_MODES) {
+        return Err(FmuError::bad(
+            "N",
+            p.modes,
+            format!("in Model Exchange N is fixed by modelDescription.xml: this FMU has {ME_MODES} modes (2N = {} states); build another with `cargo xtask fmu --modes N`", 2 * ME_MODES),
+        ));
+    }
+    if p.coil_time_constant != 0.0 {
+        return Err(FmuError::bad(
+            "coil_time_constant",
+            p.coil_time_constant,
+            "Model Exchange has no coil lag: it must be 0 (use co-simulation for a lagged coil)",
+        ));
+    }
+    Ok(())
+}
+
+/// The rung of the model ladder selected by the `model` parameter.
+pub(super) fn model_rung(model: i32) -> Result<(Fidelity, Reduction), FmuError> {
+    match model {
+        0 => Ok((Fidelity::Exact, Reduction::Full)),
+        1 => Ok((Fidelity::Cubic, Reduction::Full)),
+        2 => Ok((Fidelity::Exact, Reduction::Linear)),
+        3 => Ok((Fidelity::Exact, Reduction::Quasistatic)),
+        _ => Err(FmuError::bad("model", model, "must be 0 (exact), 1 (cubic), 2 (linear) or 3 (quasistatic)")),
+    }
+}

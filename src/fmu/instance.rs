@@ -1,0 +1,329 @@
+//! One FMU instance, independent of the FMI version: its data, the check of every call against
+//! the table of src/fmu/calls.rs, logging and the life cycle (set-up, initialisation, terminate,
+//! reset). Values, stepping, FMU states and Model Exchange are in the files beside this one;
+//! physics, caching of analyses and the integrator live in [`Simulation`].
+
+use std::collections::HashMap;
+
+use super::calls::Call;
+use super::config::{check_model_exchange, config_of};
+use super::data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase};
+use super::error::{FmuError, FmuResult, Outcome};
+use super::logging::{Category, Level, Logger};
+use super::state::Snapshot;
+use super::variables::SHAPE_POINTS;
+use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::Loads;
+use crate::simulation::{SimError, Simulation};
+use crate::solver::Method;
+
+/// Outputs of the current state, computed on first read.
+#[derive(Debug, Clone, Default)]
+pub(super) struct OutputCache {
+    pub tip: Option<Tip>,
+    pub shape: Option<([f64; SHAPE_POINTS], [f64; SHAPE_POINTS])>,
+    /// (critical_velocity, stability_margin, outcome) for the loads held by the simulation.
+    pub analysis: Option<(f64, f64, Outcome)>,
+}
+
+/// Loads for which the stability analysis failed (not retried until they change).
+pub(super) type LoadsKey = (f64, f64, f64);
+
+/// Warnings given once per excursion (reset when the condition ends).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Warned {
+    /// Derivatives of inputs that are not interpolated.
+    pub derivatives: bool,
+    /// The reduced rung left its validity.
+    pub rung: bool,
+    /// v, P outside the validated ranges.
+    pub range: (bool, bool),
+}
+
+/// One FMU instance.
+#[derive(Debug)]
+pub struct Instance {
+    pub(crate) logger: Logger,
+    /// `fmi2` or `fmi3`: the prefix of the function names in messages.
+    pub(super) prefix: &'static str,
+    pub(super) phase: Phase,
+    pub(super) params: Parameters,
+    pub(super) inputs: Inputs,
+    pub(super) rates: InputRates,
+    pub(super) experiment: Experiment,
+    /// FMU time t (s) of the current communication point.
+    pub(super) time: f64,
+    pub(super) last_successful_time: f64,
+    /// The FMU asks the master to stop (after a failed step).
+    pub(super) terminated: bool,
+    /// Built at initialisation; provisional (rebuilt on change) in initialisation mode.
+    pub(super) sim: Option<Simulation>,
+    /// Parameters or inputs changed since `sim` was built (before the end of initialisation).
+    pub(super) sim_dirty: bool,
+    pub(super) sampler: Option<ShapeSampler>,
+    pub(super) cache: OutputCache,
+    pub(super) analysis_failed_for: Option<LoadsKey>,
+    pub(super) states: HashMap<u64, Snapshot>,
+    pub(super) next_state_id: u64,
+    pub(super) warned: Warned,
+    /// initial_state = 1 found no stable equilibrium (exiting initialisation warns).
+    pub(super) initial_unstable: bool,
+    pub(super) interface: Interface,
+    /// Model Exchange: derivatives of the current state for these loads.
+    pub(super) derivatives: Option<(Loads, Vec<f64>)>,
+}
+
+impl Instance {
+    /// A fresh instance (state Instantiated, start values everywhere); `prefix` names the FMI
+    /// version's functions in messages (`"fmi2"`).
+    pub fn new(logger: Logger, interface: Interface, prefix: &'static str) -> Instance {
+        Instance {
+            logger,
+            prefix,
+            phase: Phase::Instantiated,
+            params: Parameters::default(),
+            inputs: Inputs::default(),
+            rates: InputRates::default(),
+            experiment: Experiment::default(),
+            time: 0.0,
+            last_successful_time: 0.0,
+            terminated: false,
+            sim: None,
+            sim_dirty: true,
+            sampler: None,
+            cache: OutputCache::default(),
+            analysis_failed_for: None,
+            states: HashMap::new(),
+            next_state_id: 1,
+            warned: Warned::default(),
+            initial_unstable: false,
+            interface,
+            derivatives: None,
+        }
+    }
+
+    /// The interface this instance was created for.
+    pub fn interface(&self) -> Interface {
+        self.interface
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// FMU time of the current communication point (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The simulation, once initialisation built it.
+    pub fn simulation(&self) -> Option<&Simulation> {
+        self.sim.as_ref()
+    }
+
+    /// Log a message if its category is enabled (formatting only then).
+    pub fn log(&self, level: Level, category: Category, message: impl FnOnce() -> String) {
+        if self.logger.enabled(category) {
+            self.logger.log(level, category, &message());
+        }
+    }
+
+    /// Log a warning (always formatted: warnings are rare).
+    pub(super) fn warn(&self, message: &str) {
+        self.logger.log(Level::Warning, Category::Warning, message);
+    }
+
+    /// Called by the FMI layer when a call failed: report it and move to the state it implies
+    /// (StepFailed after a failed step, Error otherwise).
+    pub fn fail(&mut self, function: &str, error: &FmuError) {
+        match error {
+            FmuError::StepFailed { .. } => {
+                self.logger.log(Level::Discard, Category::Error, &format!("{function}: {error}"));
+                self.phase = Phase::StepFailed;
+                self.terminated = true;
+            }
+            _ => {
+                self.logger.log(Level::Error, Category::Error, &format!("{function}: {error}"));
+                self.phase = Phase::Error;
+            }
+        }
+    }
+
+    /// Called by the FMI layer after a panic inside a call (a bug): the instance is unusable.
+    pub fn fail_internal(&mut self, function: &str, what: &str) {
+        self.phase = Phase::Error;
+        self.logger.log(
+            Level::Error,
+            Category::Error,
+            &format!("{function}: internal error ({what}); call {}Reset or {}FreeInstance", self.prefix, self.prefix),
+        );
+    }
+
+    /// Check a call against the table of src/fmu/calls.rs: its interface, then the phase.
+    pub(super) fn begin(&self, call: Call) -> Result<(), FmuError> {
+        let rule = call.rule();
+        if rule.interface.is_some_and(|i| i != self.interface) {
+            return Err(FmuError::WrongInterface { function: format!("{}{call:?}", self.prefix), interface: self.interface });
+        }
+        if rule.phases.contains(&self.phase) {
+            Ok(())
+        } else {
+            Err(FmuError::IllegalCall { phase: self.phase, hint: rule.hint })
+        }
+    }
+
+    // ----- life cycle ------------------------------------------------------------------------
+
+    /// Turn debug logging on or off for `categories` (empty: all).
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmuResult {
+        let unknown = self.logger.set_debug_logging(on, categories);
+        if unknown.is_empty() {
+            Ok(Outcome::Ok)
+        } else {
+            self.warn(&format!("{}SetDebugLogging: unknown log categories {unknown:?} ignored", self.prefix));
+            Ok(Outcome::Warning)
+        }
+    }
+
+    /// The experiment: tolerance, start and stop time.
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start_time: f64, stop_time: Option<f64>) -> FmuResult {
+        self.begin(Call::SetupExperiment)?;
+        if !start_time.is_finite() {
+            return Err(FmuError::bad("startTime", start_time, "must be finite"));
+        }
+        if let Some(stop) = stop_time {
+            if !(stop.is_finite() && stop >= start_time) {
+                return Err(FmuError::bad("stopTime", stop, format!("must be finite and >= startTime = {start_time}")));
+            }
+        }
+        if let Some(tol) = tolerance {
+            Method::from_settings(2, tol, 1.0).map_err(|e| FmuError::bad("tolerance (fmi2SetupExperiment)", tol, e))?;
+        }
+        self.experiment = Experiment { start_time, stop_time, tolerance };
+        self.time = start_time;
+        self.sim_dirty = true;
+        Ok(Outcome::Ok)
+    }
+
+    /// Enter initialisation mode.
+    pub fn enter_initialization_mode(&mut self) -> FmuResult {
+        self.begin(Call::EnterInitializationMode)?;
+        self.time = self.experiment.start_time;
+        self.phase = Phase::InitializationMode;
+        Ok(Outcome::Ok)
+    }
+
+    /// Exit initialisation mode: the simulation starts from the initial state.
+    pub fn exit_initialization_mode(&mut self) -> FmuResult {
+        self.begin(Call::ExitInitializationMode)?;
+        self.ensure_simulation()?;
+        self.phase = match self.interface {
+            Interface::CoSimulation => Phase::StepComplete,
+            Interface::ModelExchange => Phase::EventMode,
+        };
+        self.last_successful_time = self.time;
+        self.terminated = false;
+        Ok(if self.initial_unstable { Outcome::Warning } else { Outcome::Ok })
+    }
+
+    /// Terminate.
+    pub fn terminate(&mut self) -> FmuResult {
+        self.begin(Call::Terminate)?;
+        self.phase = Phase::Terminated;
+        Ok(Outcome::Ok)
+    }
+
+    /// Reset: back to the state after instantiation (stored FMU states are kept); allowed in
+    /// every phase.
+    pub fn reset(&mut self) -> FmuResult {
+        let states = std::mem::take(&mut self.states);
+        let next_state_id = self.next_state_id;
+        let logger = std::mem::replace(&mut self.logger, Logger::silent(""));
+        *self = Instance { states, next_state_id, ..Instance::new(logger, self.interface, self.prefix) };
+        self.logger.reset();
+        Ok(Outcome::Ok)
+    }
+
+    /// Build the initial simulation if parameters or inputs changed since it was built.
+    pub(super) fn ensure_simulation(&mut self) -> Result<(), FmuError> {
+        if self.sim.is_some() && !self.sim_dirty {
+            return Ok(());
+        }
+        let config = config_of(&self.params, &self.experiment)?;
+        if self.interface == Interface::ModelExchange {
+            check_model_exchange(&self.params)?;
+        }
+        let init = FmuError::Initialisation;
+        let mut sim = Simulation::new(config).map_err(init)?;
+        let i = self.inputs;
+        sim.set_loads(i.v, self.params.p_per_ba * i.ba, i.alpha, false).map_err(init)?;
+        self.initial_unstable = false;
+        if self.params.initial_state == 1 && !sim.start_at_equilibrium().map_err(init)? {
+            self.initial_unstable = true;
+            let l = sim.state().loads;
+            self.warn(&format!(
+                "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} (critical_velocity is below v); the pipe starts at rest in the unstable one",
+                l.v, l.p, l.alpha
+            ));
+        }
+        if self.params.initial_perturbation != 0.0 {
+            let mut q = sim.q().to_vec();
+            let p = sim.p().to_vec();
+            q[0] += self.params.initial_perturbation;
+            sim.set_coordinates(&q, &p).map_err(init)?;
+        }
+        self.sampler = Some(ShapeSampler::uniform(sim.model(), SHAPE_POINTS));
+        let nodes = sim.model().quadrature().len();
+        self.log(Level::Ok, Category::Solver, || {
+            let c = sim.config();
+            format!(
+                "initial state: N = {} modes, {nodes} quadrature nodes, {:?} {:?}, {:?}, at most {} right-hand sides per step, q = {:?}",
+                sim.modes(),
+                c.fidelity,
+                c.reduction,
+                c.method,
+                sim.rhs_limit().map_or("unlimited".into(), |n| n.to_string()),
+                sim.q()
+            )
+        });
+        self.sim = Some(sim);
+        self.sim_dirty = false;
+        self.cache = OutputCache::default();
+        self.derivatives = None;
+        self.analysis_failed_for = None;
+        Ok(())
+    }
+
+    /// The simulation, built provisionally in initialisation mode; refused before it.
+    pub(super) fn initialised_sim(&mut self, hint: &'static str) -> Result<&mut Simulation, FmuError> {
+        match self.phase {
+            Phase::Instantiated => return Err(FmuError::IllegalCall { phase: self.phase, hint }),
+            Phase::InitializationMode => self.ensure_simulation()?,
+            _ => {}
+        }
+        self.sim.as_mut().ok_or(FmuError::IllegalCall { phase: self.phase, hint: "no simulation state" })
+    }
+
+    /// Hand the inputs to the simulation: a jump applies the flow impulse (if enabled), the
+    /// derivative of v becomes the ramp dv/dtau = T0 dv/dt of the next step.
+    pub(super) fn push_inputs(&mut self) -> Result<(), SimError> {
+        let Some(sim) = self.sim.as_mut() else { return Ok(()) };
+        let held = sim.state().loads;
+        let i = self.inputs;
+        let p = self.params.p_per_ba * i.ba;
+        if held.v != i.v || held.p != p || held.alpha != i.alpha {
+            // A difference at the level of rounding (v set to the end of its own ramp) is no jump.
+            let noise = 64.0 * f64::EPSILON * held.v.abs().max(i.v.abs()).max(1.0);
+            // Model Exchange has no events: the flow impulse (a jump of p) is co-simulation only.
+            let impulse = self.interface == Interface::CoSimulation && self.params.flow_impulse && (i.v - held.v).abs() > noise;
+            sim.set_loads(i.v, p, i.alpha, impulse)?;
+            self.cache = OutputCache::default();
+        }
+        let rate = self.rates.dv_dt * self.params.t0;
+        if held.v_rate != rate {
+            sim.set_flow_rate(rate)?;
+        }
+        Ok(())
+    }
+}

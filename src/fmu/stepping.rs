@@ -1,0 +1,194 @@
+//! Co-simulation: input derivatives, the communication step, the validity of the reduced rungs
+//! along it, and the status queries.
+
+use super::calls::Call;
+use super::error::{FmuError, FmuResult, Outcome};
+use super::instance::Instance;
+use super::validation::loads_of;
+use super::variables::{RealInput, RealVariable};
+use crate::model::Loads;
+use crate::simulation::{QuasistaticNote, Reduction, SimError};
+
+impl Instance {
+    /// fmi2SetRealInputDerivatives: first derivatives (per second) of the inputs over the next
+    /// step. The ramp of `v` enters the dynamics (its dv/dtau term); those of `Ba` and `alpha`
+    /// are accepted but the inputs are held over the step (fmi2Warning, logged once).
+    pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> FmuResult {
+        self.begin(Call::SetRealInputDerivatives)?;
+        let mut rates = self.rates;
+        let mut outcome = Outcome::Ok;
+        for ((&r, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            let var = match RealVariable::from_vr(r) {
+                Some(RealVariable::Input(var)) => var,
+                Some(other) => {
+                    return Err(FmuError::NotSettable { name: other.name(), why: "with fmi2SetRealInputDerivatives (not an input)" })
+                }
+                None => return Err(FmuError::UnknownVariable { vr: r, ty: super::variables::VarType::Real }),
+            };
+            if order != 1 {
+                return Err(FmuError::bad("order", order, "only first derivatives are used (order 1)"));
+            }
+            if !x.is_finite() {
+                return Err(FmuError::bad(var.name(), x, "the derivative must be finite"));
+            }
+            match var {
+                RealInput::V => rates.dv_dt = x,
+                RealInput::Ba => rates.dba_dt = x,
+                RealInput::Alpha => rates.dalpha_dt = x,
+            }
+            if var != RealInput::V && x != 0.0 {
+                outcome = Outcome::Warning;
+            }
+        }
+        loads_of(&self.inputs, &rates, &self.params).validate().map_err(|e| FmuError::bad("dv/dt", rates.dv_dt, e))?;
+        if outcome == Outcome::Warning && !self.warned.derivatives {
+            self.warned.derivatives = true;
+            self.warn(
+                "fmi2SetRealInputDerivatives: the derivatives of Ba and alpha are ignored (held over the step); only v ramps inside a step",
+            );
+        }
+        self.rates = rates;
+        Ok(outcome)
+    }
+
+    /// fmi2DoStep: advance by `h` seconds (Δtau = h / T0) from `current` (which must match the
+    /// FMU time up to rounding).
+    pub fn do_step(&mut self, current: f64, h: f64) -> FmuResult {
+        self.begin(Call::DoStep)?;
+        if !(h.is_finite() && h >= 0.0) {
+            return Err(FmuError::bad("communicationStepSize", h, "must be finite and >= 0"));
+        }
+        let tol = 1e-9 * self.time.abs().max(current.abs()).max(h).max(self.params.t0);
+        if !current.is_finite() || (current - self.time).abs() > tol {
+            return Err(FmuError::bad("currentCommunicationPoint", current, format!("the FMU is at t = {} s", self.time)));
+        }
+        if let Some(stop) = self.experiment.stop_time {
+            if current + h > stop + tol {
+                return Err(FmuError::bad(
+                    "currentCommunicationPoint + communicationStepSize",
+                    current + h,
+                    format!("beyond stopTime = {stop} s"),
+                ));
+            }
+        }
+        let dtau = h / self.params.t0;
+        let result = self
+            .push_inputs()
+            .and_then(|()| self.sim.as_mut().ok_or_else(|| SimError::InvalidState("no simulation".into()))?.advance(dtau));
+        match result {
+            Ok(stats) => {
+                self.time = current + h;
+                self.last_successful_time = self.time;
+                if let Some(sim) = &self.sim {
+                    // v moved along its ramp; the derivatives were for this step only.
+                    self.inputs.v = sim.state().loads.v;
+                }
+                self.rates = Default::default();
+                self.invalidate_outputs();
+                let outcome = self.check_quasistatic_validity();
+                self.log(super::logging::Level::Ok, super::logging::Category::Solver, || {
+                    format!(
+                        "step to t = {} s (tau + {dtau}): {} right-hand sides, {} accepted and {} rejected steps",
+                        self.time, stats.rhs_calls, stats.accepted, stats.rejected
+                    )
+                });
+                Ok(outcome)
+            }
+            Err(source) => {
+                self.time = current;
+                self.last_successful_time = current;
+                self.invalidate_outputs();
+                let tau = self.sim.as_ref().map_or(0.0, |s| s.state().tau);
+                Err(FmuError::StepFailed { time: current, tau, h, source })
+            }
+        }
+    }
+
+    /// The quasistatic rung follows a stable equilibrium: log where it snapped to another one
+    /// (a fold or branch point between two communication points), and warn (once per
+    /// excursion, with fmi2Warning) where no stable equilibrium is left and the state is the
+    /// unstable one.
+    fn check_quasistatic_validity(&mut self) -> Outcome {
+        let Some(sim) = self.sim.as_mut() else { return Outcome::Ok };
+        let rung = match sim.config().reduction {
+            Reduction::Quasistatic => "the quasistatic equilibrium",
+            Reduction::Linear => "the linear model's reference equilibrium",
+            Reduction::Full => return Outcome::Ok,
+        };
+        let advice = match sim.config().reduction {
+            Reduction::Linear => "the linear model (model = 2) is linearised about the unstable one",
+            _ => "the quasistatic state is the unstable equilibrium and the quasistatic model (model = 3) is not valid here",
+        };
+        match sim.take_quasistatic_note() {
+            Some(QuasistaticNote::Jump { loads, eta1_before, eta1 }) => {
+                self.warned.rung = false;
+                self.warn(&format!(
+                        "t = {} s: {rung} lost its branch (a fold or branch point) before v = {}, P = {}, alpha = {}; the pipe snapped from eta1 = {eta1_before:.6} to the stable equilibrium the dynamics settle on, eta1 = {eta1:.6}",
+                        self.time, loads.v, loads.p, loads.alpha
+                    ));
+                Outcome::Ok
+            }
+            Some(QuasistaticNote::Unstable { loads }) => self.warn_rung_once(format!(
+                "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): {advice}; use model = 0",
+                self.time, loads.v, loads.p, loads.alpha
+            )),
+            None => {
+                // Statically stable (the rung's own check); a Hopf crossing shows in the
+                // eigenvalues at the state.
+                let l = sim.effective_loads();
+                let n = sim.modes();
+                let q = match sim.config().reduction {
+                    Reduction::Linear if sim.state().linear_reference.len() == n => sim.state().linear_reference.clone(),
+                    _ => sim.q()[..n].to_vec(),
+                };
+                let margin = sim.model().stability_at(&q, &Loads { v_rate: 0.0, ..l }).map(|r| r.max_real);
+                match margin {
+                    Ok(m) if m > 0.0 => self.warn_rung_once(format!(
+                        "t = {} s: {rung} at v = {}, P = {}, alpha = {} is unstable by flutter (largest real part {:.3e} per tau > 0): {advice}; use model = 0",
+                        self.time, l.v, l.p, l.alpha, m
+                    )),
+                    Ok(_) => {
+                        self.warned.rung = false;
+                        Outcome::Ok
+                    }
+                    Err(e) => {
+                        self.warn(&format!("t = {} s: stability of {rung} unknown: {e}", self.time));
+                        Outcome::Ok
+                    }
+                }
+            }
+        }
+    }
+
+    /// Log `message` as a warning and return fmi2Warning, once per excursion of the reduced
+    /// rung into an unstable equilibrium.
+    fn warn_rung_once(&mut self, message: String) -> Outcome {
+        if self.warned.rung {
+            return Outcome::Ok;
+        }
+        self.warned.rung = true;
+        self.warn(&message);
+        Outcome::Warning
+    }
+
+    /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
+    pub fn last_successful_time(&self) -> Result<f64, FmuError> {
+        self.begin(Call::GetStatus)?;
+        Ok(self.last_successful_time)
+    }
+
+    /// fmi2GetBooleanStatus(fmi2Terminated).
+    pub fn terminated_status(&self) -> Result<bool, FmuError> {
+        self.begin(Call::GetStatus)?;
+        Ok(self.terminated)
+    }
+
+    /// For status requests this FMU does not answer (fmi2Discard, no state change).
+    pub fn no_status(&self, what: &str) -> FmuResult {
+        self.begin(Call::GetStatus)?;
+        self.log(super::logging::Level::Discard, super::logging::Category::All, || {
+            format!("{what}: not provided (MagPipe steps synchronously)")
+        });
+        Ok(Outcome::Discard)
+    }
+}

@@ -1,0 +1,89 @@
+//! Which values the FMU accepts: every parameter within the bounds of the variable list (the
+//! generated `bounds()`), plus the few conditions that bounds cannot say; the inputs as the
+//! model's own validation (`Loads::validate`) allows them. Used when values are set and when an
+//! FMU state is read back.
+
+use super::config::model_rung;
+use super::data::{InputRates, Inputs, Parameters};
+use super::error::FmuError;
+use super::variables::{IntegerParameter, RealParameter};
+use crate::model::params::Num;
+use crate::model::Loads;
+use crate::solver::Method;
+
+/// `[min, max]` of the model description, in words.
+fn range_text(bounds: (Option<f64>, Option<f64>)) -> String {
+    match bounds {
+        (Some(lo), Some(hi)) => format!("must be in [{}, {}]", Num(lo), Num(hi)),
+        (Some(lo), None) => format!("must be >= {}", Num(lo)),
+        (None, Some(hi)) => format!("must be <= {}", Num(hi)),
+        (None, None) => String::new(),
+    }
+}
+
+fn within(x: f64, (lo, hi): (Option<f64>, Option<f64>)) -> bool {
+    lo.is_none_or(|lo| x >= lo) && hi.is_none_or(|hi| x <= hi)
+}
+
+/// A Real parameter: finite, within its bounds, and what the bounds cannot say.
+pub(super) fn check_real_parameter(var: RealParameter, x: f64, params: &Parameters) -> Result<(), FmuError> {
+    let bad = |why: String| FmuError::bad(var.name(), x, why);
+    if !x.is_finite() {
+        return Err(bad("not a finite number".into()));
+    }
+    if !within(x, var.bounds()) {
+        return Err(bad(format!("{} (the modelDescription's range)", range_text(var.bounds()))));
+    }
+    match var {
+        RealParameter::Length if x <= 0.0 => Err(bad("must be > 0".into())),
+        RealParameter::Tolerance => Method::from_settings(2, x, 1.0).map(|_| ()).map_err(|e| bad(e.to_string())),
+        RealParameter::Rk4Step => Method::from_settings(1, 1e-6, x).map(|_| ()).map_err(|e| bad(e.to_string())),
+        RealParameter::CoilTimeConstant if x / params.t0 > 1e6 => Err(bad(format!("must be at most 1e6 T0 = {} s", 1e6 * params.t0))),
+        _ => Ok(()),
+    }
+}
+
+/// An Integer (or Enumeration) parameter.
+pub(super) fn check_integer_parameter(var: IntegerParameter, x: i32) -> Result<(), FmuError> {
+    match var {
+        IntegerParameter::Model => model_rung(x).map(|_| ()),
+        IntegerParameter::BucklingSide if x != 1 && x != -1 => {
+            Err(FmuError::bad(var.name(), x, "must be +1 or -1 (the side of eta1 at a symmetric branch point)"))
+        }
+        _ if !within(f64::from(x), var.bounds()) => {
+            Err(FmuError::bad(var.name(), x, format!("{} (the modelDescription's range)", range_text(var.bounds()))))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The loads that the inputs (with their rates) and the parameters give, as the model checks them.
+pub(super) fn check_inputs(name: &'static str, x: f64, inputs: &Inputs, rates: &InputRates, params: &Parameters) -> Result<(), FmuError> {
+    if !x.is_finite() {
+        return Err(FmuError::bad(name, x, "not a finite number"));
+    }
+    loads_of(inputs, rates, params).validate().map_err(|e| FmuError::bad(name, x, e))
+}
+
+/// The loads of the inputs: P = P_per_Ba Ba, dv/dtau = T0 dv/dt.
+pub(super) fn loads_of(i: &Inputs, rates: &InputRates, p: &Parameters) -> Loads {
+    Loads { v: i.v, v_rate: rates.dv_dt * p.t0, p: p.p_per_ba * i.ba, alpha: i.alpha }
+}
+
+/// Every parameter, input and rate (an FMU state read back).
+pub(super) fn check_all(p: &Parameters, i: &Inputs, rates: &InputRates) -> Result<(), FmuError> {
+    for var in RealParameter::ALL {
+        check_real_parameter(var, p.real(var), p)?;
+    }
+    for var in IntegerParameter::ALL {
+        check_integer_parameter(var, p.integer(var))?;
+    }
+    for (name, x) in [("dv/dt", rates.dv_dt), ("dBa/dt", rates.dba_dt), ("dalpha/dt", rates.dalpha_dt)] {
+        if !x.is_finite() {
+            return Err(FmuError::bad(name, x, "not a finite number"));
+        }
+    }
+    check_inputs("v", i.v, i, rates, p)?;
+    check_inputs("Ba", i.ba, i, rates, p)?;
+    check_inputs("alpha", i.alpha, i, rates, p)
+}

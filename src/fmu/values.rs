@@ -1,0 +1,290 @@
+//! Getting and setting variables: each value reference becomes a typed variable of the list
+//! (src/fmu/variables.rs) once, every value is checked before any is stored (all or nothing),
+//! and outputs are computed from the simulation on first read and cached.
+
+use super::calls::Call;
+use super::data::{Inputs, Parameters, Phase};
+use super::error::{FmuError, FmuResult, Outcome};
+use super::instance::{Instance, OutputCache};
+use super::validation::{check_inputs, check_integer_parameter, check_real_parameter};
+use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealInput, RealOutput, RealVariable, VarType, SHAPE_POINTS};
+use crate::model::params::Num;
+
+/// The largest |P| over which the model and its numerics were verified (the paper's P <= 15;
+/// statics, branches and quadrature tests up to P = 20; docs/fmu.md, "Validated ranges"). The
+/// validated range of v is the min and max of `v` in the variable list.
+pub const VALIDATED_P: f64 = 20.0;
+
+impl Instance {
+    /// Set Real variables.
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
+        self.begin(Call::SetReal)?;
+        let (mut params, mut inputs) = (self.params, self.inputs);
+        for (&r, &x) in vrs.iter().zip(values) {
+            match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
+                RealVariable::Input(var) => {
+                    inputs.set_real(var, x);
+                    check_inputs(var.name(), x, &inputs, &self.rates, &params)?;
+                }
+                RealVariable::Parameter(var) => {
+                    self.check_parameter_settable(var.name())?;
+                    params.set_real(var, x);
+                    check_real_parameter(var, x, &params)?;
+                    check_inputs(var.name(), x, &inputs, &self.rates, &params)?;
+                }
+                other => return Err(FmuError::NotSettable { name: other.name(), why: "at all (it is an output)" }),
+            }
+        }
+        self.commit(params, inputs);
+        Ok(self.check_validated_range())
+    }
+
+    /// fmi2Warning and a message, once per excursion, when v or the magnetic load P of the inputs
+    /// leave the range in which the model and its numerics were verified (the bounds of `v`,
+    /// [`VALIDATED_P`]) but stay meaningful (their refusal bounds are `Loads::validate`'s).
+    fn check_validated_range(&mut self) -> Outcome {
+        let (v, p) = (self.inputs.v, self.params.p_per_ba * self.inputs.ba);
+        let (v_min, v_max) = RealInput::V.bounds();
+        let (v_min, v_max) = (v_min.unwrap_or(f64::NEG_INFINITY), v_max.unwrap_or(f64::INFINITY));
+        let mut outcome = Outcome::Ok;
+        let v_out = !(v_min..=v_max).contains(&v);
+        if v_out && !self.warned.range.0 {
+            let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
+            self.warn(&format!(
+                "v = {} is outside the validated range [{v_min}, {v_max}]{why}; the results are computed but not verified there",
+                Num(v)
+            ));
+            outcome = Outcome::Warning;
+        }
+        let p_out = p.abs() > VALIDATED_P;
+        if p_out && !self.warned.range.1 {
+            let ba = self.inputs.ba;
+            self.warn(&format!(
+                "Ba = {} T gives the magnetic load P = {}, outside the validated |P| <= {VALIDATED_P} (|Ba| <= {} T for P_per_Ba = {}); the results are computed but not verified there (Ba is in tesla: {} mT would be Ba = {})",
+                Num(ba),
+                Num(p),
+                Num(VALIDATED_P / self.params.p_per_ba.abs()),
+                Num(self.params.p_per_ba),
+                Num(ba),
+                Num(ba * 1e-3)
+            ));
+            outcome = Outcome::Warning;
+        }
+        self.warned.range = (v_out, p_out);
+        outcome
+    }
+
+    /// Set Integer (and Enumeration) parameters.
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmuResult {
+        self.begin(Call::SetInteger)?;
+        let mut params = self.params;
+        for (&r, &x) in vrs.iter().zip(values) {
+            match IntegerVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Integer })? {
+                IntegerVariable::Parameter(var) => {
+                    self.check_parameter_settable(var.name())?;
+                    params.set_integer(var, x);
+                    check_integer_parameter(var, x)?;
+                }
+                IntegerVariable::Output(var) => return Err(FmuError::NotSettable { name: var.name(), why: "at all (it is an output)" }),
+            }
+        }
+        self.commit(params, self.inputs);
+        Ok(Outcome::Ok)
+    }
+
+    /// Set Boolean parameters.
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmuResult {
+        self.begin(Call::SetBoolean)?;
+        let mut params = self.params;
+        for (&r, &x) in vrs.iter().zip(values) {
+            let var = BooleanParameter::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Boolean })?;
+            self.check_parameter_settable(var.name())?;
+            params.set_boolean(var, x);
+        }
+        self.commit(params, self.inputs);
+        Ok(Outcome::Ok)
+    }
+
+    /// Set String variables: MagPipe has none.
+    pub fn set_string(&mut self, vrs: &[u32]) -> FmuResult {
+        self.begin(Call::SetString)?;
+        match vrs.first() {
+            Some(&r) => Err(FmuError::UnknownVariable { vr: r, ty: VarType::String }),
+            None => Ok(Outcome::Ok),
+        }
+    }
+
+    fn check_parameter_settable(&self, name: &'static str) -> Result<(), FmuError> {
+        match self.phase {
+            Phase::Instantiated | Phase::InitializationMode => Ok(()),
+            _ => Err(FmuError::NotSettable { name, why: "after initialisation (variability fixed)" }),
+        }
+    }
+
+    pub(super) fn commit(&mut self, params: Parameters, inputs: Inputs) {
+        if params != self.params || inputs != self.inputs {
+            if matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) {
+                self.sim_dirty = true;
+            }
+            self.params = params;
+            self.inputs = inputs;
+        }
+    }
+
+    /// Get Real variables.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmuResult {
+        let mut outcome = Outcome::Ok;
+        for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            let (x, oc) = match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
+                RealVariable::Input(var) => (self.inputs.real(var), Outcome::Ok),
+                RealVariable::Parameter(var) => (self.params.real(var), Outcome::Ok),
+                RealVariable::Output(var) => self.output(var)?,
+                RealVariable::State(k) => (self.state_value(k)?, Outcome::Ok),
+                RealVariable::Derivative(k) => (self.derivative_value(k)?, Outcome::Ok),
+            };
+            *o = x;
+            outcome = outcome.worst(oc);
+        }
+        Ok(outcome)
+    }
+
+    fn output(&mut self, var: RealOutput) -> Result<(f64, Outcome), FmuError> {
+        self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
+        let length = self.params.length;
+        match var {
+            RealOutput::CriticalVelocity => self.analysis_output().map(|(vcr, _, o)| (vcr, o)),
+            // The core's margin is per tau; the output per second (t = T0 tau).
+            RealOutput::StabilityMargin => self.analysis_output().map(|(_, margin, o)| (margin / self.params.t0, o)),
+            RealOutput::ShapeX(k) => Ok((length * self.shape()?.0[k], Outcome::Ok)),
+            RealOutput::ShapeY(k) => Ok((length * self.shape()?.1[k], Outcome::Ok)),
+            RealOutput::Zeta1 => Ok((self.tip()?.zeta1, Outcome::Ok)),
+            RealOutput::Eta1 => Ok((self.tip()?.eta1, Outcome::Ok)),
+            RealOutput::Theta1 => Ok((self.tip()?.theta1, Outcome::Ok)),
+            RealOutput::TipX => Ok((length * (1.0 + self.tip()?.zeta1), Outcome::Ok)),
+            RealOutput::TipY => Ok((length * self.tip()?.eta1, Outcome::Ok)),
+        }
+    }
+
+    fn tip(&mut self) -> Result<crate::model::kinematics::Tip, FmuError> {
+        if let Some(t) = self.cache.tip {
+            return Ok(t);
+        }
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let t = sim.tip().map_err(|e| FmuError::BadArgument(format!("tip of the current state: {e}")))?;
+        self.cache.tip = Some(t);
+        Ok(t)
+    }
+
+    fn shape(&mut self) -> Result<([f64; SHAPE_POINTS], [f64; SHAPE_POINTS]), FmuError> {
+        if let Some(s) = self.cache.shape {
+            return Ok(s);
+        }
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let sampler = self.sampler.as_ref().ok_or(FmuError::Unsupported("no shape sampler before initialisation"))?;
+        let (mut xs, mut ys) = ([0.0; SHAPE_POINTS], [0.0; SHAPE_POINTS]);
+        sim.shape(sampler, &mut xs, &mut ys).map_err(|e| FmuError::BadArgument(format!("shape of the current state: {e}")))?;
+        self.cache.shape = Some((xs, ys));
+        Ok((xs, ys))
+    }
+
+    /// The Integer outputs of the branch rule: `instability` (with critical_velocity) and
+    /// `stable_equilibria` (the branch search at the current inputs). On failure the last
+    /// value with fmi2Warning and a logged reason.
+    fn integer_output(&mut self, var: IntegerOutput) -> Result<(i32, Outcome), FmuError> {
+        self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
+        match var {
+            IntegerOutput::Instability => {
+                let (_, _, outcome) = self.analysis_output()?;
+                let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
+                Ok((sim.state().analysis.instability, outcome))
+            }
+            IntegerOutput::StableEquilibria => {
+                self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+                let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+                match sim.stable_equilibria() {
+                    Ok(k) => Ok((k, Outcome::Ok)),
+                    Err(e) => {
+                        let l = sim.state().loads;
+                        let last = sim.state().analysis.stable_equilibria;
+                        self.warn(&format!(
+                            "branch search at v = {}, P = {}, alpha = {} failed ({e}); stable_equilibria keeps its last value {last}",
+                            l.v, l.p, l.alpha
+                        ));
+                        Ok((last, Outcome::Warning))
+                    }
+                }
+            }
+        }
+    }
+
+    /// critical_velocity and stability_margin for the current inputs. If the analysis fails
+    /// (no static equilibrium found, say), the last values computed are returned with
+    /// fmi2Warning and a logged reason; outputs are never NaN.
+    fn analysis_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
+        // The outputs depend directly on the inputs: hand them over first (as a step would).
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        if let Some(a) = self.cache.analysis {
+            return Ok(a);
+        }
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let l = sim.state().loads;
+        let key = (l.v, l.p, l.alpha);
+        let mut outcome = Outcome::Ok;
+        let mut failure = None;
+        if self.analysis_failed_for == Some(key) {
+            outcome = Outcome::Warning;
+        } else if let Err(e) = sim.analysis() {
+            failure = Some(e);
+            outcome = Outcome::Warning;
+        }
+        let cache = &sim.state().analysis;
+        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let a = (finite(cache.critical_velocity), finite(cache.stability_margin), outcome);
+        if let Some(e) = failure {
+            self.analysis_failed_for = Some(key);
+            self.warn(&format!(
+                "stability analysis at v = {}, P = {}, alpha = {} failed ({e}); critical_velocity and stability_margin keep their last values",
+                l.v, l.p, l.alpha
+            ));
+        }
+        self.cache.analysis = Some(a);
+        Ok(a)
+    }
+
+    /// Get Integer (and Enumeration) variables.
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmuResult {
+        let mut outcome = Outcome::Ok;
+        for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = match IntegerVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Integer })? {
+                IntegerVariable::Parameter(var) => self.params.integer(var),
+                IntegerVariable::Output(var) => {
+                    let (value, oc) = self.integer_output(var)?;
+                    outcome = outcome.worst(oc);
+                    value
+                }
+            };
+        }
+        Ok(outcome)
+    }
+
+    /// Get Boolean variables.
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmuResult {
+        for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = self.params.boolean(BooleanParameter::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Boolean })?);
+        }
+        Ok(Outcome::Ok)
+    }
+
+    /// Get String variables: MagPipe has none.
+    pub fn get_string(&mut self, vrs: &[u32]) -> FmuResult {
+        match vrs.first() {
+            Some(&r) => Err(FmuError::UnknownVariable { vr: r, ty: VarType::String }),
+            None => Ok(Outcome::Ok),
+        }
+    }
+
+    /// Drop every cached output (the state or the inputs changed).
+    pub(super) fn invalidate_outputs(&mut self) {
+        self.cache = OutputCache::default();
+    }
+}

@@ -1,0 +1,84 @@
+//! The model description emitted from the variable list is consistent for every N of a build
+//! (build.rs checks N = MAGPIPE_MODES with an XML parser; this checks the others), and the
+//! generated typed variables agree with the table of scalars.
+
+#[path = "../modelDescription/variables.rs"]
+#[allow(dead_code)]
+mod variables;
+
+#[path = "../modelDescription/fmi2.rs"]
+#[allow(dead_code)]
+mod fmi2;
+
+use magpipe::fmu::variables::{
+    lookup, BooleanParameter, Causality, IntegerOutput, IntegerParameter, IntegerVariable, RealInput, RealOutput, RealParameter,
+    RealVariable, VarType, GUID, MODEL_DESCRIPTION, SHAPE_POINTS, VARIABLES,
+};
+
+#[test]
+fn description_is_consistent_for_every_n() {
+    let base = fmi2::scalars().len();
+    let mut guids = std::collections::HashSet::new();
+    for n in 1..=variables::MAX_BUILD_MODES {
+        let xml = fmi2::model_description(n).unwrap();
+        let guid = xml.split("guid=\"").nth(1).unwrap().split('"').next().unwrap().to_string();
+        assert_eq!(guid.len(), 38, "N = {n}: GUID {guid}");
+        assert!(guid.ends_with(&format!("{n:02x}}}")), "N = {n}: GUID {guid} ends with N");
+        assert!(guids.insert(guid), "N = {n}: GUIDs differ between N");
+        assert!(!xml.contains("@GUIDN") && !xml.contains("@MODES") && !xml.contains("<!-- @M"), "N = {n}: markers left");
+        assert_eq!(xml.matches("<ScalarVariable").count(), base + 4 * n);
+        assert_eq!(xml.matches("derivative=\"").count(), 2 * n);
+        for i in 1..=n {
+            for name in [format!("q[{i}]"), format!("p[{i}]"), format!("der(q[{i}])"), format!("der(p[{i}])")] {
+                assert_eq!(xml.matches(&format!("name=\"{name}\"")).count(), 1, "N = {n}: {name}");
+            }
+        }
+        assert!(xml.contains(&format!("<Integer start=\"{n}\" min=\"1\" max=\"32\"/>")));
+        // der(q[1]) is the variable after the 2N states and depends on p[1].
+        let dq1 = base + 2 * n + 1;
+        assert!(xml.contains(&format!("<Unknown index=\"{dq1}\" dependencies=\"{}\"/>", base + n + 1)), "N = {n}");
+    }
+    assert!(fmi2::model_description(0).is_err());
+    assert!(fmi2::model_description(variables::MAX_BUILD_MODES + 1).is_err());
+    assert_eq!(variables::modes_from_env(None), Ok(3));
+    assert_eq!(variables::modes_from_env(Some("6")), Ok(6));
+    assert!(variables::modes_from_env(Some("six")).is_err());
+    // The library's description is the one of the default build.
+    assert_eq!(MODEL_DESCRIPTION, fmi2::model_description(variables::DEFAULT_MODES).unwrap());
+    assert!(MODEL_DESCRIPTION.contains(GUID));
+}
+
+#[test]
+fn every_scalar_has_its_typed_variable_and_back() {
+    for row in VARIABLES.iter() {
+        let found = match row.ty {
+            VarType::Real => match RealVariable::from_vr(row.vr) {
+                Some(RealVariable::Input(v)) => (v.vr(), v.name(), Causality::Input),
+                Some(RealVariable::Parameter(v)) => (v.vr(), v.name(), Causality::Parameter),
+                Some(RealVariable::Output(v)) => (v.vr(), v.name(), Causality::Output),
+                other => panic!("{}: {other:?}", row.name),
+            },
+            VarType::Integer => match IntegerVariable::from_vr(row.vr) {
+                Some(IntegerVariable::Parameter(v)) => (v.vr(), v.name(), Causality::Parameter),
+                Some(IntegerVariable::Output(v)) => (v.vr(), v.name(), Causality::Output),
+                None => panic!("{}", row.name),
+            },
+            VarType::Boolean => {
+                let v = BooleanParameter::from_vr(row.vr).unwrap();
+                (v.vr(), v.name(), Causality::Parameter)
+            }
+            VarType::String => panic!("no String variables"),
+        };
+        assert_eq!(found.0, row.vr, "{}", row.name);
+        assert_eq!(row.name.split('[').next().unwrap(), found.1);
+        assert_eq!(found.2, row.causality, "{}", row.name);
+    }
+    let scalars = RealInput::ALL.len() + RealParameter::ALL.len() + IntegerParameter::ALL.len() + 1 + 7 + 2 * SHAPE_POINTS + 2;
+    assert_eq!(VARIABLES.len(), scalars);
+    assert_eq!(lookup(RealOutput::ShapeY(SHAPE_POINTS - 1).vr(), VarType::Real).unwrap().name, format!("shape_y[{}]", SHAPE_POINTS - 1));
+    assert_eq!(IntegerOutput::from_vr(IntegerOutput::StableEquilibria.vr()), Some(IntegerOutput::StableEquilibria));
+    // Enumerations are bounded by their items; parameters' bounds are the description's.
+    assert_eq!(IntegerParameter::Model.bounds(), (Some(0.0), Some(3.0)));
+    assert_eq!(RealParameter::Beta.bounds(), (Some(0.0), Some(1.0)));
+    assert_eq!(RealInput::V.bounds(), (Some(0.0), Some(20.0)));
+}
