@@ -189,8 +189,8 @@ fn check_variable(v: &Variable, frame: &Frame) -> Vec<String> {
         (Causality::Input | Causality::Parameter, None) => errors.push(format!("{name} needs a start value")),
         _ => {}
     }
-    if v.count != 1 && v.causality != Causality::Output {
-        errors.push(format!("{name}: only outputs can be arrays"));
+    if v.count == 0 || (v.count != 1 && v.causality == Causality::Input) {
+        errors.push(format!("{name}: inputs are scalars, arrays have at least one element"));
     }
     let number =
         |s: &str| if s == "@MODES" { Some(variables::DEFAULT_MODES as f64) } else { s.parse::<f64>().ok().filter(|x| x.is_finite()) };
@@ -304,7 +304,7 @@ fn emit_enum(w: &mut String, name: &str, doc: &str, list: &[&Variable], frame: &
     let _ = writeln!(w, "/// {doc}");
     let _ = writeln!(w, "#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]\npub enum {name} {{");
     for v in list {
-        let _ = writeln!(w, "    /// {}", v.description.replace("{k}", "k").replace("{last}", &(v.count - 1).to_string()));
+        let _ = writeln!(w, "    /// {}", v.description.replace("{k}", "k").replace("{last}", &(v.first_index + v.count - 1).to_string()));
         if v.count == 1 {
             let _ = writeln!(w, "    {},", camel(v.field));
         } else {
@@ -312,12 +312,15 @@ fn emit_enum(w: &mut String, name: &str, doc: &str, list: &[&Variable], frame: &
         }
     }
     let _ = writeln!(w, "}}\nimpl {name} {{");
-    let scalars: Vec<&&Variable> = list.iter().filter(|v| v.count == 1).collect();
-    if scalars.len() == list.len() {
-        let _ = writeln!(w, "    /// Every variable of this kind, in ModelVariables order.");
-        let all: Vec<String> = list.iter().map(|v| format!("{name}::{}", camel(v.field))).collect();
-        let _ = writeln!(w, "    pub const ALL: [{name}; {}] = [{}];", list.len(), all.join(", "));
-    }
+    let all: Vec<String> = list
+        .iter()
+        .flat_map(|v| {
+            (0..v.count)
+                .map(move |k| if v.count == 1 { format!("{name}::{}", camel(v.field)) } else { format!("{name}::{}({k})", camel(v.field)) })
+        })
+        .collect();
+    let _ = writeln!(w, "    /// Every variable of this kind (array elements one by one), in ModelVariables order.");
+    let _ = writeln!(w, "    pub const ALL: [{name}; {}] = [{}];", all.len(), all.join(", "));
     let arm = |v: &Variable| if v.count == 1 { camel(v.field) } else { format!("{}(_)", camel(v.field)) };
     let _ = writeln!(w, "    /// The name in the model description (arrays: without the index).\n    pub fn name(self) -> &'static str {{\n        match self {{");
     for v in list {
@@ -360,7 +363,7 @@ fn emit_enum(w: &mut String, name: &str, doc: &str, list: &[&Variable], frame: &
                 }
                 _ => (bound(v.min, modes), bound(v.max, modes)),
             };
-            let _ = writeln!(w, "            {name}::{} => ({lo}, {hi}),", camel(v.field));
+            let _ = writeln!(w, "            {name}::{} => ({lo}, {hi}),", arm(v));
         }
         let _ = writeln!(w, "        }}\n    }}");
     }
@@ -373,11 +376,13 @@ fn emit_struct(w: &mut String, name: &str, doc: &str, causality: Causality, mode
     let _ = writeln!(w, "/// {doc}");
     let _ = writeln!(w, "#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]\npub struct {name} {{");
     for v in &fields {
-        let _ = writeln!(w, "    /// {} ({})\n    pub {}: {},", v.description, v.name, v.field, rust_type(v.kind));
+        let ty = if v.count == 1 { rust_type(v.kind).to_string() } else { format!("[{}; {}]", rust_type(v.kind), v.count) };
+        let _ = writeln!(w, "    /// {} ({})\n    pub {}: {ty},", v.description, v.name, v.field);
     }
     let _ = writeln!(w, "}}\nimpl Default for {name} {{\n    fn default() -> Self {{\n        {name} {{");
     for v in &fields {
-        let _ = writeln!(w, "            {}: {},", v.field, literal(v, modes));
+        let value = if v.count == 1 { literal(v, modes) } else { format!("[{}; {}]", literal(v, modes), v.count) };
+        let _ = writeln!(w, "            {}: {value},", v.field);
     }
     let _ = writeln!(w, "        }}\n    }}\n}}\nimpl {name} {{");
     let prefix = if causality == Causality::Input { "RealInput" } else { "" };
@@ -394,12 +399,20 @@ fn emit_struct(w: &mut String, name: &str, doc: &str, causality: Causality, mode
             name.to_ascii_lowercase()
         );
         for v in &list {
-            let _ = writeln!(w, "            {enum_name}::{} => self.{},", camel(v.field), v.field);
+            if v.count == 1 {
+                let _ = writeln!(w, "            {enum_name}::{} => self.{},", camel(v.field), v.field);
+            } else {
+                let _ = writeln!(w, "            {enum_name}::{}(k) => self.{}[k],", camel(v.field), v.field);
+            }
         }
         let _ = writeln!(w, "        }}\n    }}");
         let _ = writeln!(w, "    /// Store a {ty} value (unchecked: see src/fmu/validation.rs).\n    pub fn set_{getter}(&mut self, var: {enum_name}, x: {rust}) {{\n        match var {{");
         for v in &list {
-            let _ = writeln!(w, "            {enum_name}::{} => self.{} = x,", camel(v.field), v.field);
+            if v.count == 1 {
+                let _ = writeln!(w, "            {enum_name}::{} => self.{} = x,", camel(v.field), v.field);
+            } else {
+                let _ = writeln!(w, "            {enum_name}::{}(k) => self.{}[k] = x,", camel(v.field), v.field);
+            }
         }
         let _ = writeln!(w, "        }}\n    }}");
     }

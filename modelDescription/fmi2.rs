@@ -32,8 +32,9 @@ pub fn scalars() -> Vec<Scalar> {
             let (name, description) = if v.count == 1 {
                 (v.name.to_string(), v.description.to_string())
             } else {
-                let d = v.description.replace("{k}", &k.to_string()).replace("{last}", &(v.count - 1).to_string());
-                (format!("{}[{k}]", v.name), d)
+                let (index, last) = (v.first_index + k, v.first_index + v.count - 1);
+                let d = v.description.replace("{k}", &index.to_string()).replace("{last}", &last.to_string());
+                (format!("{}[{index}]", v.name), d)
             };
             out.push(Scalar { index: out.len() + 1, name, vr: v.vr + k as u32, description, variable: v });
         }

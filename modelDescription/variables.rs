@@ -68,9 +68,11 @@ pub struct Variable {
     pub min: Option<&'static str>,
     pub max: Option<&'static str>,
     pub dependencies: Dependencies,
-    /// 1 for a scalar; the number of elements of an array.
+    /// 1 for a scalar; the number of elements of an array (outputs and parameters).
     pub count: usize,
-    /// For arrays, `{k}` is replaced by the index and `{last}` by `count - 1`.
+    /// The index of an array's first element in its name: `name[first_index]`.
+    pub first_index: usize,
+    /// For arrays, `{k}` is replaced by the index in the name and `{last}` by the last one.
     pub description: &'static str,
 }
 
@@ -98,6 +100,7 @@ const fn input(
         max: Some(range.1),
         dependencies: Dependencies::None,
         count: 1,
+        first_index: 0,
         description,
     }
 }
@@ -122,6 +125,36 @@ const fn parameter(
         max: range.1,
         dependencies: Dependencies::None,
         count: 1,
+        first_index: 0,
+        description,
+    }
+}
+
+/// An array of `count` parameters `name[first_index]`.. with one start value and one range.
+#[allow(clippy::too_many_arguments)]
+const fn parameter_array(
+    name: &'static str,
+    field: &'static str,
+    vr: u32,
+    kind: Kind,
+    start: &'static str,
+    range: (Option<&'static str>, Option<&'static str>),
+    count: usize,
+    first_index: usize,
+    description: &'static str,
+) -> Variable {
+    Variable {
+        name,
+        field,
+        vr,
+        kind,
+        causality: Causality::Parameter,
+        start: Some(start),
+        min: range.0,
+        max: range.1,
+        dependencies: Dependencies::None,
+        count,
+        first_index,
         description,
     }
 }
@@ -135,7 +168,20 @@ const fn output(
     count: usize,
     description: &'static str,
 ) -> Variable {
-    Variable { name, field, vr, kind, causality: Causality::Output, start: None, min: None, max: None, dependencies, count, description }
+    Variable {
+        name,
+        field,
+        vr,
+        kind,
+        causality: Causality::Output,
+        start: None,
+        min: None,
+        max: None,
+        dependencies,
+        count,
+        first_index: 0,
+        description,
+    }
 }
 
 /// Number of centreline points of `shape_x[k]`, `shape_y[k]`.
