@@ -20,25 +20,41 @@ mod variables;
 #[allow(dead_code)]
 mod fmi2;
 
+#[path = "modelDescription/fmi3.rs"]
+#[allow(dead_code)]
+mod fmi3;
+
 use variables::{Causality, Kind, Variable, VARIABLES};
 
 const MODEL_IDENTIFIER: &str = "MagPipe";
 const LOG_CATEGORIES: [&str; 4] = ["logStatusError", "logStatusWarning", "logSolver", "logAll"];
 
 fn main() {
-    for file in ["build.rs", "modelDescription/variables.rs", "modelDescription/fmi2.rs", "modelDescription/fmi2.xml"] {
+    for file in [
+        "build.rs",
+        "modelDescription/variables.rs",
+        "modelDescription/fmi2.rs",
+        "modelDescription/fmi2.xml",
+        "modelDescription/fmi3.rs",
+        "modelDescription/fmi3.xml",
+    ] {
         println!("cargo:rerun-if-changed={file}");
     }
     println!("cargo:rerun-if-env-changed=MAGPIPE_MODES");
     let modes = variables::modes_from_env(std::env::var("MAGPIPE_MODES").ok().as_deref()).unwrap_or_else(|e| fail(&[e]));
     let text = fmi2::model_description(modes).unwrap_or_else(|e| fail(&[e]));
     let frame = parse(&text).unwrap_or_else(|e| fail(&[e]));
+    let text3 = fmi3::model_description(modes).unwrap_or_else(|e| fail(&[e]));
+    let token = parse_fmi3(&text3).unwrap_or_else(|e| fail(&[e]));
     let errors = check(&frame);
     if !errors.is_empty() {
         fail(&errors);
     }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("variables.rs");
-    std::fs::write(&out, emit(&frame, &text, modes)).unwrap_or_else(|e| fail(&[format!("cannot write {}: {e}", out.display())]));
+    let code = emit(&frame, &text, modes) + &format!(
+        "/// The FMI 3.0 model description of this build.\npub const MODEL_DESCRIPTION_FMI3: &str = {text3:?};\n/// The FMI 3.0 instantiation token (a hash of that description).\npub const INSTANTIATION_TOKEN: &str = {token:?};\n"
+    );
+    std::fs::write(&out, code).unwrap_or_else(|e| fail(&[format!("cannot write {}: {e}", out.display())]));
 }
 
 fn fail(errors: &[String]) -> ! {
@@ -117,6 +133,20 @@ fn parse(text: &str) -> Result<Frame, String> {
         categories,
         scalars,
     })
+}
+
+/// The FMI 3.0 description parses, declares fmiVersion 3.0 and one independent variable; its token.
+fn parse_fmi3(text: &str) -> Result<String, String> {
+    let doc = roxmltree::Document::parse(text).map_err(|e| format!("FMI 3.0 description: XML parse error: {e}"))?;
+    let root = doc.root_element();
+    if root.attribute("fmiVersion") != Some("3.0") {
+        return Err("the FMI 3.0 description must declare fmiVersion 3.0".into());
+    }
+    let mv = root.children().find(|n| n.has_tag_name("ModelVariables")).ok_or("the FMI 3.0 description has no ModelVariables")?;
+    if mv.children().filter(|n| n.attribute("causality") == Some("independent")).count() != 1 {
+        return Err("the FMI 3.0 description must have exactly one independent variable".into());
+    }
+    Ok(root.attribute("instantiationToken").unwrap_or_default().to_string())
 }
 
 // ----- check ---------------------------------------------------------------------------------

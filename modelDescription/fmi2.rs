@@ -88,7 +88,7 @@ fn scalar_variable(index: usize, name: &str, vr: u32, attributes: &str, descript
 }
 
 /// FNV-1a, 64 bit (the GUID's hash).
-fn fnv(bytes: &[u8]) -> u64 {
+pub fn fnv(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
 }
 

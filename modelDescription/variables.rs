@@ -261,6 +261,8 @@ pub const Q_VR_FIRST: u32 = 1001;
 pub const P_VR_FIRST: u32 = 2001;
 pub const DER_Q_VR_FIRST: u32 = 3001;
 pub const DER_P_VR_FIRST: u32 = 4001;
+/// Value reference of FMI 3.0's independent variable `time` (FMI 2.0 declares none).
+pub const TIME_VR: u32 = 900;
 /// Default N of a build (MAGPIPE_MODES unset).
 pub const DEFAULT_MODES: usize = 3;
 /// Largest N a build accepts (the core's MAX_MODES is larger; state tables stay readable).

@@ -9,7 +9,9 @@
 // more than f64 holds), and index loops over several arrays at once read like the formulas.
 #![allow(clippy::excessive_precision, clippy::needless_range_loop)]
 
+pub(crate) mod abi;
 pub mod fmi2;
+pub mod fmi3;
 pub mod fmu;
 pub mod model;
 pub mod simulation;

@@ -14,28 +14,18 @@
 
 pub mod ffi;
 
-use std::ffi::{c_char, c_void, CStr};
+use std::ffi::{c_char, c_void};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use ffi::*;
 
+use crate::abi::{self, c_str, out_ptr, slice, slice_mut, state_handle, state_id, to_cstring};
 use crate::fmu::logging::{Category, Level, Logger, Sink};
 use crate::fmu::variables;
 use crate::fmu::{FmuError, FmuResult, Instance, Interface, Outcome};
 
-/// Marks a live instance (checked on every call; cleared by fmi2FreeInstance).
+/// Marks a live FMI 2.0 instance (checked on every call; cleared by fmi2FreeInstance).
 const MAGIC: u64 = 0x4d61_6750_6970_6532; // "MagPipe2"
-
-/// What an `fmi2Component` points to. `repr(C)` puts `magic` at offset 0, so the check of a
-/// foreign pointer reads its first 8 bytes only (with Rust's layout `magic` sat after the
-/// instance, 2.7 KB past the pointer: found by tests/fmu_fuzz_calls.rs under AddressSanitizer).
-#[repr(C)]
-struct Component {
-    magic: u64,
-    instance: Instance,
-}
-
-const _: () = assert!(std::mem::offset_of!(Component, magic) == 0);
 
 fn level_status(level: Level) -> fmi2Status {
     match level {
@@ -57,11 +47,6 @@ struct Callback {
 // instance; the FMI standard has the importer call one instance from one thread at a time, and
 // a logger callback must be callable from whichever thread calls the instance.
 unsafe impl Send for Callback {}
-
-/// A C string of `s` with any interior NUL replaced.
-fn to_cstring(s: &str) -> std::ffi::CString {
-    std::ffi::CString::new(s.replace('\0', "\u{FFFD}")).unwrap_or_default()
-}
 
 impl Callback {
     /// Deliver one message: passed as the argument of a `"%s"` format, so no text of ours is
@@ -89,116 +74,15 @@ fn sink(callback: Callback) -> Sink {
     Box::new(move |level, category, message| callback.log(level, category, message))
 }
 
-fn status(outcome: Outcome) -> fmi2Status {
-    match outcome {
-        Outcome::Ok => fmi2Status_fmi2OK,
-        Outcome::Warning => fmi2Status_fmi2Warning,
-        Outcome::Discard => fmi2Status_fmi2Discard,
-    }
-}
-
-fn error_status(e: &FmuError) -> fmi2Status {
-    match e {
-        FmuError::StepFailed { .. } => fmi2Status_fmi2Discard,
-        _ => fmi2Status_fmi2Error,
-    }
-}
-
-fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
-    p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "panic".into())
-}
-
-/// The instance behind `c`, if `c` is a live MagPipe component.
-///
-/// # Safety
-/// `c` must be NULL or a pointer returned by [`fmi2Instantiate`]; the importer must not call
-/// the same instance from two threads at once (FMI 2.0, section 2.1.5).
-unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
-    let comp = c as *mut Component;
-    if comp.is_null() {
-        return None;
-    }
-    // SAFETY: see the function's contract.
-    let comp = unsafe { &mut *comp };
-    (comp.magic == MAGIC).then_some(&mut comp.instance)
-}
-
-/// Run `f` on the instance behind `c` and turn its result into a status: an error is logged
-/// and moves the instance to the error (or step-failed) state; a panic is caught.
+/// [`abi::call`] with the FMI 2.0 component's magic.
 unsafe fn call(c: fmi2Component, function: &'static str, f: impl FnOnce(&mut Instance) -> FmuResult) -> fmi2Status {
-    // SAFETY: forwarded contract of `instance`.
-    let Some(inst) = (unsafe { instance(c) }) else { return fmi2Status_fmi2Error };
-    let ptr: *mut Instance = inst;
-    match catch_unwind(AssertUnwindSafe(|| f(inst))) {
-        Ok(Ok(outcome)) => status(outcome),
-        Ok(Err(e)) => {
-            // SAFETY: `ptr` is the live instance; the closure's borrow has ended.
-            let inst = unsafe { &mut *ptr };
-            inst.fail(function, &e);
-            error_status(&e)
-        }
-        Err(p) => {
-            // SAFETY: as above.
-            let inst = unsafe { &mut *ptr };
-            let what = panic_text(p.as_ref());
-            let _ = catch_unwind(AssertUnwindSafe(|| inst.fail_internal(function, &what)));
-            fmi2Status_fmi2Error
-        }
-    }
+    // SAFETY: forwarded contract of `abi::call`; its statuses are fmi2Status's numbers.
+    unsafe { abi::call(c, MAGIC, function, f) as fmi2Status }
 }
 
 /// Log every call when logAll is on.
 fn trace(inst: &Instance, message: impl FnOnce() -> String) {
     inst.log(Level::Ok, Category::All, message);
-}
-
-/// A slice from an FMI array argument: `n == 0` gives an empty slice whatever the pointer.
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &'static str) -> Result<&'a [T], FmuError> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(FmuError::BadArgument(format!("{what} is NULL but {n} values were announced")));
-    }
-    // SAFETY: the importer passes an array of `n` elements (FMI 2.0 calling convention).
-    Ok(unsafe { std::slice::from_raw_parts(p, n) })
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &'static str) -> Result<&'a mut [T], FmuError> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(FmuError::BadArgument(format!("{what} is NULL but {n} values were announced")));
-    }
-    // SAFETY: as in `slice`.
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
-}
-
-unsafe fn out_ptr<'a, T>(p: *mut T, what: &'static str) -> Result<&'a mut T, FmuError> {
-    // SAFETY: a non-NULL output pointer of the FMI API points to a writable value.
-    unsafe { p.as_mut() }.ok_or_else(|| FmuError::BadArgument(format!("{what} is NULL")))
-}
-
-unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a str> {
-    if p.is_null() {
-        None
-    } else {
-        // SAFETY: FMI strings are NUL-terminated.
-        unsafe { CStr::from_ptr(p) }.to_str().ok()
-    }
-}
-
-fn state_handle(id: u64) -> fmi2FMUstate {
-    id as usize as fmi2FMUstate
-}
-
-fn state_id(s: fmi2FMUstate) -> Result<u64, FmuError> {
-    if s.is_null() {
-        Err(FmuError::BadArgument("FMU state is NULL".into()))
-    } else {
-        Ok(s as usize as u64)
-    }
 }
 
 // ----- common functions --------------------------------------------------------------------
@@ -270,25 +154,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
         }
         let inst = Instance::new(logger, interface, "fmi2");
         trace(&inst, || format!("fmi2Instantiate({:?}): instantiated", inst.logger.instance_name()));
-        Box::into_raw(Box::new(Component { magic: MAGIC, instance: inst })) as fmi2Component
+        abi::new_component(inst, MAGIC)
     }));
     r.unwrap_or(std::ptr::null_mut())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    let comp = c as *mut Component;
-    // SAFETY: `c` is NULL or came from fmi2Instantiate and has not been freed (magic check).
-    if comp.is_null() || unsafe { (*comp).magic } != MAGIC {
-        return;
-    }
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: as above; ownership goes back to the Box that fmi2Instantiate leaked.
-        unsafe {
-            (*comp).magic = 0;
-            drop(Box::from_raw(comp));
-        }
-    }));
+    // SAFETY: `c` is NULL or came from fmi2Instantiate (the magic is checked).
+    unsafe { abi::free_component(c, MAGIC) }
 }
 
 #[no_mangle]

@@ -208,12 +208,27 @@ impl Instance {
     /// `dvUnknown = J dvKnown` with J the exact Jacobian of the derivatives with respect to
     /// states and inputs and of the tip outputs with respect to the states (analytic).
     pub fn directional_derivative(&mut self, unknowns: &[u32], knowns: &[u32], dv: &[f64], out: &mut [f64]) -> FmuResult {
+        let j = self.derivative_block(unknowns, knowns, dv)?;
+        out.iter_mut().zip(j.rows(0, unknowns.len()).row_iter()).for_each(|(o, row)| *o = row.iter().zip(dv).map(|(a, b)| a * b).sum());
+        Ok(Outcome::Ok)
+    }
+
+    /// `sensitivity = J^T seed` (FMI 3.0's adjoint derivatives), with J as in
+    /// [`Instance::directional_derivative`]; `seed` has one value per unknown.
+    pub fn adjoint_derivative(&mut self, unknowns: &[u32], knowns: &[u32], seed: &[f64], out: &mut [f64]) -> FmuResult {
+        let j = self.derivative_block(unknowns, knowns, seed)?;
+        out.iter_mut().zip(j.column_iter()).for_each(|(o, col)| *o = col.iter().zip(seed).map(|(a, b)| a * b).sum());
+        Ok(Outcome::Ok)
+    }
+
+    /// The block of J with the rows of `unknowns` and the columns of `knowns`.
+    fn derivative_block(&mut self, unknowns: &[u32], knowns: &[u32], seed: &[f64]) -> Result<nalgebra::DMatrix<f64>, FmuError> {
         self.begin(Call::GetDirectionalDerivative)?;
         self.state_sim()?;
         let seeds = knowns.iter().map(|&r| self.seed(r)).collect::<Result<Vec<_>, _>>()?;
         let rows = unknowns.iter().map(|&r| self.unknown(r)).collect::<Result<Vec<_>, _>>()?;
-        if let Some(x) = dv.iter().find(|x| !x.is_finite()) {
-            return Err(FmuError::bad("dvKnown", x, "must be finite"));
+        if let Some(x) = seed.iter().find(|x| !x.is_finite()) {
+            return Err(FmuError::bad("seed", x, "must be finite"));
         }
         let n = self.n_states() / 2;
         let jf = if rows.iter().any(|u| matches!(u, Unknown::Derivative(_))) { Some(self.derivative_jacobian()?) } else { None };
@@ -225,24 +240,19 @@ impl Instance {
             None
         };
         let length = self.params.length;
-        for (o, u) in out.iter_mut().zip(&rows) {
-            let mut acc = 0.0;
-            for (s, &d) in seeds.iter().zip(dv) {
-                let col = match *s {
-                    Seed::State(j) => j,
-                    Seed::Input(k) => 2 * n + k,
-                };
-                acc += d * match (*u, *s, &jf, &jy) {
-                    (Unknown::Derivative(i), _, Some(j), _) => j[(i, col)],
-                    (Unknown::Tip { row, scale_by_length }, Seed::State(j), _, Some(c)) if j < n => {
-                        c[(row, j)] * if scale_by_length { length } else { 1.0 }
-                    }
-                    _ => 0.0,
-                };
+        Ok(nalgebra::DMatrix::from_fn(rows.len(), seeds.len(), |r, c| {
+            let col = match seeds[c] {
+                Seed::State(j) => j,
+                Seed::Input(k) => 2 * n + k,
+            };
+            match (rows[r], seeds[c], &jf, &jy) {
+                (Unknown::Derivative(i), _, Some(j), _) => j[(i, col)],
+                (Unknown::Tip { row, scale_by_length }, Seed::State(j), _, Some(c)) if j < n => {
+                    c[(row, j)] * if scale_by_length { length } else { 1.0 }
+                }
+                _ => 0.0,
             }
-            *o = acc;
-        }
-        Ok(Outcome::Ok)
+        }))
     }
 
     /// d(dx/dt)/d(x, v, Ba, alpha): 2N x (2N + 3), per second ([`Simulation::jacobian`] with

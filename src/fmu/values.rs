@@ -141,6 +141,7 @@ impl Instance {
                 RealVariable::Output(var) => self.output(var)?,
                 RealVariable::State(k) => (self.state_value(k)?, Outcome::Ok),
                 RealVariable::Derivative(k) => (self.derivative_value(k)?, Outcome::Ok),
+                RealVariable::Time => (self.time, Outcome::Ok),
             };
             *o = x;
             outcome = outcome.worst(oc);

@@ -34,6 +34,38 @@ pub struct VariableInfo {
 
 include!(concat!(env!("OUT_DIR"), "/variables.rs"));
 
+/// The FMI 3.0 type a variable is accessed with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fmi3Type {
+    Float64,
+    Int32,
+    /// Enumerations.
+    Int64,
+    Boolean,
+}
+
+/// An FMI 3.0 variable as the scalars of FMI 2.0 (whose value references the instance uses):
+/// its type and the first scalar value reference and count (arrays, among them the states of
+/// Model Exchange with N of the build, are several scalars; the FMI 3.0 value reference of an
+/// array is that of its first element).
+pub fn fmi3_scalars(vr: u32) -> Option<(Fmi3Type, u32, usize)> {
+    let states = [list::Q_VR_FIRST, list::P_VR_FIRST, list::DER_Q_VR_FIRST, list::DER_P_VR_FIRST];
+    if states.contains(&vr) {
+        return Some((Fmi3Type::Float64, vr, ME_MODES));
+    }
+    if vr == list::TIME_VR {
+        return Some((Fmi3Type::Float64, vr, 1));
+    }
+    let v = list::VARIABLES.iter().find(|v| v.vr == vr)?;
+    let ty = match v.kind {
+        list::Kind::Real { .. } => Fmi3Type::Float64,
+        list::Kind::Integer => Fmi3Type::Int32,
+        list::Kind::Enumeration { .. } => Fmi3Type::Int64,
+        list::Kind::Boolean => Fmi3Type::Boolean,
+    };
+    Some((ty, vr, v.count))
+}
+
 /// The row of a value reference of the given type.
 pub fn lookup(vr: u32, ty: VarType) -> Option<&'static VariableInfo> {
     VARIABLES.iter().find(|v| v.vr == vr && v.ty == ty)
@@ -48,6 +80,8 @@ pub enum RealVariable {
     Output(RealOutput),
     State(usize),
     Derivative(usize),
+    /// FMI 3.0's independent variable: the FMU time (s).
+    Time,
 }
 
 impl RealVariable {
@@ -59,6 +93,7 @@ impl RealVariable {
             RealVariable::Output(v) => v.name(),
             RealVariable::State(_) => "a continuous state",
             RealVariable::Derivative(_) => "a state derivative",
+            RealVariable::Time => "time",
         }
     }
 
@@ -72,6 +107,7 @@ impl RealVariable {
             .or_else(|| RealOutput::from_vr(r).map(RealVariable::Output))
             .or_else(|| at(vr::Q_FIRST).or(at(vr::P_FIRST).map(|k| k + ME_MODES)).map(RealVariable::State))
             .or_else(|| at(vr::DER_Q_FIRST).or(at(vr::DER_P_FIRST).map(|k| k + ME_MODES)).map(RealVariable::Derivative))
+            .or_else(|| (r == list::TIME_VR).then_some(RealVariable::Time))
     }
 }
 

@@ -2,7 +2,8 @@
 //! the standard library and the zip crate.
 //!
 //! - `fmu`   release build, then `target/fmu/MagPipe.fmu` (modelDescription.xml + the library);
-//!   `fmu --modes N` builds for N modes (Model Exchange with 2N states) into target/fmu/N<N>/
+//!   `fmu --modes N` builds for N modes (Model Exchange with 2N states) into target/fmu/N<N>/;
+//!   `fmu --fmi3` builds the FMI 3.0 FMU target/fmu/MagPipe3.fmu from the same library
 //! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
 //! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and out/demo_*.png
 //! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
@@ -37,10 +38,14 @@ mod variables;
 #[allow(dead_code)]
 mod fmi2;
 
+#[path = "../../modelDescription/fmi3.rs"]
+#[allow(dead_code)]
+mod fmi3;
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("fmu") => fmu_modes(&args[1..]).and_then(fmu_for).map(|p| println!("xtask: wrote {}", p.display())),
+        Some("fmu") => fmu_options(&args[1..]).and_then(|(modes, version)| fmu_for(modes, version)).map(|p| println!("xtask: wrote {}", p.display())),
         Some("test") => test(&args[1..]),
         Some("demo") => demo(&args[1..]),
         Some("bench") => bench(),
@@ -89,35 +94,68 @@ fn run(cmd: &mut Command) -> Result<()> {
     }
 }
 
-/// FMI 2.0 platform folder and library file name of the host.
-fn platform() -> Result<(&'static str, &'static str, &'static str)> {
-    // (binaries/<platform>, cargo's output name, name in the FMU)
+/// The FMI version of an FMU: 2.0 (`MagPipe.fmu`) or 3.0 (`MagPipe3.fmu`); one library
+/// exports the functions of both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Version {
+    Fmi2,
+    Fmi3,
+}
+
+/// The host's binaries/<platform> folder for `version`, cargo's output name and the library's
+/// name in the FMU (its modelIdentifier).
+fn platform(version: Version) -> Result<(&'static str, &'static str, &'static str)> {
+    let fmi3 = version == Version::Fmi3;
     match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86_64") => Ok(("linux64", "libmagpipe.so", "MagPipe.so")),
-        ("macos", "x86_64" | "aarch64") => Ok(("darwin64", "libmagpipe.dylib", "MagPipe.dylib")),
-        ("windows", "x86_64") => Ok(("win64", "magpipe.dll", "MagPipe.dll")),
-        (os, arch) => Err(format!("no FMI 2.0 platform name for {os}/{arch}")),
+        ("linux", "x86_64") => {
+            Ok((if fmi3 { "x86_64-linux" } else { "linux64" }, "libmagpipe.so", if fmi3 { "MagPipe3.so" } else { "MagPipe.so" }))
+        }
+        ("linux", "aarch64") if fmi3 => Ok(("aarch64-linux", "libmagpipe.so", "MagPipe3.so")),
+        ("macos", arch @ ("x86_64" | "aarch64")) => Ok((
+            if !fmi3 {
+                "darwin64"
+            } else if arch == "x86_64" {
+                "x86_64-darwin"
+            } else {
+                "aarch64-darwin"
+            },
+            "libmagpipe.dylib",
+            if fmi3 { "MagPipe3.dylib" } else { "MagPipe.dylib" },
+        )),
+        ("windows", "x86_64") => {
+            Ok((if fmi3 { "x86_64-windows" } else { "win64" }, "magpipe.dll", if fmi3 { "MagPipe3.dll" } else { "MagPipe.dll" }))
+        }
+        (os, arch) => Err(format!("no {version:?} platform name for {os}/{arch}")),
     }
 }
 
-/// `--modes N` of `cargo xtask fmu` (default 3).
-fn fmu_modes(args: &[String]) -> Result<usize> {
-    match args {
-        [] => Ok(variables::DEFAULT_MODES),
-        [flag, n] if flag == "--modes" => n.parse().map_err(|e| format!("--modes {n}: {e}")),
-        _ => Err("usage: cargo xtask fmu [--modes N]".into()),
+/// `[--modes N] [--fmi3]` of `cargo xtask fmu` (default N = 3, FMI 2.0).
+fn fmu_options(args: &[String]) -> Result<(usize, Version)> {
+    let (mut modes, mut version) = (variables::DEFAULT_MODES, Version::Fmi2);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--fmi3" => version = Version::Fmi3,
+            "--modes" => {
+                let n = it.next().ok_or("--modes needs a number")?;
+                modes = n.parse().map_err(|e| format!("--modes {n}: {e}"))?;
+            }
+            _ => return Err("usage: cargo xtask fmu [--modes N] [--fmi3]".into()),
+        }
     }
+    Ok((modes, version))
 }
 
 /// The default FMU (N = 3): target/fmu/MagPipe.fmu.
 fn fmu() -> Result<PathBuf> {
-    fmu_for(variables::DEFAULT_MODES)
+    fmu_for(variables::DEFAULT_MODES, Version::Fmi2)
 }
 
 /// Release build of the library for N modes (MAGPIPE_MODES; Model Exchange has 2N states),
-/// zipped with the model description emitted for N (modelDescription/fmi2.rs): target/fmu/MagPipe.fmu for the default
-/// N = 3, target/fmu/N<N>/MagPipe.fmu otherwise.
-fn fmu_for(modes: usize) -> Result<PathBuf> {
+/// zipped with the model description emitted for N (modelDescription/fmi2.rs or fmi3.rs):
+/// target/fmu/MagPipe.fmu (MagPipe3.fmu for FMI 3.0) for the default N = 3,
+/// target/fmu/N<N>/ otherwise.
+fn fmu_for(modes: usize, version: Version) -> Result<PathBuf> {
     let mut build = cargo();
     build.args(["build", "--release", "-p", "magpipe", "--lib"]);
     if modes == variables::DEFAULT_MODES {
@@ -125,17 +163,20 @@ fn fmu_for(modes: usize) -> Result<PathBuf> {
     } else {
         build.env("MAGPIPE_MODES", modes.to_string());
     }
-    let xml_text = fmi2::model_description(modes)?;
+    let (xml_text, file_name) = match version {
+        Version::Fmi2 => (fmi2::model_description(modes)?, "MagPipe.fmu"),
+        Version::Fmi3 => (fmi3::model_description(modes)?, "MagPipe3.fmu"),
+    };
     run(&mut build)?;
-    let (plat, built, name) = platform()?;
+    let (plat, built, name) = platform(version)?;
     let lib = target_dir().join("release").join(built);
     let out_dir =
         if modes == variables::DEFAULT_MODES { target_dir().join("fmu") } else { target_dir().join("fmu").join(format!("N{modes}")) };
     fs::create_dir_all(&out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
-    let out = out_dir.join("MagPipe.fmu");
+    let out = out_dir.join(file_name);
     let read = |p: &Path| fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
     let (lib_bytes, xml_bytes) = (read(&lib)?, xml_text.into_bytes());
-    let tmp = out_dir.join("MagPipe.fmu.part");
+    let tmp = out_dir.join(format!("{file_name}.part"));
     let file = fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
@@ -176,12 +217,14 @@ fn venv() -> Result<PathBuf> {
 fn test(pytest_args: &[String]) -> Result<()> {
     run(cargo().args(["test", "--workspace"]))?;
     let fmu = fmu()?;
+    let fmu3 = fmu_for(variables::DEFAULT_MODES, Version::Fmi3)?;
     let python = venv()?;
     let mut cmd = Command::new(python);
     cmd.current_dir(root())
         .args(["-m", "pytest", "tests/python", "-q", "-p", "no:cacheprovider"])
         .args(pytest_args)
-        .env("MAGPIPE_FMU", &fmu);
+        .env("MAGPIPE_FMU", &fmu)
+        .env("MAGPIPE_FMU3", &fmu3);
     run(&mut cmd)
 }
 
