@@ -354,6 +354,121 @@ fn bad_input_table() -> Vec<(String, String, String)> {
     unsafe { fmi2FreeInstance(c) };
     c = ptr::null_mut();
     let _ = c;
+    rows.extend(fmi3_bad_inputs());
+    rows
+}
+
+/// The FMI 3.0 logger of the table: `env` is the [`Log`].
+unsafe extern "C" fn capture3(
+    env: *mut std::ffi::c_void,
+    status: i32,
+    _category: *const std::ffi::c_char,
+    message: *const std::ffi::c_char,
+) {
+    let log = unsafe { &*(env as *const Log) };
+    let text = unsafe { std::ffi::CStr::from_ptr(message) }.to_string_lossy().into_owned();
+    log.messages.borrow_mut().push((status as fmi2Status, text));
+}
+
+fn fmi3_status_name(s: i32) -> &'static str {
+    ["fmi3OK", "fmi3Warning", "fmi3Discard", "fmi3Error", "fmi3Fatal"].get(s as usize).copied().unwrap_or("invalid")
+}
+
+/// The FMI 3.0 functions' answers to bad input (MagPipe3.fmu, same instance behind them).
+fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
+    use magpipe::fmi3::*;
+    use magpipe::fmu::variables::INSTANTIATION_TOKEN;
+    let log = Box::new(Log::default());
+    let env = &*log as *const Log as *mut std::ffi::c_void;
+    let name = CString::new("t3").unwrap();
+    let instantiate3 = |token: &str, event_mode: bool| {
+        let t = CString::new(token).unwrap();
+        unsafe {
+            fmi3InstantiateCoSimulation(
+                name.as_ptr(),
+                t.as_ptr(),
+                ptr::null(),
+                false,
+                false,
+                event_mode,
+                false,
+                ptr::null(),
+                0,
+                env,
+                Some(capture3),
+                ptr::null(),
+            )
+        }
+    };
+    let c = instantiate3(INSTANTIATION_TOKEN, false);
+    assert!(!c.is_null());
+    let mut rows = Vec::new();
+    let nan = f64::NAN;
+    type Case<'a> = (&'static str, bool, Box<dyn FnMut(*mut std::ffi::c_void) -> i32 + 'a>);
+    let cases: Vec<Case> = vec![
+        ("fmi3SetFloat64(v = NaN)", false, Box::new(|c| unsafe { fmi3SetFloat64(c, &vr::V, 1, &nan, 1) })),
+        (
+            "fmi3GetFloat64(shape_x, nValues = 5 of 21)",
+            true,
+            Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::SHAPE_X_FIRST, 1, [0.0f64; 8].as_mut_ptr(), 5) }),
+        ),
+        ("fmi3GetInt32(model, an Enumeration)", false, Box::new(|c| unsafe { fmi3GetInt32(c, &vr::MODEL, 1, &mut 0, 1) })),
+        ("fmi3SetInt64(model = 9)", false, Box::new(|c| unsafe { fmi3SetInt64(c, &vr::MODEL, 1, &9, 1) })),
+        ("fmi3SetInt32(N = 2^31 - 1)", false, Box::new(|c| unsafe { fmi3SetInt32(c, &vr::N, 1, &i32::MAX, 1) })),
+        ("fmi3GetFloat32(v)", false, Box::new(|c| unsafe { fmi3GetFloat32(c, &vr::V, 1, &mut 0.0, 1) })),
+        ("fmi3SetClock", false, Box::new(|c| unsafe { fmi3SetClock(c, &vr::V, 1, &true) })),
+        ("fmi3EnterStepMode", true, Box::new(|c| unsafe { fmi3EnterStepMode(c) })),
+        (
+            "fmi3DoStep before initialisation",
+            false,
+            Box::new(|c| unsafe { fmi3DoStep(c, 0.0, 0.01, false, &mut false, &mut false, &mut false, &mut 0.0) }),
+        ),
+        (
+            "fmi3DoStep(lastSuccessfulTime = NULL)",
+            true,
+            Box::new(|c| unsafe { fmi3DoStep(c, 0.0, 0.01, false, &mut false, &mut false, &mut false, ptr::null_mut()) }),
+        ),
+        (
+            "fmi3DeserializeFMUState(8 bytes)",
+            true,
+            Box::new(|c| unsafe { fmi3DeserializeFMUState(c, [7u8; 8].as_ptr(), 8, &mut ptr::null_mut()) }),
+        ),
+        (
+            "fmi3GetAdjointDerivative(nSeed = 2 for 1 unknown)",
+            true,
+            Box::new(|c| unsafe {
+                fmi3GetAdjointDerivative(c, &vr::ETA1, 1, &vr::Q_FIRST, 1, [1.0, 1.0].as_ptr(), 2, [0.0f64; 8].as_mut_ptr(), 3)
+            }),
+        ),
+        ("fmi3SetTime on a co-simulation instance", true, Box::new(|c| unsafe { fmi3SetTime(c, 0.0) })),
+        (
+            "NULL instance (fmi3DoStep)",
+            false,
+            Box::new(|_| unsafe { fmi3DoStep(ptr::null_mut(), 0.0, 0.01, false, &mut false, &mut false, &mut false, &mut 0.0) }),
+        ),
+    ];
+    for (input, initialised, mut f) in cases {
+        unsafe {
+            assert_eq!(fmi3Reset(c), 0);
+            if initialised {
+                assert_eq!(fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0), 0);
+                assert_eq!(fmi3ExitInitializationMode(c), 0);
+            }
+        }
+        log.messages.borrow_mut().clear();
+        let s = f(c);
+        let message = log.messages.borrow().last().map(|(_, m)| m.replace('|', "\\|")).unwrap_or_else(|| "(none)".into());
+        rows.push((input.to_string(), fmi3_status_name(s).to_string(), message));
+    }
+    for (input, token, event_mode) in [
+        ("fmi3InstantiateCoSimulation(wrong token)", "{00000000-0000-0000-0000-000000000000}", false),
+        ("fmi3InstantiateCoSimulation(eventModeUsed)", INSTANTIATION_TOKEN, true),
+    ] {
+        log.messages.borrow_mut().clear();
+        assert!(instantiate3(token, event_mode).is_null());
+        rows.push((input.into(), "NULL".into(), log.messages.borrow().last().map(|(_, m)| m.clone()).unwrap_or_else(|| "(none)".into())));
+    }
+    unsafe { fmi3FreeInstance(c) };
     rows
 }
 
@@ -392,6 +507,6 @@ fn docs_bad_input_table_matches_the_fmu() {
     let ok_allowed = ["fmi2DoStep(h = 0)", "fmi2DoStep(h = 1e300) at rest", "fmi2FreeFMUstate(NULL)", "fmi2Reset in the Error state"];
     for (input, status, _) in &rows {
         assert_ne!(status, "invalid", "{input}");
-        assert_eq!(status == "fmi2OK", ok_allowed.contains(&input.as_str()), "{input}: {status}");
+        assert_eq!(status == "fmi2OK" || status == "fmi3OK", ok_allowed.contains(&input.as_str()), "{input}: {status}");
     }
 }

@@ -74,6 +74,7 @@ unsafe fn instantiate(
     env: *mut c_void,
     log: LogMessage,
     interface: Interface,
+    refusal: Option<&str>,
 ) -> *mut c_void {
     catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: the importer's strings, or NULL.
@@ -88,6 +89,7 @@ unsafe fn instantiate(
             std::ptr::null_mut()
         };
         match (name, token) {
+            _ if refusal.is_some() => refuse(refusal.unwrap_or_default().to_string()),
             (None, _) => refuse("instanceName is NULL or not UTF-8".into()),
             (_, t) if t != Some(INSTANTIATION_TOKEN) => {
                 refuse(format!("instantiationToken {t:?} does not match this FMU's {INSTANTIATION_TOKEN}"))
@@ -113,7 +115,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     env: *mut c_void,
     log: LogMessage,
 ) -> *mut c_void {
-    unsafe { instantiate(name, token, logging_on, env, log, Interface::ModelExchange) }
+    unsafe { instantiate(name, token, logging_on, env, log, Interface::ModelExchange, None) }
 }
 
 #[no_mangle]
@@ -131,11 +133,10 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     log: LogMessage,
     _update: *const c_void,
 ) -> *mut c_void {
-    if event_mode_used || early_return_allowed {
-        // hasEventMode = false, canReturnEarlyAfterIntermediateUpdate not declared.
-        return std::ptr::null_mut();
-    }
-    unsafe { instantiate(name, token, logging_on, env, log, Interface::CoSimulation) }
+    // hasEventMode = false, canReturnEarlyAfterIntermediateUpdate not declared.
+    let refusal =
+        (event_mode_used || early_return_allowed).then_some("eventModeUsed and earlyReturnAllowed must be false (hasEventMode = false)");
+    unsafe { instantiate(name, token, logging_on, env, log, Interface::CoSimulation, refusal) }
 }
 
 #[no_mangle]

@@ -13,7 +13,7 @@ use crate::simulation::SimError;
 #[derive(Debug, Error)]
 pub enum FmuError {
     #[error("not allowed in state {phase:?}: {hint}")]
-    IllegalCall { phase: Phase, hint: &'static str },
+    IllegalCall { phase: Phase, hint: String },
     #[error("no {ty:?} variable has value reference {vr}")]
     UnknownVariable { vr: u32, ty: VarType },
     #[error("{name} cannot be set {why}")]

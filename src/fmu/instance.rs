@@ -160,6 +160,11 @@ impl Instance {
         );
     }
 
+    /// A refusal in the current phase; the hint's function names get this version's prefix.
+    fn illegal(&self, hint: &str) -> FmuError {
+        FmuError::IllegalCall { phase: self.phase, hint: hint.replace("fmi2", self.prefix) }
+    }
+
     /// Check a call against the table of src/fmu/calls.rs: its interface, then the phase.
     pub(super) fn begin(&self, call: Call) -> Result<(), FmuError> {
         let rule = call.rule();
@@ -169,7 +174,7 @@ impl Instance {
         if rule.phases.contains(&self.phase) {
             Ok(())
         } else {
-            Err(FmuError::IllegalCall { phase: self.phase, hint: rule.hint })
+            Err(self.illegal(rule.hint))
         }
     }
 
@@ -298,11 +303,12 @@ impl Instance {
     /// The simulation, built provisionally in initialisation mode; refused before it.
     pub(super) fn initialised_sim(&mut self, hint: &'static str) -> Result<&mut Simulation, FmuError> {
         match self.phase {
-            Phase::Instantiated => return Err(FmuError::IllegalCall { phase: self.phase, hint }),
+            Phase::Instantiated => return Err(self.illegal(hint)),
             Phase::InitializationMode => self.ensure_simulation()?,
             _ => {}
         }
-        self.sim.as_mut().ok_or(FmuError::IllegalCall { phase: self.phase, hint: "no simulation state" })
+        let phase = self.phase;
+        self.sim.as_mut().ok_or(FmuError::IllegalCall { phase, hint: "no simulation state".into() })
     }
 
     /// Hand the inputs to the simulation: a jump applies the flow impulse (if enabled), the

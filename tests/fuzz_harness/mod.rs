@@ -432,6 +432,9 @@ pub struct Fuzzer {
     foreign: Box<[u64; 64]>,
     /// `one_call` picks among the first `ops` calls.
     ops: usize,
+    /// An FMI 3.0 co-simulation instance beside the FMI 2.0 one (the byte-driven calls).
+    c3: *mut std::ffi::c_void,
+    states3: Vec<*mut std::ffi::c_void>,
 }
 
 impl Fuzzer {
@@ -825,6 +828,7 @@ impl Fuzzer {
                         self.status(format!("{name}({kind})"), s, p2);
                     }
                 }
+                12..=15 => self.fmi3_call(op - 12, p),
                 _ => {
                     let n = self.rng.below(3);
                     let vrs: Vec<u32> = (0..n).map(|_| self.rng.pick(&[vr::ETA1, vr::TIP_X, vr::V, 9999])).collect();
@@ -838,6 +842,116 @@ impl Fuzzer {
                     let p2 = panics();
                     let s = fmi2SetDebugLogging(c, self.rng.below(2) as i32, nc, cp.as_ptr());
                     self.status(format!("fmi2SetDebugLogging({nc} categories)"), s, p2);
+                }
+            }
+        }
+    }
+
+    /// The FMI 3.0 calls, on the FMI 3.0 instance (sometimes NULL or the FMI 2.0 one): values
+    /// with arrays and wrong sizes, the life cycle, FMU states, derivatives. Statuses must be
+    /// FMI 3.0 ones, Float64 reads that succeed finite, nothing written past a buffer.
+    unsafe fn fmi3_call(&mut self, op: usize, p: usize) {
+        use magpipe::fmi3::*;
+        let c = match self.rng.below(40) {
+            0 => ptr::null_mut(),
+            1 => self.c as *mut std::ffi::c_void,
+            _ => self.c3,
+        };
+        let vrs3 = [vr::V, vr::BA, vr::ALPHA, vr::BETA, vr::T0, vr::ETA1, vr::SHAPE_X_FIRST, vr::Q_FIRST, vr::DER_P_FIRST, 900, 9999, vr::N, vr::MODEL];
+        let status = |f: &mut Self, what: String, s: i32| {
+            if !(0..=3).contains(&s) {
+                f.fail(format!("{what} returned {s}, not an fmi3Status"));
+            }
+            f.status(what, s as fmi2Status, p);
+        };
+        unsafe {
+            match op {
+                0 => {
+                    let n = self.rng.below(3);
+                    let vrs: Vec<u32> = (0..n).map(|_| self.rng.pick(&vrs3)).collect();
+                    let nv = self.rng.pick(&[n, n + 2, n + 20, 0, 42]);
+                    const CANARY: u64 = 0x7ff4_dead_beef_0000;
+                    let mut out = vec![f64::from_bits(CANARY); nv + 4];
+                    let s = fmi3GetFloat64(c, vrs.as_ptr(), n, out.as_mut_ptr(), nv);
+                    if (s == 0 || s == 1) && out[..nv].iter().any(|x| !x.is_finite()) {
+                        self.fail(format!("fmi3GetFloat64({vrs:?}, {nv}) returned {s} with a non-finite value"));
+                    }
+                    if out[nv..].iter().any(|x| x.to_bits() != CANARY) {
+                        self.fail(format!("fmi3GetFloat64({vrs:?}, {nv}) wrote past nValues"));
+                    }
+                    status(self, format!("fmi3GetFloat64({vrs:?}, {nv})"), s);
+                    let vals: Vec<f64> = (0..nv).map(|_| weird_real(&mut self.rng)).collect();
+                    let s = fmi3SetFloat64(c, vrs.as_ptr(), n, vals.as_ptr(), nv);
+                    status(self, format!("fmi3SetFloat64({vrs:?}, {vals:?})"), s);
+                    let r = self.rng.pick(&vrs3);
+                    let x = self.rng.pick(&[0i64, 1, 3, -1, 40, i64::MAX, i64::MIN]);
+                    let s = fmi3SetInt64(c, &r, 1, &x, 1);
+                    status(self, format!("fmi3SetInt64({r}, {x})"), s);
+                    let mut y = [0i32; 2];
+                    let s = fmi3GetInt32(c, &r, 1, y.as_mut_ptr(), self.rng.pick(&[1, 2]));
+                    status(self, format!("fmi3GetInt32({r})"), s);
+                    let mut b = [false; 2];
+                    let s = fmi3GetBoolean(c, &vr::FLOW_IMPULSE, 1, b.as_mut_ptr(), 1);
+                    status(self, "fmi3GetBoolean(flow_impulse)".into(), s);
+                }
+                1 => {
+                    let (mut e, mut t, mut r, mut last) = (false, false, false, 0.0);
+                    let s = match self.rng.below(6) {
+                        0 => fmi3EnterInitializationMode(c, self.rng.chance(2), weird_real(&mut self.rng), 0.0, false, 0.0),
+                        1 => fmi3ExitInitializationMode(c),
+                        2 | 3 => fmi3DoStep(c, last, step_size(&mut self.rng), false, &mut e, &mut t, &mut r, &mut last),
+                        4 => fmi3Terminate(c),
+                        _ => fmi3Reset(c),
+                    };
+                    if s == 0 && !last.is_finite() {
+                        self.fail("fmi3DoStep returned a non-finite lastSuccessfulTime".into());
+                    }
+                    status(self, "fmi3 life cycle".into(), s);
+                    let s = fmi3EnterStepMode(c);
+                    status(self, "fmi3EnterStepMode".into(), s);
+                }
+                2 => {
+                    let mut slot = ptr::null_mut();
+                    let s = fmi3GetFMUState(c, &mut slot);
+                    if s == 0 && c == self.c3 {
+                        self.states3.push(slot);
+                    }
+                    status(self, "fmi3GetFMUState".into(), s);
+                    let h = if self.states3.is_empty() || self.rng.chance(5) { 7usize as *mut std::ffi::c_void } else { self.rng.pick(&self.states3) };
+                    let mut size = 0usize;
+                    let s = fmi3SerializedFMUStateSize(c, h, &mut size);
+                    status(self, "fmi3SerializedFMUStateSize".into(), s);
+                    if s == 0 {
+                        let mut buf = vec![0u8; size];
+                        let s = fmi3SerializeFMUState(c, h, buf.as_mut_ptr(), size);
+                        status(self, "fmi3SerializeFMUState".into(), s);
+                        let bytes = if self.rng.chance(2) { corrupt(&mut self.rng, &buf) } else { buf };
+                        let mut back = ptr::null_mut();
+                        let s = fmi3DeserializeFMUState(c, bytes.as_ptr(), bytes.len(), &mut back);
+                        status(self, format!("fmi3DeserializeFMUState({} bytes)", bytes.len()), s);
+                        if s == 0 && c == self.c3 {
+                            self.states3.push(back);
+                        }
+                    }
+                    let s = fmi3SetFMUState(c, h);
+                    status(self, "fmi3SetFMUState".into(), s);
+                }
+                _ => {
+                    let n = self.rng.below(3);
+                    let unknowns: Vec<u32> = (0..n).map(|_| self.rng.pick(&vrs3)).collect();
+                    let knowns: Vec<u32> = (0..self.rng.below(3)).map(|_| self.rng.pick(&vrs3)).collect();
+                    let (ns, no) = (self.rng.below(12), self.rng.below(12));
+                    let seed: Vec<f64> = (0..ns).map(|_| self.rng.uniform(-1.0, 1.0)).collect();
+                    let mut out = vec![0.0; no];
+                    let s = if self.rng.chance(2) {
+                        fmi3GetDirectionalDerivative(c, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seed.as_ptr(), ns, out.as_mut_ptr(), no)
+                    } else {
+                        fmi3GetAdjointDerivative(c, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seed.as_ptr(), ns, out.as_mut_ptr(), no)
+                    };
+                    if s == 0 && out.iter().any(|x| !x.is_finite()) {
+                        self.fail(format!("fmi3 derivatives {unknowns:?} / {knowns:?} returned OK with a non-finite value"));
+                    }
+                    status(self, format!("fmi3 derivatives {unknowns:?} / {knowns:?} ({ns}, {no})"), s);
                 }
             }
         }
@@ -881,7 +995,7 @@ impl Fuzzer {
 /// rest of the C API (Model Exchange, directional derivatives, strings, the remaining status
 /// functions).
 pub const SEEDED_OPS: usize = 24;
-pub const ALL_OPS: usize = SEEDED_OPS + 12;
+pub const ALL_OPS: usize = SEEDED_OPS + 16;
 
 /// The outputs of the reference run on a fresh instance (computed once per process).
 pub fn reference(full: bool) -> &'static [u64] {
@@ -913,6 +1027,8 @@ fn sequence(rng: Rng, ops: usize, calls: usize, stats: Stats, label: String) -> 
         trace: vec![format!("{label}, type {ty}")],
         foreign: Box::new([0x5a5a_5a5a_5a5a_5a5a; 64]),
         ops,
+        c3: instantiate3(),
+        states3: Vec::new(),
     };
     // Start from an initialised instance half of the time (reaches the step code sooner).
     if f.rng.chance(2) && ty == fmi2Type_fmi2CoSimulation {
@@ -934,8 +1050,27 @@ fn sequence(rng: Rng, ops: usize, calls: usize, stats: Stats, label: String) -> 
     }
     unsafe { fmi2FreeInstance(f.c) };
     f.c = ptr::null_mut();
+    // Whatever happened, fmi3Reset gives a working FMI 3.0 instance again.
+    let p = panics();
+    let s = unsafe { magpipe::fmi3::fmi3Reset(f.c3) };
+    let s2 = unsafe { magpipe::fmi3::fmi3EnterInitializationMode(f.c3, false, 0.0, 0.0, false, 0.0) };
+    if (s, s2) != (OK as i32, OK as i32) || panics() != p {
+        f.fail(format!("fmi3Reset, fmi3EnterInitializationMode after the sequence returned {s}, {s2}"));
+    }
+    unsafe { magpipe::fmi3::fmi3FreeInstance(f.c3) };
     f.stats.sequences += 1;
     f
+}
+
+/// A fresh FMI 3.0 co-simulation instance without a logger.
+fn instantiate3() -> *mut std::ffi::c_void {
+    let name = CString::new("fuzz3").unwrap();
+    let token = CString::new(magpipe::fmu::variables::INSTANTIATION_TOKEN).unwrap();
+    let c = unsafe {
+        magpipe::fmi3::fmi3InstantiateCoSimulation(name.as_ptr(), token.as_ptr(), ptr::null(), false, false, false, false, ptr::null(), 0, ptr::null_mut(), None, ptr::null())
+    };
+    assert!(!c.is_null());
+    c
 }
 
 pub fn run_sequences(seed: u64, sequences: usize, calls_per_sequence: usize) -> Stats {
