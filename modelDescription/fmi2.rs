@@ -156,6 +156,7 @@ pub fn model_description(modes: usize) -> Result<String, String> {
         let deps = match s.variable.dependencies {
             Dependencies::Shape => join(&q_index),
             Dependencies::Field => format!("{ba} {alpha}"),
+            Dependencies::Constant => String::new(),
             Dependencies::Inputs | Dependencies::None => format!("{v} {ba} {alpha}"),
         };
         structure.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n", s.index));

@@ -137,6 +137,7 @@ pub fn model_description(modes: usize) -> Result<String, String> {
         let deps = match o.dependencies {
             Dependencies::Shape => Q_VR_FIRST.to_string(),
             Dependencies::Field => format!("{ba} {alpha}"),
+            Dependencies::Constant => String::new(),
             Dependencies::Inputs | Dependencies::None => format!("{v} {ba} {alpha}"),
         };
         structure.push_str(&format!("    <Output valueReference=\"{}\" dependencies=\"{deps}\"/>\n", o.vr));

@@ -47,6 +47,8 @@ pub enum Dependencies {
     Field,
     /// All three inputs.
     Inputs,
+    /// Nothing that changes after initialisation.
+    Constant,
 }
 
 /// One variable, or an array of `count` scalars `name[0]`..`name[count-1]` with consecutive
@@ -114,20 +116,7 @@ const fn parameter(
     range: (Option<&'static str>, Option<&'static str>),
     description: &'static str,
 ) -> Variable {
-    Variable {
-        name,
-        field,
-        vr,
-        kind,
-        causality: Causality::Parameter,
-        start: Some(start),
-        min: range.0,
-        max: range.1,
-        dependencies: Dependencies::None,
-        count: 1,
-        first_index: 0,
-        description,
-    }
+    parameter_array(name, field, vr, kind, start, range, 1, 0, description)
 }
 
 /// An array of `count` parameters `name[first_index]`.. with one start value and one range.
@@ -253,6 +242,14 @@ pub const VARIABLES: &[Variable] = &[
         "How the equilibrium of the current Ba and alpha loses stability at critical_velocity as v rises: 0 stable up to v = 30, 1 flutter (Hopf), 2 divergence or fold with no stable equilibrium to go to"),
     output("stable_equilibria", "stable_equilibria", 108, Kind::Integer, Dependencies::Inputs, 1,
         "Number of stable static equilibria the branch search finds at the current inputs; 2 or more: bistable, the pipe can snap between them"),
+    parameter("target_accuracy", "target_accuracy", 28, DIMENSIONLESS, "0", (Some("0"), Some("0.1")),
+        "Co-simulation: at initialisation the smallest N whose estimated relative error of critical_velocity and of the static tip position (relative to L) is below this, at the start inputs (replaces N; see modes_used); 0 = off, N as set. Model Exchange keeps the N of its build and warns if it misses the target"),
+    output("critical_velocity_error", "critical_velocity_error", 109, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, Dependencies::Field, 1,
+        "Estimated discretisation error of critical_velocity at the N in use: |v_cr(N) - v_cr(2N + 2)| / (1 - (N/(2N + 2))^3.1) (docs/accuracy.md)"),
+    output("tip_error", "tip_error", 110, LENGTH, Dependencies::Inputs, 1,
+        "Estimated discretisation error of the static tip position at the current inputs, L |tip(N) - tip(2N + 2)| / (1 - (N/(2N + 2))^2.8)"),
+    output("modes_used", "modes_used", 111, Kind::Integer, Dependencies::Constant, 1,
+        "The number of Galerkin modes N in use (N, or the one target_accuracy chose)"),
 ];
 
 /// The continuous states of Model Exchange, after [`VARIABLES`]: q[i] = `Q_VR_FIRST` + i - 1,

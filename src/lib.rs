@@ -10,6 +10,7 @@
 #![allow(clippy::excessive_precision, clippy::needless_range_loop)]
 
 pub(crate) mod abi;
+pub mod accuracy;
 pub mod fmi2;
 pub mod fmi3;
 pub mod fmu;

@@ -73,8 +73,11 @@ fn every_scalar_has_its_typed_variable_and_back() {
         assert_eq!(row.name.split('[').next().unwrap(), found.1);
         assert_eq!(found.2, row.causality, "{}", row.name);
     }
-    let scalars = RealInput::ALL.len() + RealParameter::ALL.len() + IntegerParameter::ALL.len() + 1 + 7 + 2 * SHAPE_POINTS + 2;
-    assert_eq!(VARIABLES.len(), scalars);
+    // One scalar per element of the list, and every parameter in one of the typed enums.
+    assert_eq!(VARIABLES.len(), variables::VARIABLES.iter().map(|v| v.count).sum::<usize>());
+    let parameters = variables::VARIABLES.iter().filter(|v| v.causality == variables::Causality::Parameter).map(|v| v.count).sum::<usize>();
+    assert_eq!(RealParameter::ALL.len() + IntegerParameter::ALL.len() + 1, parameters);
+    assert_eq!(RealInput::ALL.len(), 3);
     assert_eq!(lookup(RealOutput::ShapeY(SHAPE_POINTS - 1).vr(), VarType::Real).unwrap().name, format!("shape_y[{}]", SHAPE_POINTS - 1));
     assert_eq!(IntegerOutput::from_vr(IntegerOutput::StableEquilibria.vr()), Some(IntegerOutput::StableEquilibria));
     // Enumerations are bounded by their items; parameters' bounds are the description's.

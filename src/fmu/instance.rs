@@ -12,9 +12,10 @@ use super::error::{FmuError, FmuResult, Outcome};
 use super::logging::{Category, Level, Logger};
 use super::state::Snapshot;
 use super::variables::SHAPE_POINTS;
+use crate::accuracy::{self, ErrorEstimate};
 use crate::model::kinematics::{ShapeSampler, Tip};
-use crate::model::Loads;
-use crate::simulation::{SimError, Simulation};
+use crate::model::{Discretisation, Loads};
+use crate::simulation::{SimConfig, SimError, Simulation};
 use crate::solver::Method;
 
 /// Outputs of the current state, computed on first read.
@@ -71,6 +72,8 @@ pub struct Instance {
     pub(super) interface: Interface,
     /// Model Exchange: derivatives of the current state for these loads.
     pub(super) derivatives: Option<(Loads, Vec<f64>)>,
+    /// The discretisation error estimate for these loads (derived data, not in FMU states).
+    pub(super) error_cache: Option<(Loads, ErrorEstimate, Outcome)>,
 }
 
 impl Instance {
@@ -99,6 +102,7 @@ impl Instance {
             initial_unstable: false,
             interface,
             derivatives: None,
+            error_cache: None,
         }
     }
 
@@ -255,11 +259,12 @@ impl Instance {
         if self.sim.is_some() && !self.sim_dirty {
             return Ok(());
         }
-        let config = config_of(&self.params, &self.experiment)?;
+        let mut config = config_of(&self.params, &self.experiment)?;
         if self.interface == Interface::ModelExchange {
             check_model_exchange(&self.params)?;
         }
         let init = FmuError::Initialisation;
+        self.choose_modes(&mut config).map_err(init)?;
         let mut sim = Simulation::new(config).map_err(init)?;
         let i = self.inputs;
         sim.set_loads(i.v, self.params.p_per_ba * i.ba, i.alpha, false).map_err(init)?;
@@ -296,7 +301,44 @@ impl Instance {
         self.sim_dirty = false;
         self.cache = OutputCache::default();
         self.derivatives = None;
+        self.error_cache = None;
         self.analysis_failed_for = None;
+        Ok(())
+    }
+
+    /// `target_accuracy`: in co-simulation the N it needs at the start inputs replaces N (the
+    /// default quadrature of that N); in Model Exchange (N fixed by the build) a warning if N
+    /// misses it. Logged either way.
+    fn choose_modes(&mut self, config: &mut SimConfig) -> Result<(), SimError> {
+        let target = self.params.target_accuracy;
+        if target <= 0.0 {
+            return Ok(());
+        }
+        let i = self.inputs;
+        let loads = Loads { v: i.v, v_rate: 0.0, p: self.params.p_per_ba * i.ba, alpha: i.alpha };
+        match self.interface {
+            Interface::CoSimulation => {
+                let (n, e) = accuracy::modes_for_accuracy(config, &loads, target)?;
+                config.disc = Discretisation::for_modes(n);
+                self.log(Level::Ok, Category::Solver, || {
+                    format!(
+                        "target_accuracy = {target}: N = {n} (estimated errors: critical_velocity {:.2e}, tip {:.2e} L)",
+                        e.critical_velocity, e.tip
+                    )
+                });
+            }
+            Interface::ModelExchange => {
+                let (x, e) = accuracy::error_estimate(config, &loads)?;
+                if !e.meets(target, x.critical_velocity) {
+                    self.warn(&format!(
+                        "target_accuracy = {target} is not met by this build's N = {} (estimated relative errors: critical_velocity {:.2e}, tip {:.2e}); build one with more modes: cargo xtask fmu --modes N",
+                        config.disc.modes,
+                        e.critical_velocity / x.critical_velocity.abs(),
+                        e.tip
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 

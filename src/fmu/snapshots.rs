@@ -106,7 +106,14 @@ impl Instance {
         if let Some(sim) = &s.sim {
             // The checks of `Simulation::restore`, made here so that reading a buffer back
             // refuses it instead of a later restore (found by tests/fmu_fuzz_calls.rs).
-            sim.validate(usize::try_from(s.params.modes).unwrap_or(0)).map_err(|e| match e {
+            // With target_accuracy the state's N is the one chosen at initialisation.
+            let modes = if s.params.target_accuracy > 0.0 { sim.y.len() / 2 } else { usize::try_from(s.params.modes).unwrap_or(0) };
+            if !(1..=crate::accuracy::MAX_CHOSEN_MODES.max(crate::fmu::variables::ME_MODES)).contains(&modes)
+                && s.params.target_accuracy > 0.0
+            {
+                return Err(bad(format!("{modes} modes in a state of target_accuracy {}", s.params.target_accuracy)));
+            }
+            sim.validate(modes).map_err(|e| match e {
                 SimError::InvalidState(why) => bad(why),
                 e => bad(e.to_string()),
             })?;
@@ -125,7 +132,10 @@ impl Instance {
                 self.sim_dirty = true;
             }
             Some(state) => {
-                let config = config_of(&snap.params, &snap.experiment)?;
+                let mut config = config_of(&snap.params, &snap.experiment)?;
+                if snap.params.target_accuracy > 0.0 {
+                    config.disc = crate::model::Discretisation::for_modes(state.y.len() / 2);
+                }
                 match (&mut self.sim, &self.sampler) {
                     // Same configuration: keep the model and its tables, replace the state.
                     (Some(sim), Some(_)) if *sim.config() == config => sim.restore(state.clone()).map_err(invalid)?,

@@ -8,7 +8,9 @@ use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::{Instance, OutputCache};
 use super::validation::{check_inputs, check_integer_parameter, check_real_parameter};
 use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealInput, RealOutput, RealVariable, VarType, SHAPE_POINTS};
+use crate::accuracy::{self, ErrorEstimate};
 use crate::model::params::Num;
+use crate::model::Loads;
 
 /// The largest |P| over which the model and its numerics were verified (the paper's P <= 15;
 /// statics, branches and quadrature tests up to P = 20; docs/fmu.md, "Validated ranges"). The
@@ -156,6 +158,8 @@ impl Instance {
             RealOutput::CriticalVelocity => self.analysis_output().map(|(vcr, _, o)| (vcr, o)),
             // The core's margin is per tau; the output per second (t = T0 tau).
             RealOutput::StabilityMargin => self.analysis_output().map(|(_, margin, o)| (margin / self.params.t0, o)),
+            RealOutput::CriticalVelocityError => self.error_estimate().map(|(e, o)| (e.critical_velocity, o)),
+            RealOutput::TipError => self.error_estimate().map(|(e, o)| (length * e.tip, o)),
             RealOutput::ShapeX(k) => Ok((length * self.shape()?.0[k], Outcome::Ok)),
             RealOutput::ShapeY(k) => Ok((length * self.shape()?.1[k], Outcome::Ok)),
             RealOutput::Zeta1 => Ok((self.tip()?.zeta1, Outcome::Ok)),
@@ -194,6 +198,7 @@ impl Instance {
     fn integer_output(&mut self, var: IntegerOutput) -> Result<(i32, Outcome), FmuError> {
         self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
         match var {
+            IntegerOutput::ModesUsed => Ok((self.sim.as_ref().map_or(0, |s| s.modes() as i32), Outcome::Ok)),
             IntegerOutput::Instability => {
                 let (_, _, outcome) = self.analysis_output()?;
                 let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
@@ -250,6 +255,32 @@ impl Instance {
         }
         self.cache.analysis = Some(a);
         Ok(a)
+    }
+
+    /// The estimated discretisation errors at the current inputs (src/accuracy.rs), computed
+    /// when the inputs changed and cached; if the estimate fails, zeros with fmi2Warning and a
+    /// logged reason.
+    fn error_estimate(&mut self) -> Result<(ErrorEstimate, Outcome), FmuError> {
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
+        let loads = Loads { v_rate: 0.0, ..sim.effective_loads() };
+        if let Some((key, e, o)) = self.error_cache {
+            if key == loads {
+                return Ok((e, o));
+            }
+        }
+        let (e, o) = match accuracy::error_estimate(sim.config(), &loads) {
+            Ok((_, e)) => (e, Outcome::Ok),
+            Err(err) => {
+                self.warn(&format!(
+                    "error estimate at v = {}, P = {}, alpha = {} failed ({err}); critical_velocity_error and tip_error are 0",
+                    loads.v, loads.p, loads.alpha
+                ));
+                (ErrorEstimate { critical_velocity: 0.0, tip: 0.0 }, Outcome::Warning)
+            }
+        };
+        self.error_cache = Some((loads, e, o));
+        Ok((e, o))
     }
 
     /// Get Integer (and Enumeration) variables.

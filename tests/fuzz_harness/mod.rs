@@ -854,10 +854,24 @@ impl Fuzzer {
         use magpipe::fmi3::*;
         let c = match self.rng.below(40) {
             0 => ptr::null_mut(),
-            1 => self.c as *mut std::ffi::c_void,
+            1 => self.c,
             _ => self.c3,
         };
-        let vrs3 = [vr::V, vr::BA, vr::ALPHA, vr::BETA, vr::T0, vr::ETA1, vr::SHAPE_X_FIRST, vr::Q_FIRST, vr::DER_P_FIRST, 900, 9999, vr::N, vr::MODEL];
+        let vrs3 = [
+            vr::V,
+            vr::BA,
+            vr::ALPHA,
+            vr::BETA,
+            vr::T0,
+            vr::ETA1,
+            vr::SHAPE_X_FIRST,
+            vr::Q_FIRST,
+            vr::DER_P_FIRST,
+            900,
+            9999,
+            vr::N,
+            vr::MODEL,
+        ];
         let status = |f: &mut Self, what: String, s: i32| {
             if !(0..=3).contains(&s) {
                 f.fail(format!("{what} returned {s}, not an fmi3Status"));
@@ -917,7 +931,11 @@ impl Fuzzer {
                         self.states3.push(slot);
                     }
                     status(self, "fmi3GetFMUState".into(), s);
-                    let h = if self.states3.is_empty() || self.rng.chance(5) { 7usize as *mut std::ffi::c_void } else { self.rng.pick(&self.states3) };
+                    let h = if self.states3.is_empty() || self.rng.chance(5) {
+                        7usize as *mut std::ffi::c_void
+                    } else {
+                        self.rng.pick(&self.states3)
+                    };
                     let mut size = 0usize;
                     let s = fmi3SerializedFMUStateSize(c, h, &mut size);
                     status(self, "fmi3SerializedFMUStateSize".into(), s);
@@ -944,9 +962,29 @@ impl Fuzzer {
                     let seed: Vec<f64> = (0..ns).map(|_| self.rng.uniform(-1.0, 1.0)).collect();
                     let mut out = vec![0.0; no];
                     let s = if self.rng.chance(2) {
-                        fmi3GetDirectionalDerivative(c, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seed.as_ptr(), ns, out.as_mut_ptr(), no)
+                        fmi3GetDirectionalDerivative(
+                            c,
+                            unknowns.as_ptr(),
+                            unknowns.len(),
+                            knowns.as_ptr(),
+                            knowns.len(),
+                            seed.as_ptr(),
+                            ns,
+                            out.as_mut_ptr(),
+                            no,
+                        )
                     } else {
-                        fmi3GetAdjointDerivative(c, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seed.as_ptr(), ns, out.as_mut_ptr(), no)
+                        fmi3GetAdjointDerivative(
+                            c,
+                            unknowns.as_ptr(),
+                            unknowns.len(),
+                            knowns.as_ptr(),
+                            knowns.len(),
+                            seed.as_ptr(),
+                            ns,
+                            out.as_mut_ptr(),
+                            no,
+                        )
                     };
                     if s == 0 && out.iter().any(|x| !x.is_finite()) {
                         self.fail(format!("fmi3 derivatives {unknowns:?} / {knowns:?} returned OK with a non-finite value"));
@@ -1067,7 +1105,20 @@ fn instantiate3() -> *mut std::ffi::c_void {
     let name = CString::new("fuzz3").unwrap();
     let token = CString::new(magpipe::fmu::variables::INSTANTIATION_TOKEN).unwrap();
     let c = unsafe {
-        magpipe::fmi3::fmi3InstantiateCoSimulation(name.as_ptr(), token.as_ptr(), ptr::null(), false, false, false, false, ptr::null(), 0, ptr::null_mut(), None, ptr::null())
+        magpipe::fmi3::fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            ptr::null(),
+            false,
+            false,
+            false,
+            false,
+            ptr::null(),
+            0,
+            ptr::null_mut(),
+            None,
+            ptr::null(),
+        )
     };
     assert!(!c.is_null());
     c

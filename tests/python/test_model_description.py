@@ -9,11 +9,11 @@ INPUTS = {"v": "1", "Ba": "T", "alpha": "rad"}
 PARAMETERS = [
     "beta", "gamma", "mu", "S", "N", "P_per_Ba", "T0", "L", "model", "solver", "tolerance",
     "rk4_step", "nodes_per_panel", "initial_state", "initial_perturbation", "flow_impulse",
-    "coil_time_constant", "max_rhs_per_step", "buckling_side",
+    "coil_time_constant", "max_rhs_per_step", "buckling_side", "target_accuracy",
 ]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
-OUTPUTS += ["instability", "stable_equilibria"]
+OUTPUTS += ["instability", "stable_equilibria", "critical_velocity_error", "tip_error", "modes_used"]
 
 
 def test_fmpy_validation_reports_no_problem(fmu_path):
@@ -42,7 +42,7 @@ def test_variables_causality_and_units(md):
     for name in PARAMETERS:
         assert by_name[name].causality == "parameter"
     for name in OUTPUTS:
-        integer = name in ("instability", "stable_equilibria")
+        integer = name in ("instability", "stable_equilibria", "modes_used")
         assert (by_name[name].causality, by_name[name].type) == ("output", "Integer" if integer else "Real")
     for name in ["tip_x", "tip_y"] + [n for n in OUTPUTS if n.startswith("shape_")]:
         assert by_name[name].unit == "m" and by_name[name].displayUnit == "mm"
