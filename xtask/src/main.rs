@@ -15,7 +15,11 @@
 //! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
 //! - `fuzz` the cargo-fuzz targets of fuzz/, 60 s each under ASan (nightly + cargo-fuzz;
 //!   xtask/src/fuzz.rs)
+//! - `dist` `target/dist/MagPipe.fmu` for distribution: stripped release builds for Linux x86-64
+//!   (glibc 2.17), Windows x86-64 and Linux AArch64, documentation and licences, then its checks
+//!   (exports, glibc version, size, the default scene under wine and qemu; xtask/src/dist.rs)
 
+mod dist;
 mod figures;
 mod fuzz;
 mod linearise;
@@ -53,8 +57,9 @@ fn main() -> ExitCode {
         Some("linearise") => linearise::run(&args[1..]),
         Some("figures") => figures::run(&args[1..]),
         Some("fuzz") => fuzz::run_fuzz(&args[1..]),
+        Some("dist") => dist::run_dist(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET]>"
+            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
                 .into())
         }
     };
@@ -218,13 +223,19 @@ fn test(pytest_args: &[String]) -> Result<()> {
     run(cargo().args(["test", "--workspace"]))?;
     let fmu = fmu()?;
     let fmu3 = fmu_for(variables::DEFAULT_MODES, Version::Fmi3)?;
+    // The distribution FMU and its checks (SKIPPED, with what is missing, where tools lack).
+    let dist = dist::for_test()?;
     let python = venv()?;
     let mut cmd = Command::new(python);
     cmd.current_dir(root())
-        .args(["-m", "pytest", "tests/python", "-q", "-p", "no:cacheprovider"])
+        .args(["-m", "pytest", "tests/python", "-q", "-rs", "-p", "no:cacheprovider"])
         .args(pytest_args)
         .env("MAGPIPE_FMU", &fmu)
         .env("MAGPIPE_FMU3", &fmu3);
+    match dist {
+        Ok(path) => cmd.env("MAGPIPE_DIST_FMU", path).env_remove("MAGPIPE_DIST_SKIPPED"),
+        Err(why) => cmd.env("MAGPIPE_DIST_SKIPPED", why).env_remove("MAGPIPE_DIST_FMU"),
+    };
     run(&mut cmd)
 }
 
