@@ -435,37 +435,33 @@ struct ThirdParty {
     files: Vec<PathBuf>,
 }
 
-/// The crates compiled into the library on the three platforms (`cargo metadata`: the normal
-/// dependencies of magpipe, transitively, not through proc-macros, which run at compile time only).
+/// The crates compiled into the library on the three platforms: `cargo tree` of the normal
+/// dependencies, without proc-macros (they run at compile time only); their licences and
+/// source directories from `cargo metadata`.
 fn third_party() -> Result<Vec<ThirdParty>> {
+    let mut tree = cargo();
+    tree.args(["tree", "-q", "-p", "magpipe", "-e", "normal,no-proc-macro", "--prefix", "none", "-f", "{p}"]);
+    for p in &PLATFORMS {
+        tree.args(["--target", p.triple]);
+    }
+    let seen: BTreeSet<(String, String)> = output(&mut tree)?
+        .lines()
+        .filter_map(|l| {
+            let mut w = l.split_whitespace();
+            Some((w.next()?.to_string(), w.next()?.strip_prefix('v')?.to_string()))
+        })
+        .filter(|(name, _)| name != "magpipe")
+        .collect();
     let mut cmd = cargo();
     cmd.args(["metadata", "--format-version", "1"]);
-    for p in &PLATFORMS {
-        cmd.args(["--filter-platform", p.triple]);
-    }
     let meta: serde_json::Value = serde_json::from_str(&output(&mut cmd)?).map_err(|e| format!("cargo metadata: {e}"))?;
-    let packages: Vec<&serde_json::Value> = meta["packages"].as_array().ok_or("cargo metadata: no packages")?.iter().collect();
-    let package = |id: &str| packages.iter().find(|p| p["id"] == id).copied();
-    let proc_macro = |p: &serde_json::Value| {
-        p["targets"].as_array().is_some_and(|t| t.iter().any(|t| t["kind"].as_array().is_some_and(|k| k.iter().any(|k| k == "proc-macro"))))
-    };
-    let nodes = meta["resolve"]["nodes"].as_array().ok_or("cargo metadata: no resolve")?;
-    let root_id = packages.iter().find(|p| p["name"] == "magpipe").and_then(|p| p["id"].as_str()).ok_or("cargo metadata: no magpipe")?;
-    let mut seen = BTreeSet::new();
-    let mut todo = vec![root_id.to_string()];
-    while let Some(id) = todo.pop() {
-        let Some(node) = nodes.iter().find(|n| n["id"] == id.as_str()) else { continue };
-        for dep in node["deps"].as_array().into_iter().flatten() {
-            let normal = dep["dep_kinds"].as_array().is_some_and(|k| k.iter().any(|k| k["kind"].is_null()));
-            let Some(dep_id) = dep["pkg"].as_str() else { continue };
-            if normal && package(dep_id).is_some_and(|p| !proc_macro(p)) && seen.insert(dep_id.to_string()) {
-                todo.push(dep_id.to_string());
-            }
-        }
-    }
+    let packages = meta["packages"].as_array().ok_or("cargo metadata: no packages")?;
     let mut out = Vec::new();
-    for id in &seen {
-        let p = package(id).expect("resolved packages are listed");
+    for (name, version) in &seen {
+        let p = packages
+            .iter()
+            .find(|p| p["name"] == name.as_str() && p["version"] == version.as_str())
+            .ok_or(format!("cargo metadata does not list {name} {version}"))?;
         let dir = Path::new(p["manifest_path"].as_str().unwrap_or("")).parent().map(Path::to_path_buf).unwrap_or_default();
         let mut files: Vec<PathBuf> = fs::read_dir(&dir)
             .map(|d| {
