@@ -15,7 +15,7 @@
 //! pinned in `dist/requirements.txt` and installed from PyPI into the venv `target/dist-tools`.
 //!
 //! Then the checks, each printed as PASS, FAIL or SKIPPED (with the reason): the exported symbols
-//! (exactly the 44 FMI 2.0 functions), the newest glibc symbol version, the libraries the
+//! (exactly the 44 FMI 2.0 and the 75 FMI 3.0 functions: the library serves both FMUs), the newest glibc symbol version, the libraries the
 //! binaries need, stripping and size, and the default scene run through the FMI functions of each
 //! binary by the small driver of `dist/driver` (built for each platform): natively, under wine
 //! (with the `ProcessPrng` stand-in of `dist/wine/`) and under qemu-user. Their tip traces are
@@ -33,7 +33,7 @@ use std::io::Write as _;
 use crate::{cargo, fmi2, root, run, target_dir, variables, Result};
 
 /// The 44 functions of FMI 2.0 (common, Model Exchange, co-simulation): each binary exports these
-/// and nothing else.
+/// and those of FMI 3.0, and nothing else.
 pub const FMI2_FUNCTIONS: [&str; 44] = [
     "fmi2GetTypesPlatform",
     "fmi2GetVersion",
@@ -79,6 +79,86 @@ pub const FMI2_FUNCTIONS: [&str; 44] = [
     "fmi2GetIntegerStatus",
     "fmi2GetBooleanStatus",
     "fmi2GetStringStatus",
+];
+
+/// The 75 functions of FMI 3.0 (common, Model Exchange, co-simulation, scheduled execution): the
+/// same library serves MagPipe3.fmu (`cargo xtask fmu --fmi3`), so it exports these too.
+pub const FMI3_FUNCTIONS: [&str; 75] = [
+    "fmi3GetVersion",
+    "fmi3SetDebugLogging",
+    "fmi3InstantiateModelExchange",
+    "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateScheduledExecution",
+    "fmi3FreeInstance",
+    "fmi3EnterInitializationMode",
+    "fmi3ExitInitializationMode",
+    "fmi3EnterEventMode",
+    "fmi3Terminate",
+    "fmi3Reset",
+    "fmi3GetFloat32",
+    "fmi3GetFloat64",
+    "fmi3GetInt8",
+    "fmi3GetUInt8",
+    "fmi3GetInt16",
+    "fmi3GetUInt16",
+    "fmi3GetInt32",
+    "fmi3GetUInt32",
+    "fmi3GetInt64",
+    "fmi3GetUInt64",
+    "fmi3GetBoolean",
+    "fmi3GetString",
+    "fmi3GetBinary",
+    "fmi3GetClock",
+    "fmi3SetFloat32",
+    "fmi3SetFloat64",
+    "fmi3SetInt8",
+    "fmi3SetUInt8",
+    "fmi3SetInt16",
+    "fmi3SetUInt16",
+    "fmi3SetInt32",
+    "fmi3SetUInt32",
+    "fmi3SetInt64",
+    "fmi3SetUInt64",
+    "fmi3SetBoolean",
+    "fmi3SetString",
+    "fmi3SetBinary",
+    "fmi3SetClock",
+    "fmi3GetNumberOfVariableDependencies",
+    "fmi3GetVariableDependencies",
+    "fmi3GetFMUState",
+    "fmi3SetFMUState",
+    "fmi3FreeFMUState",
+    "fmi3SerializedFMUStateSize",
+    "fmi3SerializeFMUState",
+    "fmi3DeserializeFMUState",
+    "fmi3GetDirectionalDerivative",
+    "fmi3GetAdjointDerivative",
+    "fmi3EnterConfigurationMode",
+    "fmi3ExitConfigurationMode",
+    "fmi3GetIntervalDecimal",
+    "fmi3GetIntervalFraction",
+    "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction",
+    "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction",
+    "fmi3SetShiftDecimal",
+    "fmi3SetShiftFraction",
+    "fmi3EvaluateDiscreteStates",
+    "fmi3UpdateDiscreteStates",
+    "fmi3EnterContinuousTimeMode",
+    "fmi3CompletedIntegratorStep",
+    "fmi3SetTime",
+    "fmi3SetContinuousStates",
+    "fmi3GetContinuousStateDerivatives",
+    "fmi3GetEventIndicators",
+    "fmi3GetContinuousStates",
+    "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators",
+    "fmi3GetNumberOfContinuousStates",
+    "fmi3EnterStepMode",
+    "fmi3GetOutputDerivatives",
+    "fmi3DoStep",
+    "fmi3ActivateModelPartition",
 ];
 
 /// The glibc the Linux binaries are linked against (cargo-zigbuild's `<target>.2.17`); no symbol
@@ -747,13 +827,13 @@ fn pe_sections(text: &str) -> Vec<String> {
 }
 
 fn symbol_set_text(found: &BTreeSet<String>) -> (bool, String) {
-    let wanted: BTreeSet<String> = FMI2_FUNCTIONS.iter().map(|s| s.to_string()).collect();
+    let wanted: BTreeSet<String> = FMI2_FUNCTIONS.iter().chain(&FMI3_FUNCTIONS).map(|s| s.to_string()).collect();
     let extra: Vec<_> = found.difference(&wanted).cloned().collect();
     let lacking: Vec<_> = wanted.difference(found).cloned().collect();
     if extra.is_empty() && lacking.is_empty() {
-        (true, format!("exactly the {} FMI 2.0 functions", wanted.len()))
+        (true, format!("exactly the {} FMI 2.0 and {} FMI 3.0 functions, nothing else", FMI2_FUNCTIONS.len(), FMI3_FUNCTIONS.len()))
     } else {
-        (false, format!("{} symbols; not FMI 2.0: {extra:?}; missing: {lacking:?}", found.len()))
+        (false, format!("{} symbols; not FMI: {extra:?}; missing: {lacking:?}", found.len()))
     }
 }
 
@@ -1177,7 +1257,9 @@ mod tests {
         assert_eq!(exports, ["fmi2CancelStep", "fmi2DoStep"].iter().map(|s| s.to_string()).collect());
         assert_eq!(imports, ["KERNEL32.dll", "libgcc_s_seh-1.dll"]);
         assert!(!symbol_set_text(&exports).0);
-        let all: BTreeSet<String> = FMI2_FUNCTIONS.iter().map(|s| s.to_string()).collect();
+        let fmi2_only: BTreeSet<String> = FMI2_FUNCTIONS.iter().map(|s| s.to_string()).collect();
+        assert!(!symbol_set_text(&fmi2_only).0, "the FMI 3.0 functions are missing");
+        let all: BTreeSet<String> = FMI2_FUNCTIONS.iter().chain(&FMI3_FUNCTIONS).map(|s| s.to_string()).collect();
         assert!(symbol_set_text(&all).0);
         let mut more = all.clone();
         more.insert("rust_begin_unwind".into());
