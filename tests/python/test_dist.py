@@ -134,3 +134,18 @@ def test_linux64_binary_simulates_like_the_regular_fmu(fmu_path):
         assert np.max(np.abs(dist[name] - regular[name])) <= 1e-9, name
     late = dist["eta1"][dist["time"] > 10.0]
     assert -0.56 < late.min() < -0.52 and 0.54 < late.max() < 0.58
+
+
+def test_fmi3_distribution_fmu_has_the_same_binaries_and_simulates(fmu_path):
+    """target/dist/MagPipe3.fmu: the same three libraries in the FMI 3.0 platform folders, a
+    description FMPy and the FMI 3.0 XSD accept, and the regular FMU's trace on x86-64 Linux."""
+    dist3 = str(pathlib.Path(DIST).with_name("MagPipe3.fmu"))
+    assert validate_fmu(dist3) == []
+    with zipfile.ZipFile(dist3) as z3, zipfile.ZipFile(DIST) as z2:
+        for fmi2_name, fmi3_name in zip(BINARIES, ["binaries/x86_64-linux/MagPipe3.so", "binaries/x86_64-windows/MagPipe3.dll", "binaries/aarch64-linux/MagPipe3.so"]):
+            assert z3.read(fmi3_name) == z2.read(fmi2_name), fmi3_name
+        assert read_model_description(dist3).fmiVersion == "3.0"
+    start = {"v": 8.0, "initial_perturbation": 0.01}
+    r3 = simulate_fmu(dist3, stop_time=10.0, output_interval=0.05, start_values=start, output=["eta1"])
+    r2 = simulate_fmu(fmu_path, stop_time=10.0, output_interval=0.05, start_values=start, output=["eta1"])
+    assert np.max(np.abs(r3["eta1"] - r2["eta1"])) <= 1e-9

@@ -30,7 +30,7 @@ use std::process::{Command, Stdio};
 
 use std::io::Write as _;
 
-use crate::{cargo, fmi2, root, run, target_dir, variables, Result};
+use crate::{cargo, fmi2, fmi3, root, run, target_dir, variables, Result};
 
 /// The 44 functions of FMI 2.0 (common, Model Exchange, co-simulation): each binary exports these
 /// and those of FMI 3.0, and nothing else.
@@ -449,22 +449,43 @@ fn library_path(p: &Platform) -> PathBuf {
     dist_build_dir().join(p.triple).join("release").join(p.built)
 }
 
-/// `target/dist/MagPipe.fmu` from the built libraries.
+/// `target/dist/MagPipe.fmu` from the built libraries, and beside it the FMI 3.0
+/// `target/dist/MagPipe3.fmu` with the same binaries (the library exports both ABIs) in the
+/// FMI 3.0 platform folders, named by its modelIdentifier.
 fn assemble() -> Result<PathBuf> {
-    let xml = fmi2::model_description(variables::DEFAULT_MODES)?;
     let read = |p: &Path| fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
-    let mut entries = vec![Entry::file("modelDescription.xml", xml.clone().into_bytes(), 0o644), Entry::dir("binaries/")];
-    for p in &PLATFORMS {
-        entries.push(Entry::dir(&format!("binaries/{}/", p.folder)));
-        entries.push(Entry::file(&format!("binaries/{}/{}", p.folder, p.name), read(&library_path(p))?, 0o755));
+    let mut out = None;
+    for fmi3 in [false, true] {
+        let xml =
+            if fmi3 { fmi3::model_description(variables::DEFAULT_MODES)? } else { fmi2::model_description(variables::DEFAULT_MODES)? };
+        let mut entries = vec![Entry::file("modelDescription.xml", xml.clone().into_bytes(), 0o644), Entry::dir("binaries/")];
+        for p in &PLATFORMS {
+            let (folder, name) = if fmi3 { fmi3_names(p) } else { (p.folder.to_string(), p.name.to_string()) };
+            entries.push(Entry::dir(&format!("binaries/{folder}/")));
+            entries.push(Entry::file(&format!("binaries/{folder}/{name}"), read(&library_path(p))?, 0o755));
+        }
+        entries.push(Entry::dir("documentation/"));
+        entries.push(Entry::file(
+            "documentation/index.html",
+            documentation_index(&fmi2::model_description(variables::DEFAULT_MODES)?)?.into_bytes(),
+            0o644,
+        ));
+        entries.push(Entry::dir("documentation/licenses/"));
+        licence_entries(&mut entries)?;
+        let path = target_dir().join("dist").join(if fmi3 { "MagPipe3.fmu" } else { "MagPipe.fmu" });
+        write_fmu(&path, &entries)?;
+        if !fmi3 {
+            out = Some(path);
+        }
     }
-    entries.push(Entry::dir("documentation/"));
-    entries.push(Entry::file("documentation/index.html", documentation_index(&xml)?.into_bytes(), 0o644));
-    entries.push(Entry::dir("documentation/licenses/"));
-    licence_entries(&mut entries)?;
-    let out = target_dir().join("dist").join("MagPipe.fmu");
-    write_fmu(&out, &entries)?;
-    Ok(out)
+    Ok(out.expect("the FMI 2.0 FMU is written first"))
+}
+
+/// The FMI 3.0 platform folder (`<arch>-<os>`) and library name of a platform.
+fn fmi3_names(p: &Platform) -> (String, String) {
+    let arch = p.triple.split('-').next().unwrap_or("x86_64");
+    let os = if p.triple.contains("windows") { "windows" } else { "linux" };
+    (format!("{arch}-{os}"), p.name.replace("MagPipe", "MagPipe3"))
 }
 
 /// One member of an FMU archive: a directory (no contents) or a file with its Unix mode.
