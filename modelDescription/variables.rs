@@ -250,6 +250,14 @@ pub const VARIABLES: &[Variable] = &[
         "Estimated discretisation error of the static tip position at the current inputs, L |tip(N) - tip(2N + 2)| / (1 - (N/(2N + 2))^2.8)"),
     output("modes_used", "modes_used", 111, Kind::Integer, Dependencies::Constant, 1,
         "The number of Galerkin modes N in use (N, or the one target_accuracy chose)"),
+    parameter("magnetisation_segments", "magnetisation_segments", 29, Kind::Integer, "0", (Some("0"), Some("16")),
+        "Number of segments of a general piecewise-constant magnetisation, given by segment_end[k], magnetisation[k] and magnetisation_angle[k] for k = 1..magnetisation_segments (the rest are ignored); 0 = the S equal alternating segments of the paper (S is ignored otherwise)"),
+    parameter_array("segment_end", "segment_end", 400, DIMENSIONLESS, "1", (Some("0"), Some("1")), 16, 1,
+        "End xi of magnetisation segment {k} as a fraction of L (the segment starts at the previous end, 0 for k = 1); the ends must increase, each at least 1e-6 past the previous, and the last (k = magnetisation_segments) must be 1"),
+    parameter_array("magnetisation", "magnetisation", 420, DIMENSIONLESS, "1", (Some("-10"), Some("10")), 16, 1,
+        "Signed strength of the magnetisation of segment {k}, relative to the remanence B^r in P_per_Ba (1 = the paper's; 0 = unmagnetised)"),
+    parameter_array("magnetisation_angle", "magnetisation_angle", 440, ANGLE, "0", (Some("-1000"), Some("1000")), 16, 1,
+        "Direction of the magnetisation of segment {k} from the pipe's tangent, counted as theta (0 = along the tangent, as in the paper)"),
 ];
 
 /// The continuous states of Model Exchange, after [`VARIABLES`]: q[i] = `Q_VR_FIRST` + i - 1,

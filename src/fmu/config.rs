@@ -2,8 +2,9 @@
 
 use super::data::{Experiment, Parameters};
 use super::error::FmuError;
-use super::variables::ME_MODES;
-use crate::model::{Discretisation, Fidelity, Params};
+use super::variables::{lookup, vr, VarType, ME_MODES};
+use crate::model::params::MAX_PATTERN_SEGMENTS;
+use crate::model::{Discretisation, Fidelity, Magnetisation, ParamError, Params, Pattern, Segment};
 use crate::simulation::{Reduction, SimConfig, WorkLimit};
 use crate::solver::Method;
 
@@ -17,7 +18,7 @@ pub(super) fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimCo
     let method = Method::from_settings(p.solver, tolerance, p.rk4_step).map_err(|e| FmuError::Initialisation(e.into()))?;
     let segments = u32::try_from(p.segments).map_err(|_| FmuError::bad("S", p.segments, "must be >= 1"))?;
     Ok(SimConfig {
-        params: Params { beta: p.beta, gamma: p.gamma, mu: p.mu, segments },
+        params: Params { beta: p.beta, gamma: p.gamma, mu: p.mu, segments, magnetisation: magnetisation_of(p)? },
         disc: Discretisation { modes, nodes_per_panel: nodes, panels_per_segment: 0 },
         fidelity,
         method,
@@ -31,6 +32,36 @@ pub(super) fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimCo
             Err(_) => return Err(FmuError::bad("max_rhs_per_step", p.max_rhs_per_step, "must be >= 0")),
         },
         buckling_side: f64::from(p.buckling_side),
+    })
+}
+
+/// The magnetisation the parameters describe (docs/model.md M3): the S alternating segments
+/// for `magnetisation_segments = 0`, else the pattern of the first `magnetisation_segments`
+/// slots of `segment_end`, `magnetisation` and `magnetisation_angle` (the rest are ignored),
+/// checked as a whole by `Pattern::new` (the ends can only be checked together, once all are
+/// set); an error names the FMU's variable, e.g. `segment_end[2]`.
+pub(super) fn magnetisation_of(p: &Parameters) -> Result<Magnetisation, FmuError> {
+    let count = p.magnetisation_segments;
+    let n = usize::try_from(count)
+        .ok()
+        .filter(|&n| n <= MAX_PATTERN_SEGMENTS)
+        .ok_or_else(|| FmuError::bad("magnetisation_segments", count, "must be in [0, 16]"))?;
+    if n == 0 {
+        return Ok(Magnetisation::Alternating);
+    }
+    let segments: Vec<Segment> =
+        (0..n).map(|k| Segment { end: p.segment_end[k], strength: p.magnetisation[k], angle: p.magnetisation_angle[k] }).collect();
+    Pattern::new(&segments).map(Magnetisation::Pattern).map_err(|e| match e {
+        ParamError::Segment { segment, what, value, why } => {
+            let (first, why) = match what {
+                "end" => (vr::SEGMENT_END_FIRST, format!("{why} (magnetisation_segments = {count})")),
+                "strength" => (vr::MAGNETISATION_FIRST, why),
+                _ => (vr::MAGNETISATION_ANGLE_FIRST, why),
+            };
+            let name = lookup(first + segment as u32 - 1, VarType::Real).map_or("magnetisation", |v| v.name);
+            FmuError::bad(name, value, why)
+        }
+        other => FmuError::bad("magnetisation_segments", count, other),
     })
 }
 

@@ -6,7 +6,7 @@
 use super::config::model_rung;
 use super::data::{InputRates, Inputs, Parameters};
 use super::error::FmuError;
-use super::variables::{IntegerParameter, RealParameter};
+use super::variables::{lookup, IntegerParameter, RealParameter, VarType};
 use crate::model::params::Num;
 use crate::model::Loads;
 use crate::solver::Method;
@@ -27,7 +27,9 @@ fn within(x: f64, (lo, hi): (Option<f64>, Option<f64>)) -> bool {
 
 /// A Real parameter: finite, within its bounds, and what the bounds cannot say.
 pub(super) fn check_real_parameter(var: RealParameter, x: f64, params: &Parameters) -> Result<(), FmuError> {
-    let bad = |why: String| FmuError::bad(var.name(), x, why);
+    // An array element by its indexed name (segment_end[2]), a scalar by its name.
+    let name = lookup(var.vr(), VarType::Real).map_or(var.name(), |v| v.name);
+    let bad = |why: String| FmuError::bad(name, x, why);
     if !x.is_finite() {
         return Err(bad("not a finite number".into()));
     }
@@ -36,6 +38,7 @@ pub(super) fn check_real_parameter(var: RealParameter, x: f64, params: &Paramete
     }
     match var {
         RealParameter::Length if x <= 0.0 => Err(bad("must be > 0".into())),
+        RealParameter::SegmentEnd(_) if x <= 0.0 => Err(bad("must be > 0: a segment ends past the clamped end".into())),
         RealParameter::Tolerance => Method::from_settings(2, x, 1.0).map(|_| ()).map_err(|e| bad(e.to_string())),
         RealParameter::Rk4Step => Method::from_settings(1, 1e-6, x).map(|_| ()).map_err(|e| bad(e.to_string())),
         RealParameter::CoilTimeConstant if x / params.t0 > 1e6 => Err(bad(format!("must be at most 1e6 T0 = {} s", 1e6 * params.t0))),

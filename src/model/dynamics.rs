@@ -168,7 +168,8 @@ impl Model {
         let (sa, ca) = loads.alpha.sin_cos();
         let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
         let (s, c, w) = (&ws.s[..nq], &ws.c[..nq], &ws.w[..nq]);
-        let (chi, gw) = (&self.chi[..nq], &self.gravity_weight[..nq]);
+        let (chi, chi_n, gw) = (&self.chi_t[..nq], &self.chi_n[..nq], &self.gravity_weight[..nq]);
+        let normal = self.magnet_normal;
         let (g_c, g_s) = (&ws.cum_a[..nq], &ws.cum_b[..nq]);
         let (coef_s, coef_c, coef_phi) = (&mut ws.psi_c[..nq], &mut ws.psi_s[..nq], &mut ws.tmp[..nq]);
         for k in 0..nq {
@@ -176,7 +177,10 @@ impl Model {
             let (gs, gc) = if inertia { (g_s[k], g_c[k]) } else { (0.0, 0.0) };
             let cs = coef_s[k] + cor * w * s - jerk * c + gs;
             let cc = -coef_c[k] + cor * w * c + jerk * s + gc;
-            coef_phi[k] = wk * (pl * chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw[k] * s;
+            // P [chi_t sin(th - alpha) + chi_n cos(th - alpha)] (M14).
+            let magnetic =
+                if normal { pl * (chi[k] * (s * ca - c * sa) + chi_n[k] * (c * ca + s * sa)) } else { pl * chi[k] * (s * ca - c * sa) };
+            coef_phi[k] = wk * (magnetic + v2 * (s1 * c - c1 * s)) + gam * gw[k] * s;
             coef_s[k] = wk * cs;
             coef_c[k] = wk * cc;
         }
@@ -249,7 +253,12 @@ impl Model {
                 if with_jerk {
                     g += jerk / 6.0 * ws.cum_d[idx];
                 }
-                let stat = pl * self.chi[k] * (sin3(th) * ca - cos2(th) * sa) + v2 * sin3(th1 - th);
+                let magnetic = if self.magnet_normal {
+                    pl * (self.chi_t[k] * (sin3(th) * ca - cos2(th) * sa) + self.chi_n[k] * (cos2(th) * ca + sin3(th) * sa))
+                } else {
+                    pl * self.chi_t[k] * (sin3(th) * ca - cos2(th) * sa)
+                };
+                let stat = magnetic + v2 * sin3(th1 - th);
                 f += wk * (g + self.phi[idx] * stat) + gam * self.gravity_weight[k] * self.phi[idx] * sin3(th);
             }
             ws.force[i] = f;
@@ -361,7 +370,13 @@ impl Model {
         for k in 0..nq {
             let (s, c) = sincos(self.ws.th[k]);
             potential += self.params.gamma * self.gravity_weight[k] * (1.0 - c);
-            potential -= loads.p * self.quad.weights[k] * self.chi[k] * ((c * ca + s * sa) - ca);
+            // -P [chi_t (cos(th - alpha) - cos alpha) - chi_n (sin(th - alpha) + sin alpha)] (M31).
+            if self.magnet_normal {
+                let (ct, cn) = (self.chi_t[k], self.chi_n[k]);
+                potential -= loads.p * self.quad.weights[k] * (ct * ((c * ca + s * sa) - ca) - cn * ((s * ca - c * sa) + sa));
+            } else {
+                potential -= loads.p * self.quad.weights[k] * self.chi_t[k] * ((c * ca + s * sa) - ca);
+            }
         }
         Ok(kinetic + bending + potential)
     }

@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-pub use params::{Loads, ParamError, Params, PhysicalPipe};
+pub use params::{Loads, Magnetisation, ParamError, Params, Pattern, PhysicalPipe, Segment};
 use quadrature::Quadrature;
 
 /// Which form of the geometric nonlinearity to evaluate.
@@ -41,17 +41,20 @@ pub struct Discretisation {
     pub modes: usize,
     /// Gauss-Legendre nodes per panel (0 = the default for N).
     pub nodes_per_panel: usize,
-    /// Panels in each of the S magnetisation segments (0 = the default for N and S).
+    /// Panels in each of the S magnetisation segments (0 = the default for N and S); unequal
+    /// segments of a pattern get as many as keep every panel within `1 / (S panels_per_segment)`
+    /// (`Quadrature::on_segments`).
     pub panels_per_segment: usize,
 }
 
 impl Discretisation {
-    /// The default quadrature for N modes (resolved against S when the model is built).
+    /// The default quadrature for N modes (resolved against the number of magnetisation
+    /// segments when the model is built).
     pub fn for_modes(modes: usize) -> Discretisation {
         Discretisation { modes, nodes_per_panel: 0, panels_per_segment: 0 }
     }
 
-    /// Replace the zeros ("default") by the measured defaults for S segments.
+    /// Replace the zeros ("default") by the measured defaults for S segments (M18).
     pub fn resolved(&self, segments: u32) -> Discretisation {
         let segments = segments.max(1) as usize;
         let per_segment =
@@ -116,8 +119,13 @@ pub struct Model {
     phi_tip: Vec<f64>,
     /// lambda_i^2 / 2.
     half_lambda_sq: Vec<f64>,
-    /// chi(xi_k).
-    chi: Vec<f64>,
+    /// chi_t(xi_k) = m cos phi, the tangential magnetisation at the nodes (M3; the paper's chi).
+    chi_t: Vec<f64>,
+    /// chi_n(xi_k) = m sin phi, the normal magnetisation at the nodes (M3).
+    chi_n: Vec<f64>,
+    /// Whether any chi_n is nonzero (if not, the magnetic terms are evaluated as the paper's,
+    /// operation for operation).
+    magnet_normal: bool,
     /// (1 - xi_k) * W_k.
     gravity_weight: Vec<f64>,
     ws: Workspace,
@@ -158,11 +166,17 @@ impl Model {
     /// Build the discretisation; every parameter is validated first.
     pub fn new(params: Params, disc: Discretisation, fidelity: Fidelity) -> Result<Model, ModelError> {
         params.validate()?;
-        let disc = disc.resolved(params.segments);
+        let disc = disc.resolved(params.magnetisation_segments() as u32);
         if disc.modes == 0 || disc.modes > basis::MAX_MODES {
             return Err(ParamError::OutOfRange { name: "N", value: disc.modes as f64, range: "[1, 32]" }.into());
         }
-        let quad = Quadrature::new(params.segments, disc.panels_per_segment, disc.nodes_per_panel)?;
+        let quad = match &params.magnetisation {
+            Magnetisation::Alternating => Quadrature::new(params.segments, disc.panels_per_segment, disc.nodes_per_panel)?,
+            Magnetisation::Pattern(p) => {
+                let ends: Vec<f64> = p.segments().iter().map(|s| s.end).collect();
+                Quadrature::on_segments(&ends, disc.panels_per_segment, disc.nodes_per_panel)?
+            }
+        };
         let (n, q) = (disc.modes, quad.len());
         let mut phi = vec![0.0; n * q];
         for i in 0..n {
@@ -174,7 +188,8 @@ impl Model {
         for i in 0..n {
             quad.cumulative(&phi[i * q..(i + 1) * q], &mut phi_cum[i * q..(i + 1) * q]);
         }
-        let chi = quad.nodes.iter().map(|&x| params.chi(x)).collect();
+        let (chi_t, chi_n): (Vec<f64>, Vec<f64>) = (0..q).map(|k| params.segment_magnetisation(quad.segment_of_node(k))).unzip();
+        let magnet_normal = chi_n.iter().any(|&x| x != 0.0);
         let gravity_weight = quad.nodes.iter().zip(&quad.weights).map(|(x, w)| (1.0 - x) * w).collect();
         let ws = Workspace {
             th: vec![0.0; q],
@@ -207,7 +222,9 @@ impl Model {
             phi_cum,
             phi_tip: (1..=n).map(basis::phi_at_tip).collect(),
             half_lambda_sq: (1..=n).map(|r| 0.5 * basis::lambda(r).powi(2)).collect(),
-            chi,
+            chi_t,
+            chi_n,
+            magnet_normal,
             gravity_weight,
             ws,
         })

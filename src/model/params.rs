@@ -13,6 +13,10 @@ pub enum ParamError {
     /// The value is finite but outside its allowed range.
     #[error("{name} = {} is outside its allowed range {range}", Num(*value))]
     OutOfRange { name: &'static str, value: f64, range: &'static str },
+    /// A segment of a magnetisation [`Pattern`] that is not acceptable: `segment` counts from 1
+    /// along the pipe, `what` is its `end`, `strength` or `angle`, `why` says what is required.
+    #[error("magnetisation segment {segment}: {what} = {} {why}", Num(*value))]
+    Segment { segment: usize, what: &'static str, value: f64, why: String },
 }
 
 /// A number for a message: as `Display` prints it, except that magnitudes from 1e15 on and
@@ -43,41 +47,220 @@ pub fn check_range(name: &'static str, value: f64, lo: f64, hi: f64, range: &'st
 }
 
 /// The structural groups: mass ratio `beta = M/(m+M)`, gravity `gamma = (m+M) L^3 g / EI`,
-/// Kelvin-Voigt damping `mu` and the number `S` of alternately magnetised segments (eq. 11, 20).
+/// Kelvin-Voigt damping `mu`, the number `S` of alternately magnetised segments (eq. 11, 20)
+/// and the magnetisation: the paper's S alternating segments or any piecewise-constant
+/// [`Pattern`] (docs/model.md M3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Params {
     pub beta: f64,
     pub gamma: f64,
     pub mu: f64,
+    /// S of [`Magnetisation::Alternating`] (ignored by a [`Magnetisation::Pattern`]).
     pub segments: u32,
+    pub magnetisation: Magnetisation,
 }
 
 /// Largest number of alternately magnetised segments accepted (bounds the quadrature size).
 pub const MAX_SEGMENTS: u32 = 64;
 
+/// Largest number of segments of a magnetisation [`Pattern`] (the FMU's 16 parameter slots).
+pub const MAX_PATTERN_SEGMENTS: usize = 16;
+
+/// Largest |m_r| of a segment's strength, relative to the remanence B^r that P is built from
+/// (M3): an order of magnitude either way of the reference material; the scale belongs in P.
+pub const MAX_STRENGTH: f64 = 10.0;
+
+/// Largest |phi_r| of a segment's direction in rad (the range of the field angle alpha).
+pub const MAX_DIRECTION: f64 = 1e3;
+
+/// Shortest segment of a [`Pattern`], as a fraction of L (shorter ones carry no torque worth
+/// resolving and would only add quadrature panels).
+pub const MIN_SEGMENT_LENGTH: f64 = 1e-6;
+
+/// How the pipe is magnetised (docs/model.md M3). A `Pattern` is some 400 bytes, inline so
+/// that `Params` stays `Copy`; it is copied when a model is built, not per evaluation.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub enum Magnetisation {
+    /// The paper's `S = Params::segments` equal segments magnetised along the tangent with
+    /// alternating sign, `chi = (-1)^(r-1)` on `[(r-1)/S, r/S)` (eq. 11).
+    #[default]
+    Alternating,
+    /// Any piecewise-constant magnetisation of up to 16 segments.
+    Pattern(Pattern),
+}
+
+/// One segment of a piecewise-constant magnetisation (M3): from the previous segment's end
+/// (0 for the first) to `end`, of signed strength `m_r` at the angle `phi_r` from the tangent.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Segment {
+    /// End xi_r of the segment, a fraction of L; the last one is 1.
+    pub end: f64,
+    /// Signed strength m_r relative to the remanence B^r of P (M2); 0 = unmagnetised.
+    pub strength: f64,
+    /// Direction phi_r of the magnetisation from the pipe's tangent, rad, counted as theta.
+    pub angle: f64,
+}
+
+impl Segment {
+    /// A segment ending at `end` with strength `strength` along the tangent (phi_r = 0).
+    pub const fn tangential(end: f64, strength: f64) -> Segment {
+        Segment { end, strength, angle: 0.0 }
+    }
+
+    /// `(chi_t, chi_n) = (m_r cos phi_r, m_r sin phi_r)`, the tangential and normal components
+    /// of the magnetisation (M3); exactly `(m_r, 0)` along the tangent.
+    pub fn components(&self) -> (f64, f64) {
+        if self.angle == 0.0 {
+            return (self.strength, 0.0);
+        }
+        let (s, c) = self.angle.sin_cos();
+        (self.strength * c, self.strength * s)
+    }
+}
+
+/// A piecewise-constant magnetisation of 1 to [`MAX_PATTERN_SEGMENTS`] segments in order along
+/// the pipe, with increasing ends, the last at 1 (M3). Fixed capacity, so that [`Params`] stays
+/// `Copy`; the slots past the count are zero, so `==` compares patterns.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pattern {
+    count: u8,
+    slots: [Segment; MAX_PATTERN_SEGMENTS],
+}
+
+impl Pattern {
+    /// The pattern of `segments`, validated ([`Pattern::validate`]).
+    pub fn new(segments: &[Segment]) -> Result<Pattern, ParamError> {
+        if segments.is_empty() || segments.len() > MAX_PATTERN_SEGMENTS {
+            return Err(ParamError::OutOfRange { name: "magnetisation segments", value: segments.len() as f64, range: "[1, 16]" });
+        }
+        let mut slots = [Segment::default(); MAX_PATTERN_SEGMENTS];
+        slots[..segments.len()].copy_from_slice(segments);
+        let p = Pattern { count: segments.len() as u8, slots };
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// The paper's S alternating segments (M3 with S <= 16) as a pattern: ends r/S, strengths
+    /// +1, -1, +1, ..., along the tangent.
+    pub fn alternating(s: usize) -> Result<Pattern, ParamError> {
+        let segments: Vec<Segment> =
+            (1..=s).map(|r| Segment::tangential(r as f64 / s as f64, if r % 2 == 1 { 1.0 } else { -1.0 })).collect();
+        Pattern::new(&segments)
+    }
+
+    /// The segments in order along the pipe.
+    pub fn segments(&self) -> &[Segment] {
+        &self.slots[..(self.count as usize).min(MAX_PATTERN_SEGMENTS)]
+    }
+
+    /// Check the pattern: 1 to 16 segments; ends finite, each at least [`MIN_SEGMENT_LENGTH`]
+    /// past the previous one (0 before the first), the last exactly 1; strengths finite with
+    /// `|m_r| <= MAX_STRENGTH`; angles finite with `|phi_r| <= MAX_DIRECTION`. The error names
+    /// the segment (from 1) and the value.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let count = self.count as usize;
+        if count == 0 || count > MAX_PATTERN_SEGMENTS {
+            return Err(ParamError::OutOfRange { name: "magnetisation segments", value: count as f64, range: "[1, 16]" });
+        }
+        let mut previous = 0.0;
+        for (r, seg) in self.segments().iter().enumerate() {
+            let bad = |what: &'static str, value: f64, why: String| ParamError::Segment { segment: r + 1, what, value, why };
+            for (what, value, bound) in
+                [("end", seg.end, 1.0), ("strength", seg.strength, MAX_STRENGTH), ("angle", seg.angle, MAX_DIRECTION)]
+            {
+                if !value.is_finite() {
+                    return Err(bad(what, value, "is not a finite number".into()));
+                }
+                if what != "end" && value.abs() > bound {
+                    let unit = if what == "angle" { " rad" } else { " (relative to the remanence B^r; the scale belongs in P)" };
+                    return Err(bad(what, value, format!("is outside [-{0}, {0}]{unit}", Num(bound))));
+                }
+            }
+            if seg.end > 1.0 {
+                return Err(bad("end", seg.end, "is past the free end: the ends must be in (0, 1]".into()));
+            }
+            if seg.end <= previous {
+                return Err(bad("end", seg.end, format!("must be above the previous end {}: the ends must increase", Num(previous))));
+            }
+            if seg.end - previous < MIN_SEGMENT_LENGTH {
+                return Err(bad(
+                    "end",
+                    seg.end,
+                    format!("is less than {} past the previous end {}: too short a segment", Num(MIN_SEGMENT_LENGTH), Num(previous)),
+                ));
+            }
+            if r + 1 == count && seg.end != 1.0 {
+                return Err(bad("end", seg.end, "must be 1: the last segment ends at the free end".into()));
+            }
+            previous = seg.end;
+        }
+        Ok(())
+    }
+}
+
 impl Params {
     /// The paper's defaults: beta = 0.142, gamma = 18.9, mu = 5e-3, S = 1 (Sect. 3).
-    pub const PAPER: Params = Params { beta: 0.142, gamma: 18.9, mu: 5e-3, segments: 1 };
+    pub const PAPER: Params = Params { beta: 0.142, gamma: 18.9, mu: 5e-3, segments: 1, magnetisation: Magnetisation::Alternating };
 
     /// Validate every group; the error names the bad value and its allowed range.
     pub fn validate(&self) -> Result<(), ParamError> {
         check_range("beta", self.beta, 0.0, 1.0, "[0, 1]")?;
         check_range("gamma", self.gamma, -1e4, 1e4, "[-1e4, 1e4]")?;
         check_range("mu", self.mu, 0.0, 10.0, "[0, 10]")?;
-        if self.segments == 0 || self.segments > MAX_SEGMENTS {
-            return Err(ParamError::OutOfRange { name: "S", value: self.segments as f64, range: "[1, 64]" });
+        match &self.magnetisation {
+            Magnetisation::Alternating if self.segments == 0 || self.segments > MAX_SEGMENTS => {
+                Err(ParamError::OutOfRange { name: "S", value: self.segments as f64, range: "[1, 64]" })
+            }
+            Magnetisation::Alternating => Ok(()),
+            Magnetisation::Pattern(p) => p.validate(),
         }
-        Ok(())
     }
 
-    /// Magnetisation sign `chi(xi) = (-1)^(r-1)` on `[(r-1)/S, r/S)` (paper eq. 11).
-    pub fn chi(&self, xi: f64) -> f64 {
-        let r = ((xi * self.segments as f64).floor() as i64).clamp(0, self.segments as i64 - 1);
-        if r % 2 == 0 {
-            1.0
-        } else {
-            -1.0
+    /// These groups with the magnetisation `pattern`.
+    pub fn with_pattern(self, pattern: Pattern) -> Params {
+        Params { magnetisation: Magnetisation::Pattern(pattern), ..self }
+    }
+
+    /// Number of magnetisation segments: S, or the pattern's count.
+    pub fn magnetisation_segments(&self) -> usize {
+        match &self.magnetisation {
+            Magnetisation::Alternating => self.segments.max(1) as usize,
+            Magnetisation::Pattern(p) => p.segments().len(),
         }
+    }
+
+    /// `(chi_t, chi_n)` on segment r (from 0), the tangential and normal components of the
+    /// magnetisation (M3): `((-1)^r, 0)` for the alternating segments, `(m_r cos phi_r,
+    /// m_r sin phi_r)` for a pattern.
+    pub fn segment_magnetisation(&self, r: usize) -> (f64, f64) {
+        match &self.magnetisation {
+            Magnetisation::Alternating => (if r.is_multiple_of(2) { 1.0 } else { -1.0 }, 0.0),
+            Magnetisation::Pattern(p) => p.segments().get(r).map_or((0.0, 0.0), Segment::components),
+        }
+    }
+
+    /// The segment (from 0) that contains xi: segment r covers `[xi_(r-1), xi_r)`, the last
+    /// one includes 1 (M3).
+    pub fn segment_at(&self, xi: f64) -> usize {
+        match &self.magnetisation {
+            Magnetisation::Alternating => ((xi * self.segments as f64).floor() as i64).clamp(0, self.segments.max(1) as i64 - 1) as usize,
+            Magnetisation::Pattern(p) => {
+                let s = p.segments();
+                s.iter().position(|seg| xi < seg.end).unwrap_or(s.len().saturating_sub(1))
+            }
+        }
+    }
+
+    /// The tangential magnetisation `chi_t(xi) = m(xi) cos phi(xi)`: the paper's sign
+    /// `chi(xi) = (-1)^(r-1)` on `[(r-1)/S, r/S)` (eq. 11) for the alternating segments (M3).
+    pub fn chi(&self, xi: f64) -> f64 {
+        self.segment_magnetisation(self.segment_at(xi)).0
+    }
+
+    /// The normal magnetisation `chi_n(xi) = m(xi) sin phi(xi)` (M3; zero for the paper's).
+    pub fn chi_normal(&self, xi: f64) -> f64 {
+        self.segment_magnetisation(self.segment_at(xi)).1
     }
 }
 
@@ -268,6 +451,79 @@ mod tests {
         assert_eq!(p.chi(0.5), -1.0);
         assert_eq!(p.chi(0.9), 1.0);
         assert_eq!(p.chi(1.0), 1.0);
+    }
+
+    /// The paper's S = 3 as a pattern: the same chi everywhere (ends included), no normal part.
+    #[test]
+    fn alternating_pattern_is_the_papers_chi() {
+        let paper = Params { segments: 3, ..Params::PAPER };
+        let pattern = Params::PAPER.with_pattern(Pattern::alternating(3).unwrap());
+        pattern.validate().unwrap();
+        for k in 0..=300 {
+            let xi = k as f64 / 300.0;
+            assert_eq!(pattern.chi(xi), paper.chi(xi), "xi = {xi}");
+            assert_eq!(pattern.chi_normal(xi), 0.0);
+        }
+        assert_eq!(pattern.magnetisation_segments(), 3);
+    }
+
+    /// Every rule of `Pattern::validate` names the segment and the value.
+    #[test]
+    fn bad_patterns_are_named() {
+        let seg = Segment::tangential;
+        let msg = |s: &[Segment]| Pattern::new(s).unwrap_err().to_string();
+        assert_eq!(msg(&[]), "magnetisation segments = 0 is outside its allowed range [1, 16]");
+        assert_eq!(msg(&[seg(1.0, 1.0); 17]), "magnetisation segments = 17 is outside its allowed range [1, 16]");
+        assert_eq!(
+            msg(&[seg(0.5, 1.0), seg(0.4, 1.0), seg(1.0, 1.0)]),
+            "magnetisation segment 2: end = 0.4 must be above the previous end 0.5: the ends must increase"
+        );
+        assert_eq!(
+            msg(&[seg(0.5, 1.0), seg(0.5, 1.0), seg(1.0, 1.0)]),
+            "magnetisation segment 2: end = 0.5 must be above the previous end 0.5: the ends must increase"
+        );
+        assert_eq!(
+            msg(&[seg(0.0, 1.0), seg(1.0, 1.0)]),
+            "magnetisation segment 1: end = 0 must be above the previous end 0: the ends must increase"
+        );
+        assert_eq!(
+            msg(&[seg(0.5, 1.0), seg(0.9, 1.0)]),
+            "magnetisation segment 2: end = 0.9 must be 1: the last segment ends at the free end"
+        );
+        assert_eq!(
+            msg(&[seg(0.5, 1.0), seg(1.5, 1.0)]),
+            "magnetisation segment 2: end = 1.5 is past the free end: the ends must be in (0, 1]"
+        );
+        assert!(msg(&[seg(0.5, 1.0), seg(0.5 + 1e-7, 1.0), seg(1.0, 1.0)]).contains("too short a segment"));
+        assert_eq!(msg(&[seg(f64::NAN, 1.0)]), "magnetisation segment 1: end = NaN is not a finite number");
+        assert_eq!(msg(&[seg(1.0, f64::INFINITY)]), "magnetisation segment 1: strength = inf is not a finite number");
+        assert_eq!(
+            msg(&[seg(0.5, 1.0), seg(1.0, -11.0)]),
+            "magnetisation segment 2: strength = -11 is outside [-10, 10] (relative to the remanence B^r; the scale belongs in P)"
+        );
+        assert_eq!(
+            msg(&[Segment { end: 1.0, strength: 1.0, angle: 1e4 }]),
+            "magnetisation segment 1: angle = 10000 is outside [-1000, 1000] rad"
+        );
+        assert_eq!(
+            msg(&[Segment { end: 1.0, strength: 1.0, angle: f64::NAN }]),
+            "magnetisation segment 1: angle = NaN is not a finite number"
+        );
+        // The bounds themselves are accepted.
+        Pattern::new(&[Segment { end: 1e-6, strength: 10.0, angle: -1e3 }, Segment { end: 1.0, strength: -10.0, angle: 1e3 }]).unwrap();
+        // A deserialised pattern is checked too (count beyond the capacity).
+        let mut bytes = postcard::to_stdvec(&Pattern::alternating(2).unwrap()).unwrap();
+        bytes[0] = 40;
+        let p: Pattern = postcard::from_bytes(&bytes).unwrap();
+        assert!(p.validate().is_err() && p.segments().len() == MAX_PATTERN_SEGMENTS);
+    }
+
+    /// Components along and across the tangent: exactly (m, 0) at phi = 0.
+    #[test]
+    fn segment_components() {
+        assert_eq!(Segment::tangential(1.0, -0.7).components(), (-0.7, 0.0));
+        let (t, n) = Segment { end: 1.0, strength: 2.0, angle: std::f64::consts::FRAC_PI_6 }.components();
+        assert!((t - 3f64.sqrt()).abs() < 1e-15 && (n - 1.0).abs() < 1e-15);
     }
 
     /// The example elastomer pipe: T0 = sqrt(gamma L / g) ~ 0.95 s, P per tesla ~ 235 (issue 3).

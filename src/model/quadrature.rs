@@ -1,5 +1,5 @@
 //! Composite Gauss-Legendre quadrature on panels whose ends include every segment boundary
-//! r/S (where chi jumps), with exact per-panel integration matrices for the cumulative
+//! (r/S, or the ends of a magnetisation pattern: where chi jumps), with exact per-panel integration matrices for the cumulative
 //! integrals `Int_0^xi f` that the Gram form needs (docs/model.md M11-M17).
 
 use super::params::ParamError;
@@ -9,6 +9,17 @@ pub const MAX_NODES_PER_PANEL: usize = 64;
 pub const MAX_PANELS_PER_SEGMENT: usize = 64;
 /// Largest total number of nodes accepted (bounds the work of one right-hand side).
 pub const MAX_TOTAL_NODES: usize = 4096;
+
+/// Nodes per panel and panels per segment within their limits.
+fn check_sizes(panels_per_segment: usize, per_panel: usize) -> Result<(), ParamError> {
+    if per_panel == 0 || per_panel > MAX_NODES_PER_PANEL {
+        return Err(ParamError::OutOfRange { name: "nodes per panel", value: per_panel as f64, range: "[1, 64]" });
+    }
+    if panels_per_segment == 0 || panels_per_segment > MAX_PANELS_PER_SEGMENT {
+        return Err(ParamError::OutOfRange { name: "panels per segment", value: panels_per_segment as f64, range: "[1, 64]" });
+    }
+    Ok(())
+}
 
 /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -95,6 +106,8 @@ pub struct Quadrature {
     pub per_panel: usize,
     /// Panel end points, `edges[0] = 0`, `edges[last] = 1`.
     pub edges: Vec<f64>,
+    /// The magnetisation segment (from 0) each panel lies in.
+    pub panel_segment: Vec<usize>,
     /// Reference cumulative matrix on [-1, 1], column-major `n x n`: entry (k, j) is
     /// `Int_{-1}^{x_k} l_j` (column-major so that `cumulative` runs independent axpys).
     reference_cumulative: Vec<f64>,
@@ -109,18 +122,56 @@ impl Quadrature {
     /// `panels_per_segment` equal panels in each of the `segments` magnetisation segments,
     /// `per_panel` Gauss nodes in each; every r/S is a panel end.
     pub fn new(segments: u32, panels_per_segment: usize, per_panel: usize) -> Result<Quadrature, ParamError> {
-        if per_panel == 0 || per_panel > MAX_NODES_PER_PANEL {
-            return Err(ParamError::OutOfRange { name: "nodes per panel", value: per_panel as f64, range: "[1, 64]" });
-        }
-        if panels_per_segment == 0 || panels_per_segment > MAX_PANELS_PER_SEGMENT {
-            return Err(ParamError::OutOfRange { name: "panels per segment", value: panels_per_segment as f64, range: "[1, 64]" });
-        }
+        check_sizes(panels_per_segment, per_panel)?;
         let panels = segments as usize * panels_per_segment;
         if panels * per_panel > MAX_TOTAL_NODES || segments == 0 {
             return Err(ParamError::OutOfRange { name: "total quadrature nodes", value: (panels * per_panel) as f64, range: "[1, 4096]" });
         }
-        let (xr, wr) = gauss_legendre(per_panel);
         let edges: Vec<f64> = (0..=panels).map(|k| k as f64 / panels as f64).collect();
+        let panel_segment = (0..panels).map(|p| p / panels_per_segment).collect();
+        Ok(Quadrature::on_edges(edges, panel_segment, per_panel))
+    }
+
+    /// Panels aligned with the segments that end at `ends` (increasing, the last 1; docs/model.md
+    /// M17-M18): segment r of length `L_r` gets `max(1, ceil(L_r S panels_per_segment))` equal
+    /// panels for S segments, so that no panel is wider than those of S equal segments with
+    /// `panels_per_segment` each (equal ends give exactly `panels_per_segment`), `per_panel`
+    /// Gauss nodes in each.
+    pub fn on_segments(ends: &[f64], panels_per_segment: usize, per_panel: usize) -> Result<Quadrature, ParamError> {
+        check_sizes(panels_per_segment, per_panel)?;
+        let width = 1.0 / (ends.len() * panels_per_segment) as f64;
+        let (mut edges, mut panel_segment) = (vec![0.0], Vec::new());
+        let mut a = 0.0;
+        for (r, &b) in ends.iter().enumerate() {
+            if !(b > a && b <= 1.0) || (r + 1 == ends.len() && b != 1.0) {
+                return Err(ParamError::OutOfRange { name: "segment end", value: b, range: "increasing in (0, 1], the last 1" });
+            }
+            // The margin keeps rounding of (b - a) / width = panels_per_segment from adding a panel.
+            let panels = ((b - a) / width - 1e-9).ceil().max(1.0) as usize;
+            if (edges.len() - 1 + panels) * per_panel > MAX_TOTAL_NODES {
+                return Err(ParamError::OutOfRange {
+                    name: "total quadrature nodes",
+                    value: ((edges.len() - 1 + panels) * per_panel) as f64,
+                    range: "[1, 4096]",
+                });
+            }
+            for j in 1..panels {
+                edges.push(a + (b - a) * j as f64 / panels as f64);
+            }
+            edges.push(b);
+            panel_segment.extend(std::iter::repeat_n(r, panels));
+            a = b;
+        }
+        if panel_segment.is_empty() {
+            return Err(ParamError::OutOfRange { name: "magnetisation segments", value: 0.0, range: "[1, 16]" });
+        }
+        Ok(Quadrature::on_edges(edges, panel_segment, per_panel))
+    }
+
+    /// The rule on the panels between consecutive `edges` (checked sizes).
+    fn on_edges(edges: Vec<f64>, panel_segment: Vec<usize>, per_panel: usize) -> Quadrature {
+        let panels = edges.len() - 1;
+        let (xr, wr) = gauss_legendre(per_panel);
         let mut nodes = Vec::with_capacity(panels * per_panel);
         let mut weights = Vec::with_capacity(panels * per_panel);
         for p in 0..panels {
@@ -143,7 +194,22 @@ impl Quadrature {
                 reference_cumulative_rows[k * per_panel + j] = reference_cumulative[j * per_panel + k];
             }
         }
-        Ok(Quadrature { nodes, weights, per_panel, edges, reference_cumulative, reference_cumulative_rows, ref_nodes: xr, ref_weights: wr })
+        Quadrature {
+            nodes,
+            weights,
+            per_panel,
+            edges,
+            panel_segment,
+            reference_cumulative,
+            reference_cumulative_rows,
+            ref_nodes: xr,
+            ref_weights: wr,
+        }
+    }
+
+    /// The magnetisation segment (from 0) of node k.
+    pub fn segment_of_node(&self, k: usize) -> usize {
+        self.panel_segment[k / self.per_panel]
     }
 
     /// Total number of nodes.
@@ -399,5 +465,44 @@ mod tests {
     fn rejects_unbounded_sizes() {
         assert!(Quadrature::new(1, 1, 0).is_err());
         assert!(Quadrature::new(64, 64, 64).is_err());
+        assert!(Quadrature::on_segments(&[0.5, 1.0], 64, 64).is_err());
+        assert!(Quadrature::on_segments(&[0.5, 0.4, 1.0], 1, 8).is_err());
+        assert!(Quadrature::on_segments(&[0.5, 0.9], 1, 8).is_err());
+        assert!(Quadrature::on_segments(&[], 1, 8).is_err());
+        assert!(Quadrature::on_segments(&[f64::NAN, 1.0], 1, 8).is_err());
+    }
+
+    /// Unequal segments: every end is a panel end, every panel lies in one segment and is no
+    /// wider than 1/(S panels_per_segment); equal ends give the rule of `new` (to rounding of
+    /// the ends); the rule integrates and is adjoint as before.
+    #[test]
+    fn panels_align_with_unequal_segments() {
+        let ends = [0.05, 0.35, 0.36, 1.0];
+        for pps in [1, 2, 3] {
+            let q = Quadrature::on_segments(&ends, pps, 6).unwrap();
+            let width = 1.0 / (ends.len() * pps) as f64;
+            assert_eq!(q.panel_segment.len(), q.edges.len() - 1);
+            for (p, w) in q.edges.windows(2).enumerate() {
+                let r = q.panel_segment[p];
+                let a = if r == 0 { 0.0 } else { ends[r - 1] };
+                assert!(w[0] >= a && w[1] <= ends[r] && w[1] - w[0] <= width * (1.0 + 1e-12), "panel {p}: {w:?}");
+            }
+            for e in ends {
+                assert!(q.edges.contains(&e), "end {e}");
+            }
+            for k in 0..q.len() {
+                let r = q.segment_of_node(k);
+                assert!(q.nodes[k] < ends[r] && (r == 0 || q.nodes[k] > ends[r - 1]));
+            }
+            let f: Vec<f64> = q.nodes.iter().map(|x| 3.0 * x * x - 2.0 * x.powi(5)).collect();
+            assert!((q.integrate(&f) - 2.0 / 3.0).abs() < 1e-14);
+            transpose_is_the_adjoint(&q);
+        }
+        let equal = Quadrature::on_segments(&[1.0 / 3.0, 2.0 / 3.0, 1.0], 2, 5).unwrap();
+        let paper = Quadrature::new(3, 2, 5).unwrap();
+        assert_eq!((equal.len(), &equal.panel_segment), (paper.len(), &paper.panel_segment));
+        for (a, b) in equal.nodes.iter().zip(&paper.nodes) {
+            assert!((a - b).abs() < 1e-15);
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! Static equilibria (paper eq. 25-26), `K(q) = 0` with
-//! `K_i(q) = (lambda_i^2/2) q_i + P Int chi phi_i sin(th - alpha) + gamma Int (1-xi) phi_i sin th +
-//! v^2 Int phi_i sin(th(1) - th)`, solved by Newton's method with the analytic Jacobian and
+//! `K_i(q) = (lambda_i^2/2) q_i + P Int phi_i [chi_t sin(th - alpha) + chi_n cos(th - alpha)] +
+//! gamma Int (1-xi) phi_i sin th + v^2 Int phi_i sin(th(1) - th)` (docs/model.md M19), solved by Newton's method with the analytic Jacobian and
 //! continuation in (v, P) from the straight pipe.
 
 use nalgebra::{DMatrix, DVector};
@@ -69,14 +69,34 @@ impl Model {
             let th = ws.th[k];
             let wk = self.quad.weights[k];
             let gw = self.gravity_weight[k];
+            let (ct, cn) = (self.chi_t[k], self.chi_n[k]);
             let (f, g, h) = if exact {
                 let (s, c) = sincos(th);
-                let f = wk * (pl * self.chi[k] * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw * s;
-                let g = wk * pl * self.chi[k] * (c * ca + s * sa) + gam * gw * c;
+                let (f, g) = if self.magnet_normal {
+                    // chi_t sin(th - alpha) + chi_n cos(th - alpha) and its derivative in th.
+                    let (sin_d, cos_d) = (s * ca - c * sa, c * ca + s * sa);
+                    (
+                        wk * (pl * (ct * sin_d + cn * cos_d) + v2 * (s1 * c - c1 * s)) + gam * gw * s,
+                        wk * pl * (ct * cos_d - cn * sin_d) + gam * gw * c,
+                    )
+                } else {
+                    (
+                        wk * (pl * ct * (s * ca - c * sa) + v2 * (s1 * c - c1 * s)) + gam * gw * s,
+                        wk * pl * ct * (c * ca + s * sa) + gam * gw * c,
+                    )
+                };
                 (f, g, wk * v2 * (c1 * c + s1 * s))
             } else {
-                let f = wk * (pl * self.chi[k] * (sin3(th) * ca - cos2(th) * sa) + v2 * sin3(th1 - th)) + gam * gw * sin3(th);
-                let g = wk * pl * self.chi[k] * (cos2(th) * ca + th * sa) + gam * gw * cos2(th);
+                let (f, g) = if self.magnet_normal {
+                    // The same with sin, cos of th truncated (sin3, cos2) and their derivatives.
+                    let (sin_d, cos_d) = (sin3(th) * ca - cos2(th) * sa, cos2(th) * ca + sin3(th) * sa);
+                    let (dsin_d, dcos_d) = (cos2(th) * ca + th * sa, -th * ca + cos2(th) * sa);
+                    let f = wk * (pl * (ct * sin_d + cn * cos_d) + v2 * sin3(th1 - th)) + gam * gw * sin3(th);
+                    (f, wk * pl * (ct * dsin_d + cn * dcos_d) + gam * gw * cos2(th))
+                } else {
+                    let f = wk * (pl * ct * (sin3(th) * ca - cos2(th) * sa) + v2 * sin3(th1 - th)) + gam * gw * sin3(th);
+                    (f, wk * pl * ct * (cos2(th) * ca + th * sa) + gam * gw * cos2(th))
+                };
                 (f, g, wk * v2 * cos2(th1 - th))
             };
             ws.s[k] = f;

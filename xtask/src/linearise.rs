@@ -98,7 +98,7 @@ fn rows(r: usize, c: usize, f: impl Fn(usize, usize) -> f64) -> Vec<Vec<f64>> {
 
 /// The linearisation as JSON text.
 fn linearise_json(o: &Options) -> Result<String, String> {
-    let params = Params { beta: o.beta, gamma: o.gamma, mu: o.mu, segments: o.segments };
+    let params = Params { beta: o.beta, gamma: o.gamma, mu: o.mu, segments: o.segments, ..Params::PAPER };
     let mut model = Model::new(params, Discretisation::for_modes(o.modes), Fidelity::Exact).map_err(|e| e.to_string())?;
     let p = o.p_per_ba * o.ba;
     let loads = Loads::steady(o.v, p, o.alpha);
