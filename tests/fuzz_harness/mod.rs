@@ -218,6 +218,11 @@ pub fn real_vrs() -> Vec<u32> {
         vr::RK4_STEP,
         vr::INITIAL_PERTURBATION,
         vr::COIL_TIME_CONSTANT,
+        vr::SEGMENT_END_FIRST,
+        vr::SEGMENT_END_FIRST + 1,
+        vr::MAGNETISATION_FIRST,
+        vr::MAGNETISATION_FIRST + 15,
+        vr::MAGNETISATION_ANGLE_FIRST,
     ];
     v.extend(output_vrs());
     v.extend([vr::Q_FIRST, vr::Q_FIRST + 2, vr::P_FIRST, vr::DER_Q_FIRST, vr::DER_P_FIRST + 1]);
@@ -225,8 +230,9 @@ pub fn real_vrs() -> Vec<u32> {
     v
 }
 
-pub const INT_VRS: [u32; 13] = [
+pub const INT_VRS: [u32; 14] = [
     vr::S,
+    vr::MAGNETISATION_SEGMENTS,
     vr::N,
     vr::MODEL,
     vr::SOLVER,
@@ -279,6 +285,10 @@ pub fn plausible_real(rng: &mut Rng, r: u32) -> f64 {
         vr::COIL_TIME_CONSTANT => rng.pick(&[0.0, 0.01, 0.1]),
         vr::T0 => rng.uniform(0.5, 2.0),
         vr::L => rng.uniform(0.1, 1.0),
+        // Segment ends that are sometimes increasing to 1, sometimes not.
+        r if (vr::SEGMENT_END_FIRST..vr::SEGMENT_END_FIRST + 16).contains(&r) => rng.pick(&[0.3, 0.5, 0.7, 1.0]),
+        r if (vr::MAGNETISATION_FIRST..vr::MAGNETISATION_FIRST + 16).contains(&r) => rng.uniform(-2.0, 2.0),
+        r if (vr::MAGNETISATION_ANGLE_FIRST..vr::MAGNETISATION_ANGLE_FIRST + 16).contains(&r) => rng.uniform(-4.0, 4.0),
         _ => weird_real(rng),
     }
 }
@@ -291,6 +301,7 @@ pub fn int_value(rng: &mut Rng, r: u32) -> i32 {
     }
     match r {
         vr::S => rng.pick(&[1, 2, 3]),
+        vr::MAGNETISATION_SEGMENTS => rng.pick(&[0, 0, 1, 2]),
         vr::N => rng.pick(&[1, 2, 3, 4]),
         vr::MODEL => rng.below(4) as i32,
         vr::SOLVER => rng.below(5) as i32,
@@ -397,8 +408,13 @@ pub fn crafted(rng: &mut Rng, good: &[u8]) -> Vec<u8> {
                     6 => sim.field = (x, weird_real(rng)),
                     _ => sim.loads.v_rate = x,
                 }
-            } else {
+            } else if rng.chance(2) {
                 s.params.segments = int_value(rng, vr::S);
+            } else {
+                // A pattern, checked when the state's instance is initialised.
+                s.params.magnetisation_segments = int_value(rng, vr::MAGNETISATION_SEGMENTS);
+                s.params.segment_end[rng.below(16)] = x;
+                s.params.magnetisation[rng.below(16)] = weird_real(rng);
             }
         }
     }
