@@ -192,7 +192,7 @@ pub const VARIABLES: &[Variable] = &[
     parameter("mu", "mu", 12, DIMENSIONLESS, "0.005", (Some("0"), Some("10")),
         "Kelvin-Voigt damping group mu = sqrt(EI/(m+M)) a / L^2 (paper's value)"),
     parameter("S", "segments", 20, Kind::Integer, "1", (Some("1"), Some("64")),
-        "Number of equal segments with alternating magnetisation"),
+        "Number of equal segments with alternating magnetisation (the paper's; used when magnetisation_segments = 0)"),
     parameter("N", "modes", 21, Kind::Integer, "@MODES", (Some("1"), Some("32")),
         "Number of Galerkin modes (structural: fixes the size of the state; set before initialisation)"),
     parameter("P_per_Ba", "p_per_ba", 13, Kind::Real { unit: "1/T", display_unit: None, quantity: None }, "241.358611401", (None, None),

@@ -82,3 +82,15 @@ def test_bad_patterns_give_fmi2error_with_a_message(slave, values, words):
     s.init(v=2.0)
     s.step(0.05)
     assert all(math.isfinite(x) for x in s.get("eta1", "tip_x"))
+
+
+def test_the_pattern_parameters_in_the_model_description(md):
+    by_name = {v.name: v for v in md.modelVariables}
+    count = by_name["magnetisation_segments"]
+    assert (count.causality, count.type, count.start, count.min, count.max) == ("parameter", "Integer", "0", "0", "16")
+    for name, start, lo, hi in [("segment_end", "1", "0", "1"), ("magnetisation", "1", "-10", "10"), ("magnetisation_angle", "0", "-1000", "1000")]:
+        elements = [by_name[f"{name}[{k}]"] for k in range(1, 17)]
+        assert f"{name}[0]" not in by_name and f"{name}[17]" not in by_name
+        assert [v.valueReference for v in elements] == list(range(elements[0].valueReference, elements[0].valueReference + 16))
+        assert all((v.causality, v.variability, v.type, v.start, v.min, v.max) == ("parameter", "fixed", "Real", start, lo, hi) for v in elements), name
+    assert by_name["magnetisation_angle[1]"].unit == "rad"

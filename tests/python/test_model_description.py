@@ -9,8 +9,9 @@ INPUTS = {"v": "1", "Ba": "T", "alpha": "rad"}
 PARAMETERS = [
     "beta", "gamma", "mu", "S", "N", "P_per_Ba", "T0", "L", "model", "solver", "tolerance",
     "rk4_step", "nodes_per_panel", "initial_state", "initial_perturbation", "flow_impulse",
-    "coil_time_constant", "max_rhs_per_step", "buckling_side", "target_accuracy",
+    "coil_time_constant", "max_rhs_per_step", "buckling_side", "target_accuracy", "magnetisation_segments",
 ]
+PARAMETERS += [f"{a}[{k}]" for a in ("segment_end", "magnetisation", "magnetisation_angle") for k in range(1, 17)]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
 OUTPUTS += ["instability", "stable_equilibria", "critical_velocity_error", "tip_error", "modes_used"]
