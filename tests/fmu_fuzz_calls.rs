@@ -182,15 +182,39 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetInteger(buckling_side = 2)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::BUCKLING_SIDE, 1, &2) })),
         ("fmi2SetInteger(output modes_used)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MODES_USED, 1, &5) })),
         ("fmi2SetInteger(output stable_equilibria)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::STABLE_EQUILIBRIA, 1, &1) })),
-        ("fmi2SetInteger(magnetisation_segments = 17)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &17) })),
-        ("fmi2SetInteger(magnetisation_segments = -1)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &-1) })),
+        (
+            "fmi2SetInteger(magnetisation_segments = 17)",
+            false,
+            Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &17) }),
+        ),
+        (
+            "fmi2SetInteger(magnetisation_segments = -1)",
+            false,
+            Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &-1) }),
+        ),
         ("fmi2SetReal(segment_end[1] = 0)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::SEGMENT_END_FIRST, 1, &0.0) })),
         ("fmi2SetReal(segment_end[2] = 1.5)", false, Box::new(|c| unsafe { fmi2SetReal(c, &(vr::SEGMENT_END_FIRST + 1), 1, &1.5) })),
         ("fmi2SetReal(segment_end[3] = NaN)", false, Box::new(move |c| unsafe { fmi2SetReal(c, &(vr::SEGMENT_END_FIRST + 2), 1, &nan) })),
-        ("fmi2SetReal(magnetisation[1] = +inf)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::MAGNETISATION_FIRST, 1, &f64::INFINITY) })),
-        ("fmi2SetReal(magnetisation[2] = -11, beyond the strength bound)", false, Box::new(|c| unsafe { fmi2SetReal(c, &(vr::MAGNETISATION_FIRST + 1), 1, &-11.0) })),
-        ("fmi2SetReal(magnetisation_angle[16] = 1e4)", false, Box::new(|c| unsafe { fmi2SetReal(c, &(vr::MAGNETISATION_ANGLE_FIRST + 15), 1, &1e4) })),
-        ("fmi2SetReal(magnetisation_angle[1] = NaN)", false, Box::new(move |c| unsafe { fmi2SetReal(c, &vr::MAGNETISATION_ANGLE_FIRST, 1, &nan) })),
+        (
+            "fmi2SetReal(magnetisation[1] = +inf)",
+            false,
+            Box::new(|c| unsafe { fmi2SetReal(c, &vr::MAGNETISATION_FIRST, 1, &f64::INFINITY) }),
+        ),
+        (
+            "fmi2SetReal(magnetisation[2] = -11, beyond the strength bound)",
+            false,
+            Box::new(|c| unsafe { fmi2SetReal(c, &(vr::MAGNETISATION_FIRST + 1), 1, &-11.0) }),
+        ),
+        (
+            "fmi2SetReal(magnetisation_angle[16] = 1e4)",
+            false,
+            Box::new(|c| unsafe { fmi2SetReal(c, &(vr::MAGNETISATION_ANGLE_FIRST + 15), 1, &1e4) }),
+        ),
+        (
+            "fmi2SetReal(magnetisation_angle[1] = NaN)",
+            false,
+            Box::new(move |c| unsafe { fmi2SetReal(c, &vr::MAGNETISATION_ANGLE_FIRST, 1, &nan) }),
+        ),
         (
             "fmi2ExitInitializationMode(magnetisation_segments = 2 with the default ends 1, 1)",
             false,
@@ -201,7 +225,11 @@ fn bad_input_table() -> Vec<(String, String, String)> {
             false,
             Box::new(|c| unsafe { init_with_pattern(c, &[0.5, 0.4, 1.0]) }),
         ),
-        ("fmi2ExitInitializationMode(segment ends 0.5, 0.9: the last not 1)", false, Box::new(|c| unsafe { init_with_pattern(c, &[0.5, 0.9]) })),
+        (
+            "fmi2ExitInitializationMode(segment ends 0.5, 0.9: the last not 1)",
+            false,
+            Box::new(|c| unsafe { init_with_pattern(c, &[0.5, 0.9]) }),
+        ),
         (
             "fmi2ExitInitializationMode(segment ends 0.5, 0.5 + 1e-7, 1: a segment shorter than 1e-6)",
             false,

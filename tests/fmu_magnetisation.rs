@@ -15,7 +15,10 @@ fn set_pattern(f: &mut Fmu, segments: &[(f64, f64, f64)]) {
     assert_eq!(f.set_integer(&[vr::MAGNETISATION_SEGMENTS], &[segments.len() as i32]), OK);
     for (k, &(end, m, phi)) in segments.iter().enumerate() {
         let k = k as u32;
-        assert_eq!(f.set_real(&[vr::SEGMENT_END_FIRST + k, vr::MAGNETISATION_FIRST + k, vr::MAGNETISATION_ANGLE_FIRST + k], &[end, m, phi]), OK);
+        assert_eq!(
+            f.set_real(&[vr::SEGMENT_END_FIRST + k, vr::MAGNETISATION_FIRST + k, vr::MAGNETISATION_ANGLE_FIRST + k], &[end, m, phi]),
+            OK
+        );
     }
 }
 
