@@ -464,6 +464,27 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
     let cases: Vec<Case> = vec![
         ("fmi3SetFloat64(v = NaN)", false, Box::new(|c| unsafe { fmi3SetFloat64(c, &vr::V, 1, &nan, 1) })),
         (
+            "fmi3SetFloat64(segment_end, 16 values, the third NaN)",
+            false,
+            Box::new(|c| unsafe {
+                let mut ends = [1.0f64; 16];
+                ends[2] = f64::NAN;
+                fmi3SetFloat64(c, &vr::SEGMENT_END_FIRST, 1, ends.as_ptr(), 16)
+            }),
+        ),
+        (
+            "fmi3ExitInitializationMode(segment_end = 0.6, 0.3, 1, ...: not increasing)",
+            false,
+            Box::new(|c| unsafe {
+                let mut ends = [1.0f64; 16];
+                ends[..2].copy_from_slice(&[0.6, 0.3]);
+                assert_eq!(fmi3SetInt32(c, &vr::MAGNETISATION_SEGMENTS, 1, &3, 1), 0);
+                assert_eq!(fmi3SetFloat64(c, &vr::SEGMENT_END_FIRST, 1, ends.as_ptr(), 16), 0);
+                assert_eq!(fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0), 0);
+                fmi3ExitInitializationMode(c)
+            }),
+        ),
+        (
             "fmi3GetFloat64(shape_x, nValues = 5 of 21)",
             true,
             Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::SHAPE_X_FIRST, 1, [0.0f64; 8].as_mut_ptr(), 5) }),
