@@ -182,6 +182,59 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetInteger(buckling_side = 2)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::BUCKLING_SIDE, 1, &2) })),
         ("fmi2SetInteger(output modes_used)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MODES_USED, 1, &5) })),
         ("fmi2SetInteger(output stable_equilibria)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::STABLE_EQUILIBRIA, 1, &1) })),
+        (
+            "fmi2SetInteger(magnetisation_segments = 17)",
+            false,
+            Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &17) }),
+        ),
+        (
+            "fmi2SetInteger(magnetisation_segments = -1)",
+            false,
+            Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &-1) }),
+        ),
+        ("fmi2SetReal(segment_end[1] = 0)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::SEGMENT_END_FIRST, 1, &0.0) })),
+        ("fmi2SetReal(segment_end[2] = 1.5)", false, Box::new(|c| unsafe { fmi2SetReal(c, &(vr::SEGMENT_END_FIRST + 1), 1, &1.5) })),
+        ("fmi2SetReal(segment_end[3] = NaN)", false, Box::new(move |c| unsafe { fmi2SetReal(c, &(vr::SEGMENT_END_FIRST + 2), 1, &nan) })),
+        (
+            "fmi2SetReal(magnetisation[1] = +inf)",
+            false,
+            Box::new(|c| unsafe { fmi2SetReal(c, &vr::MAGNETISATION_FIRST, 1, &f64::INFINITY) }),
+        ),
+        (
+            "fmi2SetReal(magnetisation[2] = -11, beyond the strength bound)",
+            false,
+            Box::new(|c| unsafe { fmi2SetReal(c, &(vr::MAGNETISATION_FIRST + 1), 1, &-11.0) }),
+        ),
+        (
+            "fmi2SetReal(magnetisation_angle[16] = 1e4)",
+            false,
+            Box::new(|c| unsafe { fmi2SetReal(c, &(vr::MAGNETISATION_ANGLE_FIRST + 15), 1, &1e4) }),
+        ),
+        (
+            "fmi2SetReal(magnetisation_angle[1] = NaN)",
+            false,
+            Box::new(move |c| unsafe { fmi2SetReal(c, &vr::MAGNETISATION_ANGLE_FIRST, 1, &nan) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(magnetisation_segments = 2 with the default ends 1, 1)",
+            false,
+            Box::new(|c| unsafe { init_with_pattern(c, &[1.0, 1.0]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(segment ends 0.5, 0.4, 1: not increasing)",
+            false,
+            Box::new(|c| unsafe { init_with_pattern(c, &[0.5, 0.4, 1.0]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(segment ends 0.5, 0.9: the last not 1)",
+            false,
+            Box::new(|c| unsafe { init_with_pattern(c, &[0.5, 0.9]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(segment ends 0.5, 0.5 + 1e-7, 1: a segment shorter than 1e-6)",
+            false,
+            Box::new(|c| unsafe { init_with_pattern(c, &[0.5, 0.5 + 1e-7, 1.0]) }),
+        ),
         ("fmi2GetReal(unknown vr 9999)", true, Box::new(|c| unsafe { fmi2GetReal(c, &9999, 1, &mut 0.0) })),
         ("fmi2GetReal(value = NULL, nvr = 1)", true, Box::new(|c| unsafe { fmi2GetReal(c, &vr::ETA1, 1, ptr::null_mut()) })),
         ("fmi2GetReal(eta1) before initialisation", false, Box::new(|c| unsafe { fmi2GetReal(c, &vr::ETA1, 1, &mut 0.0) })),
@@ -411,6 +464,27 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
     let cases: Vec<Case> = vec![
         ("fmi3SetFloat64(v = NaN)", false, Box::new(|c| unsafe { fmi3SetFloat64(c, &vr::V, 1, &nan, 1) })),
         (
+            "fmi3SetFloat64(segment_end, 16 values, the third NaN)",
+            false,
+            Box::new(|c| unsafe {
+                let mut ends = [1.0f64; 16];
+                ends[2] = f64::NAN;
+                fmi3SetFloat64(c, &vr::SEGMENT_END_FIRST, 1, ends.as_ptr(), 16)
+            }),
+        ),
+        (
+            "fmi3ExitInitializationMode(segment_end = 0.6, 0.3, 1, ...: not increasing)",
+            false,
+            Box::new(|c| unsafe {
+                let mut ends = [1.0f64; 16];
+                ends[..2].copy_from_slice(&[0.6, 0.3]);
+                assert_eq!(fmi3SetInt32(c, &vr::MAGNETISATION_SEGMENTS, 1, &3, 1), 0);
+                assert_eq!(fmi3SetFloat64(c, &vr::SEGMENT_END_FIRST, 1, ends.as_ptr(), 16), 0);
+                assert_eq!(fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0), 0);
+                fmi3ExitInitializationMode(c)
+            }),
+        ),
+        (
             "fmi3GetFloat64(shape_x, nValues = 5 of 21)",
             true,
             Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::SHAPE_X_FIRST, 1, [0.0f64; 8].as_mut_ptr(), 5) }),
@@ -473,6 +547,20 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
     }
     unsafe { fmi3FreeInstance(c) };
     rows
+}
+
+/// Set `magnetisation_segments = ends.len()` and the segment ends, then initialise: the status
+/// of fmi2ExitInitializationMode (the ends are checked together there).
+unsafe fn init_with_pattern(c: fmi2Component, ends: &[f64]) -> fmi2Status {
+    unsafe {
+        assert_eq!(fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &(ends.len() as i32)), OK);
+        for (k, e) in ends.iter().enumerate() {
+            assert_eq!(fmi2SetReal(c, &(vr::SEGMENT_END_FIRST + k as u32), 1, e), OK);
+        }
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(c), OK);
+        fmi2ExitInitializationMode(c)
+    }
 }
 
 const TABLE_BEGIN: &str = "<!-- bad-input table: generated by tests/fmu_fuzz_calls.rs (MAGPIPE_BLESS=1 rewrites it) -->";
