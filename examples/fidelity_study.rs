@@ -17,7 +17,7 @@ fn severe_state(n: usize) -> (Vec<f64>, Vec<f64>) {
 }
 
 fn quadrature_study(out: &mut String) {
-    let loads = Loads { v: 10.0, v_rate: 1.0, p: 10.0, alpha: 1.0 };
+    let loads = Loads { v: 10.0, v_rate: 1.0, p: 10.0, alpha: 1.0, ..Loads::default() };
     writeln!(out, "modes,panels,nodes_per_panel,total_nodes,rel_error,ns_per_rhs,is_default").unwrap();
     for n in [3usize, 6, 12] {
         let (q, p) = severe_state(n);

@@ -164,6 +164,7 @@ impl SimState {
         Loads { p: self.field.0, alpha: self.field.1, ..self.loads }
             .validate()
             .map_err(|e| SimError::InvalidState(format!("field: {e}")))?;
+        check_warm(&self.integrator, 2 * n)?;
         Ok(())
     }
 }
@@ -206,7 +207,8 @@ pub struct Analysis {
     pub instability: Instability,
 }
 
-/// The right-hand side `y' = [p; -M^-1 N]` with v ramping at `loads.v_rate` from `tau0`.
+/// The right-hand side `y' = [p; -M^-1 N]` with the loads ramping at their rates from their
+/// values at `tau0`, the field following them through the coil lag.
 struct PipeOde<'a> {
     model: &'a mut Model,
     loads: Loads,
@@ -214,8 +216,10 @@ struct PipeOde<'a> {
     lag: Option<FieldLag>,
 }
 
-/// The coil lag over one step: `x(t) = x_cmd + (x0 - x_cmd) exp(-(t - tau0) / tau_c)`, exact for
-/// a command held over the step.
+/// The coil lag `tau_c x' = c - x` of the field x = (P, alpha) behind its command c, from
+/// (p0, alpha0) at the step's start, exact for a command that ramps linearly over the step,
+/// `c(s) = c0 + r s` (docs/model.md M27):
+/// `x(s) = c0 + r s + (x0 - c0) exp(-s / tau_c) - r tau_c (1 - exp(-s / tau_c))`.
 #[derive(Debug, Clone, Copy)]
 struct FieldLag {
     tau_c: f64,
@@ -224,22 +228,23 @@ struct FieldLag {
 }
 
 impl FieldLag {
-    /// (P, alpha) after `dt` towards the commands `p`, `alpha`.
-    fn at(&self, p: f64, alpha: f64, dt: f64) -> (f64, f64) {
-        let decay = (-dt / self.tau_c).exp();
-        (p + (self.p0 - p) * decay, alpha + (self.alpha0 - alpha) * decay)
+    /// (P, alpha) after `dt`, following the commands `cmd.p`, `cmd.alpha` (at the start) and
+    /// their rates.
+    fn at(&self, cmd: &Loads, dt: f64) -> (f64, f64) {
+        let x = -dt / self.tau_c;
+        let (decay, decay_m1) = (x.exp(), x.exp_m1());
+        let follow = |x0: f64, c0: f64, r: f64| c0 + r * dt + (x0 - c0) * decay + r * self.tau_c * decay_m1;
+        (follow(self.p0, cmd.p, cmd.p_rate), follow(self.alpha0, cmd.alpha, cmd.alpha_rate))
     }
 }
 
 impl PipeOde<'_> {
-    /// The loads at time t inside the step: v on its ramp, the field on its lag.
+    /// The loads at time t inside the step: v, P and alpha on their ramps, the field on its lag.
     fn loads_at(&self, t: f64) -> Loads {
-        let mut loads = self.loads;
-        if loads.v_rate != 0.0 {
-            loads.v += loads.v_rate * (t - self.tau0);
-        }
+        let dt = t - self.tau0;
+        let mut loads = self.loads.after(dt);
         if let Some(lag) = &self.lag {
-            (loads.p, loads.alpha) = lag.at(loads.p, loads.alpha, t - self.tau0);
+            (loads.p, loads.alpha) = lag.at(&self.loads, dt);
         }
         loads
     }
@@ -488,6 +493,29 @@ pub fn check_coordinates(q: &[f64]) -> Result<(), SimError> {
     }
 }
 
+/// `InvalidState` unless the integrator's warm data (its last step, Radau's Newton memory) fits
+/// a system of dimension `dim` and is finite (a restored state; an inconsistent but finite one
+/// is harmless: the integrator then starts afresh).
+pub fn check_warm(state: &IntegratorState, dim: usize) -> Result<(), SimError> {
+    if !state.fits(dim) {
+        return Err(SimError::InvalidState(format!("integrator data of the wrong size for {dim} state entries")));
+    }
+    if !state.is_finite() {
+        return Err(SimError::InvalidState("non-finite integrator data".into()));
+    }
+    if let Some(step) = &state.step {
+        check_coordinates(&step.y[..dim / 2])?;
+        // The continuous output is bounded by |y0| + sum |c_k| inside the step.
+        if let Some(d) = &step.dense {
+            let bound = (0..dim / 2).map(|i| d.y0[i].abs() + d.coef.iter().map(|c| c[i].abs()).sum::<f64>()).fold(0.0, f64::max);
+            if bound > 4.0 * MAX_COORDINATE {
+                return Err(SimError::InvalidState(format!("continuous output of the last step reaching {bound:e} rad")));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A simulation: model, integrator and state.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -588,7 +616,7 @@ impl Simulation {
     pub fn restore(&mut self, state: SimState) -> Result<(), SimError> {
         state.validate(self.modes())?;
         self.state = state;
-        self.integrator.state = self.state.integrator;
+        self.integrator.state.clone_from(&self.state.integrator);
         self.linear = None;
         Ok(())
     }
@@ -602,7 +630,7 @@ impl Simulation {
         check_coordinates(q)?;
         self.state.y[..n].copy_from_slice(q);
         self.state.y[n..].copy_from_slice(p);
-        self.state.integrator.h_next = 0.0;
+        self.state.integrator.restart();
         Ok(())
     }
 
@@ -639,35 +667,57 @@ impl Simulation {
         self.quasistatic_note.take()
     }
 
-    /// Set the held loads. A jump of v applies the impulse `M dp = -sqrt(beta) dv g(q)` when
-    /// `flow_impulse` is true (the exact response to a step of v); P and alpha jump freely.
+    /// Set the held loads (their rates unchanged). A jump of v applies the impulse
+    /// `M dp = -sqrt(beta) dv g(q)` when `flow_impulse` is true (the exact response to a step
+    /// of v); P and alpha jump freely. A jump restarts the integrator (keeping its step size as
+    /// the first guess); the same values again change nothing.
     pub fn set_loads(&mut self, v: f64, p: f64, alpha: f64, flow_impulse: bool) -> Result<(), SimError> {
-        let new = Loads { v, p, alpha, v_rate: self.state.loads.v_rate };
+        let new = Loads { v, p, alpha, ..self.state.loads };
         new.validate().map_err(ModelError::from)?;
+        let field = if self.lag().is_none() { (p, alpha) } else { self.state.field };
+        if new == self.state.loads && field == self.state.field {
+            return Ok(());
+        }
         let dv = v - self.state.loads.v;
         if flow_impulse && dv != 0.0 {
             let n = self.modes();
             let (q, p) = self.state.y.split_at_mut(n);
             self.model.apply_flow_jump(q, p, dv)?;
-            self.state.integrator.h_next = 0.0;
         }
         self.state.loads = new;
-        if self.lag().is_none() {
-            self.state.field = (p, alpha);
-        }
+        self.state.field = field;
+        self.state.integrator.restart();
         Ok(())
     }
 
-    /// Set dv/dtau for the next step (v ramps linearly inside it; its rate enters the force).
+    /// Set dv/dtau from now on (v ramps linearly inside the steps; its rate enters the force).
+    /// A new rate changes the equation of motion from the current point on: the integrator
+    /// goes back to it (dropping the part of its last step past it) but keeps its step size and
+    /// Jacobian; the same rate again changes nothing.
     pub fn set_flow_rate(&mut self, v_rate: f64) -> Result<(), SimError> {
-        let new = Loads { v_rate, ..self.state.loads };
+        self.set_rates(Loads { v_rate, ..self.state.loads })
+    }
+
+    /// Set dP/dtau and dalpha/dtau from now on: P and alpha ramp linearly inside the steps
+    /// (the field follows through the coil lag, if any), like v with [`Simulation::set_flow_rate`].
+    pub fn set_field_rate(&mut self, p_rate: f64, alpha_rate: f64) -> Result<(), SimError> {
+        self.set_rates(Loads { p_rate, alpha_rate, ..self.state.loads })
+    }
+
+    /// New rates of the loads: validated, then the integrator goes back to the current point.
+    fn set_rates(&mut self, new: Loads) -> Result<(), SimError> {
         new.validate().map_err(ModelError::from)?;
-        self.state.loads = new;
+        if new != self.state.loads {
+            self.state.loads = new;
+            self.state.integrator.rewind();
+        }
         Ok(())
     }
 
-    /// Advance by `dtau`; on success v has moved along its ramp. On error the state is left
-    /// as it was before the call.
+    /// Advance by `dtau`; on success v, P and alpha have moved along their ramps. The
+    /// integrator stays warm across calls (its last step may end past the new tau, which is
+    /// then served by its continuous output). On error the state is left as it was before the
+    /// call.
     pub fn advance(&mut self, dtau: f64) -> Result<Stats, SimError> {
         if !(dtau.is_finite() && dtau >= 0.0) {
             return Err(SimError::InvalidState(format!("step {dtau} must be finite and >= 0")));
@@ -675,7 +725,7 @@ impl Simulation {
         let mut y = self.state.y.clone();
         let mut tau = self.state.tau;
         let t_end = tau + dtau;
-        self.integrator.state = self.state.integrator;
+        self.integrator.state.clone_from(&self.state.integrator);
         let limit = self.rhs_limit().unwrap_or(u64::MAX);
         let metered = |integrator: &mut Integrator, ode: &mut dyn OdeSystem, tau: &mut f64, y: &mut [f64]| {
             let mut sys = Metered { inner: ode, used: 0, limit, exceeded: false };
@@ -692,6 +742,12 @@ impl Simulation {
                 metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?
             }
             Reduction::Linear => {
+                // The linear system is that of the loads at the step's start: it changes from
+                // one step to the next while they move (ramps, or a field still lagging behind
+                // its command), and the integrator must not run on with the last one's.
+                if dtau > 0.0 && self.inputs_move() {
+                    self.integrator.state.rewind();
+                }
                 self.update_linearisation()?;
                 let lin = self.linear.as_ref().expect("update_linearisation fills the cache");
                 let mut ode = LinearOde { a: &lin.a, y_s: &lin.y_s };
@@ -699,10 +755,9 @@ impl Simulation {
             }
             Reduction::Quasistatic => {
                 let n = self.modes();
-                let mut loads = self.state.loads;
-                loads.v += loads.v_rate * dtau;
+                let mut loads = self.state.loads.after(dtau);
                 if let Some(lag) = self.lag() {
-                    (loads.p, loads.alpha) = lag.at(loads.p, loads.alpha, dtau);
+                    (loads.p, loads.alpha) = lag.at(&self.state.loads, dtau);
                 }
                 let (q, iterations) = self.quasistatic_step(&loads, &y[..n])?;
                 y[..n].copy_from_slice(&q);
@@ -712,15 +767,22 @@ impl Simulation {
         };
         self.state.y = y;
         self.state.tau = t_end;
-        self.state.integrator = self.integrator.state;
-        if self.state.loads.v_rate != 0.0 {
-            self.state.loads.v += self.state.loads.v_rate * dtau;
-        }
+        std::mem::swap(&mut self.state.integrator, &mut self.integrator.state);
         self.state.field = match self.lag() {
-            Some(lag) => lag.at(self.state.loads.p, self.state.loads.alpha, dtau),
-            None => (self.state.loads.p, self.state.loads.alpha),
+            Some(lag) => lag.at(&self.state.loads, dtau),
+            None => {
+                let l = self.state.loads.after(dtau);
+                (l.p, l.alpha)
+            }
         };
+        self.state.loads = self.state.loads.after(dtau);
         Ok(stats)
+    }
+
+    /// Whether the loads the pipe feels move during the next step: a ramp, or a field still
+    /// lagging behind its command.
+    fn inputs_move(&self) -> bool {
+        self.state.loads.ramps() || (self.lag().is_some() && self.state.field != (self.state.loads.p, self.state.loads.alpha))
     }
 
     /// One quasistatic step to `loads` from the equilibrium `q_prev`: Newton warm-started from

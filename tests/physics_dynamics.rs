@@ -105,7 +105,7 @@ fn reformulated_integrals_match_the_nested_forms() {
         let mut model = Model::new(params, Discretisation::for_modes(3), Fidelity::Exact).unwrap();
         let q = [0.9, -0.3, 0.15];
         let p = [1.5, -2.0, 0.7];
-        let loads = Loads { v: 7.0, v_rate: 3.0, p: 10.0, alpha: PI / 3.0 };
+        let loads = Loads { v: 7.0, v_rate: 3.0, p: 10.0, alpha: PI / 3.0, ..Loads::default() };
         let (m_ref, n_ref) = nested_forms(&params, &q, &p, &loads);
         let m = model.mass_matrix(&q).unwrap();
         let nv = model.generalized_forces(&q, &p, &loads).unwrap();
@@ -177,7 +177,7 @@ fn flow_jump_is_the_limit_of_a_fast_ramp() {
 fn cubic_model_is_a_third_order_truncation() {
     let mut exact = Model::new(Params::PAPER, Discretisation::for_modes(3), Fidelity::Exact).unwrap();
     let mut cubic = Model::new(Params::PAPER, Discretisation::for_modes(3), Fidelity::Cubic).unwrap();
-    let loads = Loads { v: 6.0, v_rate: 2.0, p: 4.0, alpha: 0.0 };
+    let loads = Loads { v: 6.0, v_rate: 2.0, p: 4.0, alpha: 0.0, ..Loads::default() };
     let mut diffs = vec![];
     for amp in [0.2, 0.1, 0.05] {
         let q = [amp, -0.5 * amp, 0.2 * amp];

@@ -10,7 +10,7 @@ fn acceleration_jacobian_matches_finite_differences() {
         let mut m = Model::new(Params { segments: s, ..Params::PAPER }, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
         let q: Vec<f64> = (1..=n).map(|r| 1.1 * if r % 2 == 1 { 1.0 } else { -0.7 } / (r * r) as f64).collect();
         let p: Vec<f64> = (1..=n).map(|r| 3.0 * if r % 3 == 0 { -1.0 } else { 1.0 } / r as f64).collect();
-        let loads = Loads { v: 8.0, v_rate: 2.5, p: 10.0, alpha: 1.0 };
+        let loads = Loads { v: 8.0, v_rate: 2.5, p: 10.0, alpha: 1.0, ..Loads::default() };
         let jac = m.acceleration_jacobian(&q, &p, &loads).unwrap().expect("exact model has one");
         let h = 1e-6;
         let acc = |m: &mut Model, q: &[f64], p: &[f64]| {

@@ -14,7 +14,7 @@ fn severe_state(n: usize) -> (Vec<f64>, Vec<f64>) {
 fn acceleration(params: Params, disc: Discretisation, q: &[f64], p: &[f64]) -> Option<Vec<f64>> {
     let mut m = Model::new(params, disc, Fidelity::Exact).unwrap();
     let mut a = vec![0.0; q.len()];
-    let loads = Loads { v: 10.0, v_rate: 1.0, p: 10.0, alpha: 1.0 };
+    let loads = Loads { v: 10.0, v_rate: 1.0, p: 10.0, alpha: 1.0, ..Loads::default() };
     m.acceleration(q, p, &loads, &mut a).ok().map(|_| a)
 }
 

@@ -67,7 +67,7 @@ pub(super) fn check_inputs(name: &'static str, x: f64, inputs: &Inputs, rates: &
 
 /// The loads of the inputs: P = P_per_Ba Ba, dv/dtau = T0 dv/dt.
 pub(super) fn loads_of(i: &Inputs, rates: &InputRates, p: &Parameters) -> Loads {
-    Loads { v: i.v, v_rate: rates.dv_dt * p.t0, p: p.p_per_ba * i.ba, alpha: i.alpha }
+    Loads { v: i.v, v_rate: rates.dv_dt * p.t0, p: p.p_per_ba * i.ba, alpha: i.alpha, ..Loads::default() }
 }
 
 /// Every parameter, input and rate (an FMU state read back).

@@ -87,28 +87,62 @@ impl Default for Params {
     }
 }
 
-/// The time-varying loads: flow velocity `v`, its rate `dv/dtau`, magnetic load `P` and
-/// field angle `alpha` (docs/model.md M6, M14).
+/// The time-varying loads: flow velocity `v`, magnetic load `P` and field angle `alpha`
+/// (docs/model.md M6, M14), with their rates d/dtau for ramps inside a step (M27): `v_rate`
+/// enters the force (the flow acceleration); `p_rate` and `alpha_rate` only move P and alpha
+/// (the magnetic load has no time derivative in the equations).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Loads {
     pub v: f64,
     pub v_rate: f64,
     pub p: f64,
     pub alpha: f64,
+    /// dP/dtau.
+    pub p_rate: f64,
+    /// dalpha/dtau.
+    pub alpha_rate: f64,
 }
 
 impl Loads {
-    /// Steady loads (dv/dtau = 0).
+    /// Steady loads (all rates zero).
     pub fn steady(v: f64, p: f64, alpha: f64) -> Loads {
-        Loads { v, v_rate: 0.0, p, alpha }
+        Loads { v, p, alpha, ..Loads::default() }
     }
 
-    /// Validate the loads: finite, |v| <= 100, |dv/dtau| <= 1e6, |P| <= 1e4, |alpha| <= 1e3.
+    /// The same loads held steady (all rates zero).
+    pub fn held(&self) -> Loads {
+        Loads::steady(self.v, self.p, self.alpha)
+    }
+
+    /// Whether any of the loads ramps (a rate is nonzero).
+    pub fn ramps(&self) -> bool {
+        self.v_rate != 0.0 || self.p_rate != 0.0 || self.alpha_rate != 0.0
+    }
+
+    /// The loads `dt` later along their ramps (the rates unchanged).
+    pub fn after(&self, dt: f64) -> Loads {
+        let mut l = *self;
+        if l.v_rate != 0.0 {
+            l.v += l.v_rate * dt;
+        }
+        if l.p_rate != 0.0 {
+            l.p += l.p_rate * dt;
+        }
+        if l.alpha_rate != 0.0 {
+            l.alpha += l.alpha_rate * dt;
+        }
+        l
+    }
+
+    /// Validate the loads: finite, |v| <= 100, |dv/dtau| <= 1e6, |P| <= 1e4, |alpha| <= 1e3,
+    /// |dP/dtau| <= 1e6, |dalpha/dtau| <= 1e6.
     pub fn validate(&self) -> Result<(), ParamError> {
         check_range("v", self.v, -100.0, 100.0, "[-100, 100]")?;
         check_range("dv/dtau", self.v_rate, -1e6, 1e6, "[-1e6, 1e6]")?;
         check_range("P", self.p, -1e4, 1e4, "[-1e4, 1e4]")?;
         check_range("alpha", self.alpha, -1e3, 1e3, "[-1e3, 1e3]")?;
+        check_range("dP/dtau", self.p_rate, -1e6, 1e6, "[-1e6, 1e6]")?;
+        check_range("dalpha/dtau", self.alpha_rate, -1e6, 1e6, "[-1e6, 1e6]")?;
         Ok(())
     }
 }

@@ -1,9 +1,10 @@
 //! Dormand-Prince 8(5,3): the explicit Runge-Kutta method of order 8 with Hairer's combined
 //! 5th/3rd-order error estimator (Hairer, Norsett & Wanner, Solving ODEs I, II.10; the
-//! DOP853 code), 12 stages with FSAL, for tight tolerances.
+//! DOP853 code), 12 stages with FSAL, for tight tolerances, and Hairer's seventh-order
+//! continuous output (three more stages, only for a step that a call ends inside).
 
 use super::explicit::{stage, EmbeddedPair, Step, StepBuffers};
-use super::{eval, IntegratorState, OdeSystem, SolverError};
+use super::{eval, DenseOutput, IntegratorState, OdeSystem, SolverError};
 
 const S: usize = 12;
 /// PI exponent of the step-size controller (Hairer's beta).
@@ -184,6 +185,154 @@ const E5: [f64; S] = [
     -0.2235530786388629525884427845e-1,
 ];
 
+/// Stage `s` of the extended tableau of the continuous output: the 12 stages, f(t + h, y1),
+/// then the three extra stages.
+fn extended<'a>(k: &'a [Vec<f64>], f1: &'a [f64], extra: &'a [Vec<f64>], s: usize) -> &'a [f64] {
+    match s {
+        0..S => &k[s],
+        S => f1,
+        _ => &extra[s - S - 1],
+    }
+}
+
+/// Nodes of the three extra stages of the continuous output.
+const C_EXTRA: [f64; 3] = [0.1, 0.2, 0.777777777777777777777777777778];
+
+/// Rows 14-16 of the extended tableau (over the 12 stages, f1 and the extras before each).
+const A_EXTRA: [[f64; 16]; 3] = [
+    [
+        5.61675022830479523392909219681e-2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        2.53500210216624811088794765333e-1,
+        -2.46239037470802489917441475441e-1,
+        -1.24191423263816360469010140626e-1,
+        1.5329179827876569731206322685e-1,
+        8.20105229563468988491666602057e-3,
+        7.56789766054569976138603589584e-3,
+        -8.298e-3,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    [
+        3.18346481635021405060768473261e-2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        2.83009096723667755288322961402e-2,
+        5.35419883074385676223797384372e-2,
+        -5.49237485713909884646569340306e-2,
+        0.0,
+        0.0,
+        -1.08347328697249322858509316994e-4,
+        3.82571090835658412954920192323e-4,
+        -3.40465008687404560802977114492e-4,
+        1.41312443674632500278074618366e-1,
+        0.0,
+        0.0,
+    ],
+    [
+        -4.28896301583791923408573538692e-1,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -4.69762141536116384314449447206,
+        7.68342119606259904184240953878,
+        4.06898981839711007970213554331,
+        3.56727187455281109270669543021e-1,
+        0.0,
+        0.0,
+        0.0,
+        -1.39902416515901462129418009734e-3,
+        2.9475147891527723389556272149,
+        -9.15095847217987001081870187138,
+        0.0,
+    ],
+];
+
+/// The coefficients c_3..c_6 of the continuous output over the 16 stages (Hairer's D4..D7;
+/// c_0..c_2 follow from y0, y1, f0 and f1).
+const D: [[f64; 16]; 4] = [
+    [
+        -0.84289382761090128651353491142e1,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.56671495351937776962531783590,
+        -0.30689499459498916912797304727e1,
+        0.23846676565120698287728149680e1,
+        0.21170345824450282767155149946e1,
+        -0.87139158377797299206789907490,
+        0.22404374302607882758541771650e1,
+        0.63157877876946881815570249290,
+        -0.88990336451333310820698117400e-1,
+        0.18148505520854727256656404962e2,
+        -0.91946323924783554000451984436e1,
+        -0.44360363875948939664310572000e1,
+    ],
+    [
+        0.10427508642579134603413151009e2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.24228349177525818288430175319e3,
+        0.16520045171727028198505394887e3,
+        -0.37454675472269020279518312152e3,
+        -0.22113666853125306036270938578e2,
+        0.77334326684722638389603898808e1,
+        -0.30674084731089398182061213626e2,
+        -0.93321305264302278729567221706e1,
+        0.15697238121770843886131091075e2,
+        -0.31139403219565177677282850411e2,
+        -0.93529243588444783865713862664e1,
+        0.35816841486394083752465898540e2,
+    ],
+    [
+        0.19985053242002433820987653617e2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -0.38703730874935176555105901742e3,
+        -0.18917813819516756882830838328e3,
+        0.52780815920542364900561016686e3,
+        -0.11573902539959630126141871134e2,
+        0.68812326946963000169666922661e1,
+        -0.10006050966910838403183860980e1,
+        0.77771377980534432092869265740,
+        -0.27782057523535084065932004339e1,
+        -0.60196695231264120758267380846e2,
+        0.84320405506677161018159903784e2,
+        0.11992291136182789328035130030e2,
+    ],
+    [
+        -0.25693933462703749003312586129e2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -0.15418974869023643374053993627e3,
+        -0.23152937917604549567536039109e3,
+        0.35763911791061412378285349910e3,
+        0.93405324183624310003907691704e2,
+        -0.37458323136451633156875139351e2,
+        0.10409964950896230045147246184e3,
+        0.29840293426660503123344363579e2,
+        -0.43533456590011143754432175058e2,
+        0.96324553959188282948394950600e2,
+        -0.39177261675615439165231486172e2,
+        -0.14972683625798562581422125276e3,
+    ],
+];
+
 /// The Dormand-Prince 8(5,3) pair for the shared step loop of [`super::explicit`].
 pub(crate) struct Dop853;
 
@@ -219,9 +368,58 @@ impl EmbeddedPair for Dop853 {
         Ok(if e5 == 0.0 && e3 == 0.0 { 0.0 } else { h * e5 / (n as f64 * (e5 + 0.01 * e3)).sqrt() })
     }
 
-    fn first_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &mut [Vec<f64>], state: &mut IntegratorState) -> Result<(), SolverError> {
+    fn end_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], _k: &[Vec<f64>], f: &mut [f64], state: &mut IntegratorState) -> Result<(), SolverError> {
         // FSAL: f(t + h, y_new) is the first stage of the next step.
-        eval(sys, t, y, &mut k[0], state)
+        eval(sys, t, y, f, state)
+    }
+
+    /// Hairer's seventh-order continuous extension (the DOP853 code's CONTD8): three more
+    /// stages, evaluated only for a step that a call ends inside.
+    fn dense(
+        sys: &mut dyn OdeSystem,
+        at: Step,
+        y0: &[f64],
+        y1: &[f64],
+        k: &[Vec<f64>],
+        f1: &[f64],
+        extra: &mut [Vec<f64>],
+        tmp: &mut [f64],
+        state: &mut IntegratorState,
+    ) -> Result<DenseOutput, SolverError> {
+        let Step { t, h, .. } = at;
+        let n = y0.len();
+        // Stage vectors in the order of the extended tableau: k[0..12], f1, then the extras.
+        for e in 0..3 {
+            let a = &A_EXTRA[e];
+            for i in 0..n {
+                let mut acc = 0.0;
+                for (s, &aj) in a.iter().enumerate().take(S + 1 + e) {
+                    if aj != 0.0 {
+                        acc += aj * extended(k, f1, extra, s)[i];
+                    }
+                }
+                tmp[i] = y0[i] + h * acc;
+            }
+            eval(sys, t + C_EXTRA[e] * h, tmp, &mut extra[e], state)?;
+        }
+        let mut coef = vec![vec![0.0; n]; 7];
+        for i in 0..n {
+            let ydiff = y1[i] - y0[i];
+            let bspl = h * k[0][i] - ydiff;
+            coef[0][i] = ydiff;
+            coef[1][i] = bspl;
+            coef[2][i] = ydiff - h * f1[i] - bspl;
+            for (r, d) in D.iter().enumerate() {
+                let mut acc = 0.0;
+                for (s, &dj) in d.iter().enumerate() {
+                    if dj != 0.0 {
+                        acc += dj * extended(k, f1, extra, s)[i];
+                    }
+                }
+                coef[3 + r][i] = h * acc;
+            }
+        }
+        Ok(DenseOutput { t0: t, h, y0: y0.to_vec(), coef })
     }
 
     fn accept_factor(err: f64, err_prev: f64) -> f64 {

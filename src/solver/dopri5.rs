@@ -1,9 +1,9 @@
 //! Dormand-Prince 5(4) embedded pair with FSAL, a PI step-size controller (Hairer, Norsett &
-//! Wanner, Solving ODEs I, II.4-5) and optional stiffness detection (see
-//! [`super::stiffness_check`]).
+//! Wanner, Solving ODEs I, II.4-5), Hairer's fourth-order continuous output (II.6) and
+//! optional stiffness detection (see [`super::stiffness_check`]).
 
 use super::explicit::{stage, EmbeddedPair, Step, StepBuffers};
-use super::{error_norm, IntegratorState, OdeSystem, SolverError};
+use super::{error_norm, DenseOutput, IntegratorState, OdeSystem, SolverError};
 
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
 const A: [[f64; 6]; 7] = [
@@ -17,6 +17,17 @@ const A: [[f64; 6]; 7] = [
 ];
 /// Fifth-order solution minus fourth-order embedded solution.
 const E: [f64; 7] = [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
+
+/// Coefficients of the continuous extension (Hairer's D1, D3..D7; stage 2 has none).
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
 
 /// `h rho(J)` above which an accepted step counts as limited by stability. The DOPRI5
 /// stability region reaches about 3.3 on the negative real axis; on the pipe at N = 12 the
@@ -52,17 +63,44 @@ impl EmbeddedPair for Dopri5 {
         Ok(error_norm(b.err, y, b.ynew, rtol, atol))
     }
 
-    fn first_stage(
+    fn end_stage(
         _sys: &mut dyn OdeSystem,
         _t: f64,
         _y: &[f64],
-        k: &mut [Vec<f64>],
+        k: &[Vec<f64>],
+        f: &mut [f64],
         _state: &mut IntegratorState,
     ) -> Result<(), SolverError> {
         // FSAL: the seventh stage was evaluated at (t + h, y_new).
-        let (first, rest) = k.split_at_mut(1);
-        first[0].copy_from_slice(&rest[5]);
+        f.copy_from_slice(&k[6]);
         Ok(())
+    }
+
+    /// Hairer's fourth-order continuous extension (the DOPRI5 code's CONTD5), free: from the
+    /// stages and f1.
+    fn dense(
+        _sys: &mut dyn OdeSystem,
+        at: Step,
+        y0: &[f64],
+        y1: &[f64],
+        k: &[Vec<f64>],
+        f1: &[f64],
+        _extra: &mut [Vec<f64>],
+        _tmp: &mut [f64],
+        _state: &mut IntegratorState,
+    ) -> Result<DenseOutput, SolverError> {
+        let h = at.h;
+        let n = y0.len();
+        let mut coef = vec![vec![0.0; n]; 4];
+        for i in 0..n {
+            let ydiff = y1[i] - y0[i];
+            let bspl = h * k[0][i] - ydiff;
+            coef[0][i] = ydiff;
+            coef[1][i] = bspl;
+            coef[2][i] = ydiff - h * f1[i] - bspl;
+            coef[3][i] = h * (D[0] * k[0][i] + D[2] * k[2][i] + D[3] * k[3][i] + D[4] * k[4][i] + D[5] * k[5][i] + D[6] * f1[i]);
+        }
+        Ok(DenseOutput { t0: at.t, h, y0: y0.to_vec(), coef })
     }
 
     fn accept_factor(err: f64, err_prev: f64) -> f64 {

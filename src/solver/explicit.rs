@@ -1,17 +1,19 @@
-//! The step loop shared by the explicit embedded Runge-Kutta pairs (DOPRI5, DOP853): step
-//! clipping at the end of a call, step-count and underflow limits, rejection of non-finite
-//! errors, acceptance with FSAL, the optional stiffness check of `auto`, and the PI step-size
-//! controller (Hairer, Norsett & Wanner, Solving ODEs I, II.4). Each pair supplies its stages,
-//! its error norm and its controller constants through [`EmbeddedPair`].
+//! The step loop shared by the explicit embedded Runge-Kutta pairs (DOPRI5, DOP853): warm
+//! continuation from the last step, step-count and underflow limits, rejection of non-finite
+//! errors, acceptance with FSAL, the continuous output of the step that reaches the target,
+//! the optional stiffness check of `auto`, and the PI step-size controller (Hairer, Norsett &
+//! Wanner, Solving ODEs I, II.4-6). Each pair supplies its stages, its error norm, its
+//! continuous output and its controller constants through [`EmbeddedPair`].
 
-use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+use super::{eval, initial_step, needs_dense, reaches, DenseOutput, IntegratorState, LastStep, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
 /// How a call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
     /// `t_end` reached.
     Done,
-    /// Stiffness detected at the returned `t` (only when detection is on); `t < t_end`.
+    /// Stiffness detected (only when detection is on) at the end of the last step, which may
+    /// lie before `t_end`.
     Stiff,
 }
 
@@ -45,9 +47,23 @@ pub(crate) trait EmbeddedPair {
     /// The stages of one step `at` from (t, y); the solution into `b.ynew`; returns the scaled
     /// error norm (1 = at the tolerance).
     fn step(sys: &mut dyn OdeSystem, at: Step, y: &[f64], b: &mut StepBuffers, state: &mut IntegratorState) -> Result<f64, SolverError>;
-    /// `f(t, y)` of the accepted solution into `k[0]` (first same as last: a copy of the last
-    /// stage, or a new evaluation).
-    fn first_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &mut [Vec<f64>], state: &mut IntegratorState) -> Result<(), SolverError>;
+    /// `f(t, y)` of the accepted solution into `f` (first same as last: a copy of the last
+    /// stage, or a new evaluation); the stages `k` are those of the step.
+    fn end_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &[Vec<f64>], f: &mut [f64], state: &mut IntegratorState) -> Result<(), SolverError>;
+    /// The continuous output of the accepted step `at` from `y0` to `y1` with stages `k` and
+    /// `f1 = f(t + h, y1)`; `extra` are 3 scratch vectors, `tmp` one.
+    #[allow(clippy::too_many_arguments)]
+    fn dense(
+        sys: &mut dyn OdeSystem,
+        at: Step,
+        y0: &[f64],
+        y1: &[f64],
+        k: &[Vec<f64>],
+        f1: &[f64],
+        extra: &mut [Vec<f64>],
+        tmp: &mut [f64],
+        state: &mut IntegratorState,
+    ) -> Result<DenseOutput, SolverError>;
     /// Step factor after an accepted step with error `err` (previous accepted error
     /// `err_prev`), already clamped.
     fn accept_factor(err: f64, err_prev: f64) -> f64;
@@ -80,14 +96,17 @@ pub(crate) fn stage(
     eval(sys, t_s, b.tmp, &mut todo[0], state)
 }
 
-/// Advance from `t` to `t_end` exactly with the pair `P`, error control `rtol`, `atol`. With
+/// Take steps with the pair `P`, error control `rtol`, `atol`, from the last step in the state
+/// (or, without one, from (t, y) with a new first stage) until one reaches `t_end`; that step
+/// is left in `state.step`, with its continuous output when `t_end` lies inside it. Steps are
+/// never cut to `t_end`, so the steps taken do not depend on where the calls end. With
 /// `detect_stiffness`, return [`Outcome::Stiff`] as soon as the accepted steps are found
 /// limited by stability (`h rho(J) > P::STIFF_H_RHO` on consecutive checks).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn advance<P: EmbeddedPair>(
     sys: &mut dyn OdeSystem,
-    t: &mut f64,
-    y: &mut [f64],
+    t: f64,
+    y: &[f64],
     t_end: f64,
     rtol: f64,
     atol: f64,
@@ -95,67 +114,72 @@ pub(crate) fn advance<P: EmbeddedPair>(
     buf: &mut [Vec<f64>],
     state: &mut IntegratorState,
 ) -> Result<Outcome, SolverError> {
-    if t_end <= *t {
-        return Ok(Outcome::Done);
-    }
     let (k, rest) = buf.split_at_mut(P::STAGES);
     let (tmp, rest) = rest.split_first_mut().expect("buffers for the pair");
     let (ynew, rest) = rest.split_first_mut().expect("buffers for the pair");
     let (err_v, rest) = rest.split_first_mut().expect("buffers for the pair");
-    eval(sys, *t, y, &mut k[0], state)?;
+    let (f1, rest) = rest.split_first_mut().expect("buffers for the pair");
+    let (mut ti, mut yi) = match state.step.take() {
+        Some(last) => {
+            k[0].copy_from_slice(&last.f);
+            (last.t, last.y)
+        }
+        None => {
+            eval(sys, t, y, &mut k[0], state)?;
+            (t, y.to_vec())
+        }
+    };
     let mut h = state.h_next;
     if !(h > 0.0 && h.is_finite()) {
-        h = initial_step(sys, *t, y, &k[0], P::STARTING_ORDER, rtol, atol, rest, state)?;
+        h = initial_step(sys, ti, &yi, &k[0], P::STARTING_ORDER, rtol, atol, rest, state)?;
     }
     let mut steps = 0u64;
     let mut last_rejected = false;
     loop {
-        let remaining = t_end - *t;
-        if at_end(remaining, t_end) {
-            *t = t_end;
-            return Ok(Outcome::Done);
-        }
         steps += 1;
         if steps > MAX_STEPS_PER_CALL {
-            return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
+            return Err(SolverError::TooManySteps { t: ti, max_steps: MAX_STEPS_PER_CALL });
         }
-        let (h_step, hit_end) = clip_step(h, remaining);
-        if h_step <= 1e-14 * t.abs().max(1.0) {
-            return Err(SolverError::StepUnderflow { t: *t, h: h_step });
+        if h <= 1e-14 * ti.abs().max(1.0) {
+            return Err(SolverError::StepUnderflow { t: ti, h });
         }
+        let at = Step { t: ti, h, rtol, atol };
         let mut b = StepBuffers { k: &mut *k, tmp: &mut tmp[..], ynew: &mut ynew[..], err: &mut err_v[..] };
-        let err = P::step(sys, Step { t: *t, h: h_step, rtol, atol }, y, &mut b, state)?;
+        let err = P::step(sys, at, &yi, &mut b, state)?;
         if !err.is_finite() {
             // A hard rejection (a stage was NaN or infinite): shrink strongly.
             state.stats.rejected += 1;
-            h = h_step * 0.1;
+            h *= 0.1;
             last_rejected = true;
             continue;
         }
         if err > 1.0 {
             state.stats.rejected += 1;
-            h = h_step * P::reject_factor(err);
+            h *= P::reject_factor(err);
             last_rejected = true;
             continue;
         }
         state.stats.accepted += 1;
-        *t = if hit_end { t_end } else { *t + h_step };
-        y.copy_from_slice(ynew);
-        P::first_stage(sys, *t, y, k, state)?;
-        let stiff = detect_stiffness && super::stiffness_check(sys, *t, y, &k[0], h_step, P::STIFF_H_RHO, rest, state)?;
+        let t_new = ti + h;
+        P::end_stage(sys, t_new, ynew, k, f1, state)?;
+        let reached = reaches(t_new, t_end);
+        let dense = if reached && needs_dense(t_new, t_end) { Some(P::dense(sys, at, &yi, ynew, k, f1, rest, tmp, state)?) } else { None };
+        ti = t_new;
+        yi.copy_from_slice(ynew);
+        k[0].copy_from_slice(f1);
+        let stiff = detect_stiffness && super::stiffness_check(sys, ti, &yi, &k[0], h, P::STIFF_H_RHO, rest, state)?;
         let err_prev = if state.err_prev > 0.0 { state.err_prev } else { 1e-4 };
         let mut fac = P::accept_factor(err, err_prev);
         state.err_prev = err.max(1e-4);
         if last_rejected {
             fac = fac.min(1.0);
         }
-        let h_new = h_step * fac;
-        // Keep the natural step for the next call if this one was cut to hit t_end.
-        h = if hit_end && h_step < h && fac >= 1.0 { h.max(h_new) } else { h_new };
+        h *= fac;
         last_rejected = false;
         state.h_next = h;
-        if stiff && !at_end(t_end - *t, t_end) {
-            return Ok(Outcome::Stiff);
+        if reached || stiff {
+            state.step = Some(LastStep { t: ti, y: yi, f: k[0].clone(), dense });
+            return Ok(if stiff { Outcome::Stiff } else { Outcome::Done });
         }
     }
 }

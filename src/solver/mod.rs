@@ -13,9 +13,16 @@
 //!   the rest of the run.
 //!
 //! Everything an integrator remembers from one `advance` call to the next is in
-//! [`IntegratorState`] (plain `Copy` data). Scratch memory (stage vectors, Jacobian, LU
-//! factors) is rebuilt at the start of every call, so a restored state continues exactly like
-//! the original run.
+//! [`IntegratorState`], plain serialisable data, so that a restored state continues exactly
+//! like the original run. The integrators stay warm across calls: their steps never depend on
+//! where the calls end (a call's end inside a step is served by the step's continuous output,
+//! [`DenseOutput`]), the last step's end, first stage and controller memory carry over, and so
+//! do Radau's Jacobian, the step size of its LU factors and its contraction estimate.
+//! [`IntegratorState::restart`] (a jump of the system) and [`IntegratorState::rewind`] (a
+//! continuous change of the right-hand side from the current point on) tell an integrator
+//! what it may reuse. Scratch memory (stage vectors, the LU factors themselves) lives in
+//! [`Integrator`]; the factors are made again, bit-identically, from the saved Jacobian and
+//! step size when the integrator does not hold them.
 
 pub mod dop853;
 pub mod dopri5;
@@ -90,6 +97,9 @@ pub enum SolverError {
     /// The iteration matrix of the implicit method is singular.
     #[error("singular iteration matrix in the implicit method at t = {t} (h = {h:.3e})")]
     SingularMatrix { t: f64, h: f64 },
+    /// The integrator's state does not fit the call (an inconsistent restored state).
+    #[error("invalid integrator state: {0}")]
+    InvalidState(&'static str),
     /// A tolerance or step outside what the method can honour.
     #[error("invalid solver setting: {0}")]
     InvalidSetting(&'static str),
@@ -203,7 +213,13 @@ impl Stats {
 }
 
 /// The integrator's state between calls: plain data, so a saved state restores bit-identically.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+///
+/// It keeps the integrator warm from one `advance` call to the next: the last accepted step
+/// (whose end may lie ahead of the caller's time, which is then served from its continuous
+/// output), the step-size controller's memory and, for Radau IIA, the Jacobian, the step size
+/// of its LU factors and the Newton contraction estimate. [`IntegratorState::restart`] and
+/// [`IntegratorState::rewind`] tell it that the system jumped or changed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct IntegratorState {
     /// Step size proposed for the next step (0 = choose one).
     pub h_next: f64,
@@ -216,6 +232,155 @@ pub struct IntegratorState {
     pub stiff_hits: u32,
     /// `Auto` has switched to the implicit method.
     pub stiff: bool,
+    /// The last accepted step, where the next call continues (None: it starts from the
+    /// caller's point with a new first stage).
+    pub step: Option<LastStep>,
+    /// Radau IIA's Newton memory (None: a new Jacobian at the next start).
+    pub newton: Option<radau5::NewtonMemory>,
+}
+
+/// The last accepted step of an integrator: its end (the integrator's own time, at or ahead
+/// of the caller's) and the continuous output over it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LastStep {
+    /// Time at the end of the step.
+    pub t: f64,
+    /// The solution there.
+    pub y: Vec<f64>,
+    /// `f(t, y)`: the first stage of the next step.
+    pub f: Vec<f64>,
+    /// The continuous output over the step; formed only when the target of the call that took
+    /// the step fell inside it (None: the step ended at that target).
+    pub dense: Option<DenseOutput>,
+}
+
+/// The continuous output of one step over `[t0, t0 + h]` in Hairer's nested form (the DOPRI5
+/// and DOP853 codes): with `s = (t - t0) / h`,
+/// `y(t) = y0 + s (c_0 + (1 - s) (c_1 + s (c_2 + (1 - s) (c_3 + ...))))`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DenseOutput {
+    /// Start and length of the step.
+    pub t0: f64,
+    pub h: f64,
+    /// The solution at t0.
+    pub y0: Vec<f64>,
+    /// The coefficients c_k (at least one).
+    pub coef: Vec<Vec<f64>>,
+}
+
+impl DenseOutput {
+    /// The interpolant at t into `out`.
+    pub fn eval(&self, t: f64, out: &mut [f64]) {
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        let m = self.coef.len();
+        for (i, o) in out.iter_mut().enumerate() {
+            let mut acc = self.coef[m - 1][i];
+            for k in (0..m - 1).rev() {
+                acc = self.coef[k][i] + if k % 2 == 0 { s1 } else { s } * acc;
+            }
+            *o = self.y0[i] + s * acc;
+        }
+    }
+
+    /// Whether every vector has length n (and there is a coefficient).
+    fn fits(&self, n: usize) -> bool {
+        self.y0.len() == n && !self.coef.is_empty() && self.coef.iter().all(|c| c.len() == n)
+    }
+}
+
+impl LastStep {
+    /// The solution at `t` into `out`: the step's end, or its continuous output inside it;
+    /// false when the step cannot serve t.
+    pub fn solution_at(&self, t: f64, out: &mut [f64]) -> bool {
+        if same_time(t, self.t) {
+            out.copy_from_slice(&self.y);
+            return true;
+        }
+        match &self.dense {
+            Some(d) if t >= d.t0 && t < self.t => {
+                d.eval(t, out);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Whether every vector has length n.
+    fn fits(&self, n: usize) -> bool {
+        self.y.len() == n && self.f.len() == n && self.dense.as_ref().is_none_or(|d| d.fits(n))
+    }
+
+    /// Every number finite.
+    pub fn is_finite(&self) -> bool {
+        let d = self.dense.as_ref();
+        self.t.is_finite()
+            && self.y.iter().chain(&self.f).all(|x| x.is_finite())
+            && d.is_none_or(|d| d.t0.is_finite() && d.h.is_finite() && d.y0.iter().chain(d.coef.iter().flatten()).all(|x| x.is_finite()))
+    }
+}
+
+impl IntegratorState {
+    /// A jump of the system (of its inputs or of the state itself): the next call starts at
+    /// the caller's point with a new first stage, a new Jacobian and no controller memory; the
+    /// proposed step size is kept as the first guess.
+    pub fn restart(&mut self) {
+        self.step = None;
+        self.newton = None;
+        self.err_prev = 0.0;
+        self.h_prev = 0.0;
+    }
+
+    /// The right-hand side changes, continuously, from the caller's current point on (a new
+    /// ramp of an input): the part of the last step past that point is dropped and the next
+    /// call starts there with a new first stage, keeping the step size, the controller memory
+    /// and Radau's Jacobian.
+    pub fn rewind(&mut self) {
+        self.step = None;
+        if let Some(m) = &mut self.newton {
+            m.predictor = None;
+        }
+    }
+
+    /// Whether the warm data is consistent with the caller's (t, y): the last step serves t
+    /// and gives exactly y there (bit for bit). No last step counts as consistent.
+    pub fn continues_at(&self, t: f64, y: &[f64], scratch: &mut [f64]) -> bool {
+        match &self.step {
+            None => true,
+            Some(last) => last.fits(y.len()) && last.solution_at(t, scratch) && scratch.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits()),
+        }
+    }
+
+    /// Whether the sizes of the warm data fit a system of dimension n.
+    pub fn fits(&self, n: usize) -> bool {
+        self.step.as_ref().is_none_or(|s| s.fits(n)) && self.newton.as_ref().is_none_or(|m| m.fits(n))
+    }
+
+    /// Every number of the warm data finite (for checking a restored state).
+    pub fn is_finite(&self) -> bool {
+        [self.h_next, self.err_prev, self.h_prev].iter().all(|x| x.is_finite())
+            && self.step.as_ref().is_none_or(LastStep::is_finite)
+            && self.newton.as_ref().is_none_or(radau5::NewtonMemory::is_finite)
+    }
+}
+
+/// Whether two times are the same up to rounding (relative 1e-14): a step ending there
+/// reaches the target, and its end value is reported there.
+#[inline]
+pub(crate) fn same_time(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-14 * a.abs().max(b.abs()).max(1.0)
+}
+
+/// Whether a step ending at `t1` reaches `t_end` (at or past it, up to rounding).
+#[inline]
+pub(crate) fn reaches(t1: f64, t_end: f64) -> bool {
+    t1 >= t_end || same_time(t1, t_end)
+}
+
+/// Whether a step ending at `t1` that reaches `t_end` needs its continuous output there.
+#[inline]
+pub(crate) fn needs_dense(t1: f64, t_end: f64) -> bool {
+    t1 > t_end && !same_time(t1, t_end)
 }
 
 /// Scratch vectors of the explicit methods.
@@ -277,15 +442,45 @@ impl Integrator {
         Ok(Integrator { method, state: IntegratorState::default(), buf: vec![vec![0.0; dim]; BUFFERS], radau })
     }
 
-    /// Advance `y` from `t` to `t_end` (updates both); returns the work done in this call.
+    /// Advance from the caller's (t, y) to `t_end` (updates both); returns the work done in
+    /// this call. The integrator stays warm across calls: it continues from its last step
+    /// (which may end past `t_end`: y is then its continuous output at `t_end`) as long as the
+    /// caller's (t, y) is what the previous call returned; other values, or a
+    /// [`IntegratorState::restart`], start afresh at (t, y). On error t and y are unchanged.
     pub fn advance(&mut self, sys: &mut dyn OdeSystem, t: &mut f64, y: &mut [f64], t_end: f64) -> Result<Stats, SolverError> {
         let before = self.state.stats;
-        if self.buf[0].len() != y.len() {
-            self.buf = vec![vec![0.0; y.len()]; BUFFERS];
+        let n = y.len();
+        if self.buf[0].len() != n {
+            self.buf = vec![vec![0.0; n]; BUFFERS];
             if self.radau.is_some() {
-                self.radau = Some(radau5::Workspace::new(y.len()));
+                self.radau = Some(radau5::Workspace::new(n));
             }
         }
+        if !(t_end > *t) {
+            return Ok(Stats::default());
+        }
+        if !self.state.fits(n) || !self.state.continues_at(*t, y, &mut self.buf[0]) {
+            self.state.restart();
+        }
+        let served = self.state.step.as_ref().is_some_and(|last| reaches(last.t, t_end));
+        if !served {
+            self.step_to(sys, *t, y, t_end)?;
+        }
+        let out = &mut self.buf[0];
+        if !self.state.step.as_ref().is_some_and(|last| last.solution_at(t_end, out)) {
+            // A step that reaches t_end serves it (its end, or its continuous output inside it).
+            return Err(SolverError::InvalidState("the last step does not cover the target time"));
+        }
+        if out.iter().any(|v| !v.is_finite()) {
+            return Err(SolverError::NonFinite { t: t_end });
+        }
+        y.copy_from_slice(out);
+        *t = t_end;
+        Ok(self.state.stats.since(&before))
+    }
+
+    /// Take steps, from the last one or from (t, y), until one reaches `t_end`.
+    fn step_to(&mut self, sys: &mut dyn OdeSystem, t: f64, y: &[f64], t_end: f64) -> Result<(), SolverError> {
         match self.method {
             Method::Rk4 { step } => rk4::advance(sys, t, y, t_end, step, &mut self.buf, &mut self.state)?,
             Method::Dopri5 { rtol, atol } => {
@@ -308,15 +503,14 @@ impl Integrator {
                         self.state.stiff = true;
                     }
                 }
-                if self.state.stiff && *t < t_end {
+                let reached = self.state.step.as_ref().is_some_and(|last| reaches(last.t, t_end));
+                if self.state.stiff && !reached {
+                    // Radau continues from the explicit method's last step.
                     radau5::advance(sys, t, y, t_end, rtol, atol, self.radau.as_mut().expect("workspace"), &mut self.state)?;
                 }
             }
         }
-        if y.iter().any(|v| !v.is_finite()) {
-            return Err(SolverError::NonFinite { t: *t });
-        }
-        Ok(self.state.stats.since(&before))
+        Ok(())
     }
 }
 
@@ -374,23 +568,4 @@ pub(crate) fn error_norm(e: &[f64], y: &[f64], y_new: &[f64], rtol: f64, atol: f
         s += (e[i] / sc).powi(2);
     }
     (s / e.len() as f64).sqrt()
-}
-
-/// Where the step that ends a call at `t_end` must be cut: returns (h, hits_end). A step
-/// that would end just short of `t_end` is stretched to it; one that would end a little
-/// past is split into two equal halves so that the last step is not tiny.
-pub(crate) fn clip_step(h: f64, remaining: f64) -> (f64, bool) {
-    if h >= remaining * (1.0 - 1e-12) || remaining - h < 1e-3 * h {
-        (remaining, true)
-    } else if h < remaining && remaining < 1.5 * h {
-        (0.5 * remaining, false)
-    } else {
-        (h, false)
-    }
-}
-
-/// True when `remaining` is negligible against `t_end`.
-#[inline]
-pub(crate) fn at_end(remaining: f64, t_end: f64) -> bool {
-    remaining <= 1e-14 * t_end.abs().max(1.0)
 }

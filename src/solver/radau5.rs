@@ -7,13 +7,21 @@
 //! estimated with Hairer's embedded third-order formula filtered through the real LU, and
 //! the step follows Gustafsson's predictive controller.
 //!
-//! Between calls only the scalars of [`IntegratorState`] persist: each call starts with a
-//! fresh Jacobian at its initial point and a zero Newton start, so a restored state
-//! continues bit-identically.
+//! Between calls the integrator stays warm: besides the last step and the controller memory
+//! of [`IntegratorState`], its [`NewtonMemory`] keeps the Jacobian, the step size its LU
+//! factors were made for, the contraction estimate and the collocation polynomial of the last
+//! step (the next Newton start). The factors themselves stay in the [`Workspace`] and are
+//! reused when they were made from that Jacobian and step size; after a restore into another
+//! integrator they are made again from them, bit-identically, so a restored state continues
+//! exactly like the original run.
 
 use nalgebra::{linalg::Cholesky, linalg::LU, Complex, DMatrix, DVector, Dyn};
 
-use super::{at_end, clip_step, eval, initial_step, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+use serde::{Deserialize, Serialize};
+
+use super::{
+    eval, initial_step, needs_dense, reaches, DenseOutput, IntegratorState, LastStep, OdeSystem, SolverError, Stats, MAX_STEPS_PER_CALL,
+};
 
 const S6: f64 = 2.449_489_742_783_178;
 const C: [f64; 3] = [(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0];
@@ -81,7 +89,52 @@ fn mu_complex() -> Complex<f64> {
     Complex::new(3.0 + 0.5 * (3f64.powf(1.0 / 3.0) - 3f64.powf(2.0 / 3.0)), -0.5 * (3f64.powf(5.0 / 6.0) + 3f64.powf(7.0 / 6.0)))
 }
 
-/// Scratch memory of one call (rebuilt state-free at the start of every call).
+/// What Newton's iteration carries from one call to the next (plain data, in the state).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewtonMemory {
+    /// The Jacobian the iteration matrices are made from (n x n, column-major).
+    pub jac: Vec<f64>,
+    /// A new Jacobian is due at the start of the next step (the last Newton iteration
+    /// converged slowly), or none was made yet.
+    pub jac_due: bool,
+    /// Step size of the current LU factors of `jac` (0: none).
+    pub lu_h: f64,
+    /// Hairer's contraction factor `theta / (1 - theta)` (RADAU5's FACCON).
+    pub faccon: f64,
+    /// Collocation polynomial of the last accepted step: the Newton start of the next.
+    pub predictor: Option<Collocation>,
+}
+
+/// The collocation polynomial `y0 + q0 s + q1 s^2 + q2 s^3`, `s = (t - t0) / h`, of one step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Collocation {
+    pub y0: Vec<f64>,
+    pub h: f64,
+    pub q: [Vec<f64>; 3],
+}
+
+impl NewtonMemory {
+    /// No memory yet: a Jacobian is due.
+    fn fresh(n: usize) -> NewtonMemory {
+        NewtonMemory { jac: vec![0.0; n * n], jac_due: true, lu_h: 0.0, faccon: 1.0, predictor: None }
+    }
+
+    /// Whether the sizes fit a system of dimension n.
+    pub(crate) fn fits(&self, n: usize) -> bool {
+        self.jac.len() == n * n && self.predictor.as_ref().is_none_or(|p| p.y0.len() == n && p.q.iter().all(|q| q.len() == n))
+    }
+
+    /// Every number finite (for checking a restored state).
+    pub fn is_finite(&self) -> bool {
+        let p = self.predictor.as_ref();
+        self.jac.iter().all(|x| x.is_finite())
+            && self.lu_h.is_finite()
+            && self.faccon.is_finite()
+            && p.is_none_or(|p| p.h.is_finite() && p.y0.iter().chain(p.q.iter().flatten()).all(|x| x.is_finite()))
+    }
+}
+
+/// Scratch memory, and the LU factors with the Jacobian and step size they were made from.
 #[derive(Debug, Clone)]
 pub struct Workspace {
     jac: DMatrix<f64>,
@@ -100,6 +153,9 @@ pub struct Workspace {
     md: Vec<f64>,
     /// Step size the LU factors were made for.
     lu_h: f64,
+    /// The Jacobian (bits) and system order the LU factors were made from.
+    lu_jac: Vec<u64>,
+    lu_second_order: bool,
     f0: Vec<f64>,
     z: [Vec<f64>; 3],
     w: [Vec<f64>; 3],
@@ -128,6 +184,8 @@ impl Workspace {
             r0: vec![0.0; n / 2],
             md: vec![0.0; n / 2],
             lu_h: 0.0,
+            lu_jac: Vec::new(),
+            lu_second_order: false,
             f0: v(),
             z: [v(), v(), v()],
             w: [v(), v(), v()],
@@ -140,6 +198,18 @@ impl Workspace {
             rv: DVector::zeros(n),
             cv: DVector::zeros(n),
         }
+    }
+}
+
+impl Workspace {
+    /// Whether the LU factors in the workspace were made from `jac` with step size `h` (for
+    /// the current system order).
+    fn factored_from(&self, jac: &[f64], h: f64) -> bool {
+        self.factors.is_some()
+            && self.lu_h == h
+            && self.lu_second_order == self.second_order
+            && self.lu_jac.len() == jac.len()
+            && self.lu_jac.iter().zip(jac).all(|(a, b)| *a == b.to_bits())
     }
 }
 
@@ -222,9 +292,12 @@ impl Factors {
     }
 }
 
-/// Factor `mu_real/h I - J` and `mu_complex/h I - J` (reduced for second-order systems).
-fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Result<(), SolverError> {
-    state.stats.factorizations += 1;
+/// Factor `mu_real/h I - J` and `mu_complex/h I - J` (reduced for second-order systems),
+/// counted in `stats` if given (not when the factors of a restored state are remade).
+fn factor(ws: &mut Workspace, h: f64, t: f64, stats: Option<&mut Stats>) -> Result<(), SolverError> {
+    if let Some(stats) = stats {
+        stats.factorizations += 1;
+    }
     let n = ws.jac.nrows();
     let (gr, gc) = (mu_real() / h, mu_complex() / h);
     // The two matrices to factor, and J_qp for the back-substitution of a reduced system.
@@ -258,6 +331,9 @@ fn factor(ws: &mut Workspace, h: f64, t: f64, state: &mut IntegratorState) -> Re
     };
     ws.factors = Some(factors);
     ws.lu_h = h;
+    ws.lu_second_order = ws.second_order;
+    ws.lu_jac.clear();
+    ws.lu_jac.extend(ws.jac.iter().map(|x| x.to_bits()));
     Ok(())
 }
 
@@ -440,12 +516,16 @@ fn predict_factor(h: f64, h_old: f64, err: f64, err_old: f64) -> f64 {
     mult.min(1.0) * err.powf(-0.25)
 }
 
-/// Advance from `t` to `t_end` exactly with error control `rtol`, `atol`.
+/// Take steps from the last step in the state (or from (t, y) with a new first stage) until
+/// one reaches `t_end`, with error control `rtol`, `atol`; that step is left in `state.step`,
+/// with the collocation polynomial as its continuous output when `t_end` lies inside it, and
+/// the Jacobian, the step size of its LU factors and the contraction estimate in
+/// `state.newton`. Steps are never cut to `t_end`.
 #[allow(clippy::too_many_arguments)]
 pub fn advance(
     sys: &mut dyn OdeSystem,
-    t: &mut f64,
-    y: &mut [f64],
+    t: f64,
+    y: &[f64],
     t_end: f64,
     rtol: f64,
     atol: f64,
@@ -453,9 +533,6 @@ pub fn advance(
     state: &mut IntegratorState,
 ) -> Result<(), SolverError> {
     let n = y.len();
-    if t_end <= *t {
-        return Ok(());
-    }
     // Hairer's RADAU5 tolerance transformation: the error estimate is of order 3 while the
     // solution is of order 5, so the requested rtol is mapped to 0.1 rtol^(2/3) (and atol in
     // proportion). Besides balancing accuracy against the request, it keeps tight requests
@@ -466,44 +543,80 @@ pub fn advance(
     let atol = rtol * (atol / rtol_user);
     let newton_tol = (10.0 * f64::EPSILON / rtol).max(rtol.sqrt().min(0.03));
     ws.second_order = sys.second_order() && n.is_multiple_of(2);
-    eval(sys, *t, y, &mut ws.f0, state)?;
+    // The start: the end of the last step (warm), or (t, y) with a new f0.
+    let mut first = state.step.is_none();
+    let (mut ti, mut yi) = match state.step.take() {
+        Some(last) => {
+            ws.f0.copy_from_slice(&last.f);
+            (last.t, last.y)
+        }
+        None => {
+            eval(sys, t, y, &mut ws.f0, state)?;
+            (t, y.to_vec())
+        }
+    };
     let mut h = state.h_next;
     if !(h > 0.0 && h.is_finite()) {
         let mut scratch = [vec![0.0; n], vec![0.0; n]];
-        h = initial_step(sys, *t, y, &ws.f0.clone(), 3.0, rtol, atol, &mut scratch, state)?;
+        h = initial_step(sys, ti, &yi, &ws.f0.clone(), 3.0, rtol, atol, &mut scratch, state)?;
     }
-    update_mass(sys, *t, y, ws)?;
-    jacobian(sys, *t, y, ws, state)?;
-    let mut current_jac = true;
-    ws.factors = None;
+    // Newton's memory: the Jacobian, its LU factors (the workspace's if they were made from
+    // this J and h, else factored again: a cache miss, not counted), the contraction estimate
+    // and the collocation polynomial of the last step; or a new Jacobian.
+    let mut mem = match state.newton.take() {
+        Some(m) if m.fits(n) => m,
+        _ => NewtonMemory::fresh(n),
+    };
+    if mem.jac_due {
+        ws.factors = None;
+    } else {
+        ws.jac.as_mut_slice().copy_from_slice(&mem.jac);
+        if mem.lu_h > 0.0 {
+            if !ws.factored_from(&mem.jac, mem.lu_h) {
+                factor(ws, mem.lu_h, ti, None)?;
+            }
+        } else {
+            ws.factors = None;
+        }
+    }
     let mut have_poly = false;
     let mut h_poly = 0.0;
+    if let Some(p) = mem.predictor.take() {
+        ws.y_old.copy_from_slice(&p.y0);
+        for j in 0..3 {
+            ws.q_poly[j].copy_from_slice(&p.q[j]);
+        }
+        h_poly = p.h;
+        have_poly = true;
+    }
+    let mut faccon = mem.faccon;
+    let mut jac_due = mem.jac_due;
+    let mut current_jac = false;
     let mut scale = vec![0.0; n];
     let mut err_v = vec![0.0; n];
     let mut steps = 0u64;
-    let mut first = true;
-    // Hairer's Newton contraction estimate, 1 at the start of each call (RADAU5's FACCON).
-    let mut faccon = 1.0f64;
     loop {
-        let remaining = t_end - *t;
-        if at_end(remaining, t_end) {
-            *t = t_end;
-            return Ok(());
+        // The step's start (ti, yi) with f0 = ws.f0: the Jacobian if one is due, and M0.
+        if jac_due {
+            jacobian(sys, ti, &yi, ws, state)?;
+            current_jac = true;
+            ws.factors = None;
         }
+        update_mass(sys, ti, &yi, ws)?;
         steps += 1;
         if steps > MAX_STEPS_PER_CALL {
-            return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
+            return Err(SolverError::TooManySteps { t: ti, max_steps: MAX_STEPS_PER_CALL });
         }
         let mut rejected = false;
         let mut newton_failures = 0u32;
         // Attempt the step until it is accepted.
-        let (h_acc, hit_end, err, n_iter, rate) = loop {
-            let (h_step, hit_end) = clip_step(h, remaining);
-            if h_step <= 1e-14 * t.abs().max(1.0) {
+        let (h_acc, err, n_iter, rate) = loop {
+            let h_step = h;
+            if h_step <= 1e-14 * ti.abs().max(1.0) {
                 return Err(if newton_failures > 0 {
-                    SolverError::NewtonFailure { t: *t, h: h_step }
+                    SolverError::NewtonFailure { t: ti, h: h_step }
                 } else {
-                    SolverError::StepUnderflow { t: *t, h: h_step }
+                    SolverError::StepUnderflow { t: ti, h: h_step }
                 });
             }
             // Newton start: extrapolated collocation polynomial of the last step, or zero.
@@ -512,25 +625,25 @@ pub fn advance(
                     let x = 1.0 + h_step * C[s] / h_poly;
                     for i in 0..n {
                         let v = ws.q_poly[0][i] * x + ws.q_poly[1][i] * x * x + ws.q_poly[2][i] * x * x * x;
-                        ws.z[s][i] = ws.y_old[i] + v - y[i];
+                        ws.z[s][i] = ws.y_old[i] + v - yi[i];
                     }
                 } else {
                     ws.z[s].iter_mut().for_each(|v| *v = 0.0);
                 }
             }
             for i in 0..n {
-                scale[i] = atol + rtol * y[i].abs();
+                scale[i] = atol + rtol * yi[i].abs();
             }
             let (converged, n_iter, rate) = loop {
                 if ws.factors.is_none() || ws.lu_h != h_step {
-                    factor(ws, h_step, *t, state)?;
+                    factor(ws, h_step, ti, Some(&mut state.stats))?;
                 }
                 faccon = faccon.max(f64::EPSILON).powf(0.8);
-                let r = solve_collocation(sys, *t, y, h_step, &scale, newton_tol, &mut faccon, ws, state)?;
+                let r = solve_collocation(sys, ti, &yi, h_step, &scale, newton_tol, &mut faccon, ws, state)?;
                 if r.0 || current_jac {
                     break r;
                 }
-                jacobian(sys, *t, y, ws, state)?;
+                jacobian(sys, ti, &yi, ws, state)?;
                 current_jac = true;
                 ws.factors = None;
                 // Restart Newton from the same prediction.
@@ -542,7 +655,7 @@ pub fn advance(
                 newton_failures += 1;
                 state.stats.rejected += 1;
                 if newton_failures > MAX_NEWTON_FAILURES {
-                    return Err(SolverError::NewtonFailure { t: *t, h: h_step });
+                    return Err(SolverError::NewtonFailure { t: ti, h: h_step });
                 }
                 h = 0.5 * h_step;
                 ws.factors = None;
@@ -551,22 +664,22 @@ pub fn advance(
             }
             // Error estimate: (mu_real/h I - J)^-1 (f0 + sum_i e_i Z_i / h).
             for i in 0..n {
-                ws.ynew[i] = y[i] + ws.z[2][i];
+                ws.ynew[i] = yi[i] + ws.z[2][i];
                 let ze = (E[0] * ws.z[0][i] + E[1] * ws.z[1][i] + E[2] * ws.z[2][i]) / h_step;
                 err_v[i] = ze;
                 ws.rv[i] = ws.f0[i] + ze;
             }
             ws.factors.as_ref().expect("factored").solve_real(&mut ws.rv);
             for i in 0..n {
-                scale[i] = atol + rtol * y[i].abs().max(ws.ynew[i].abs());
+                scale[i] = atol + rtol * yi[i].abs().max(ws.ynew[i].abs());
             }
             let mut err = rms(ws.rv.as_slice(), &scale);
             if (rejected || first) && err > 1.0 {
                 // Stabilised estimate (Hairer & Wanner IV.8, p. 123).
                 for i in 0..n {
-                    ws.ytmp[i] = y[i] + ws.rv[i];
+                    ws.ytmp[i] = yi[i] + ws.rv[i];
                 }
-                eval(sys, *t, &ws.ytmp, &mut ws.ftmp, state)?;
+                eval(sys, ti, &ws.ytmp, &mut ws.ftmp, state)?;
                 for i in 0..n {
                     ws.rv[i] = ws.ftmp[i] + err_v[i];
                 }
@@ -589,8 +702,7 @@ pub fn advance(
             }
             // The right-hand side at the new point (the next step's f0): a step whose end the
             // model cannot evaluate (NaN, outside its domain) is rejected, never accepted.
-            let t_new = if hit_end { t_end } else { *t + h_step };
-            eval(sys, t_new, &ws.ynew, &mut ws.ftmp, state)?;
+            eval(sys, ti + h_step, &ws.ynew, &mut ws.ftmp, state)?;
             if ws.ftmp.iter().any(|v| !v.is_finite()) {
                 state.stats.rejected += 1;
                 h = 0.5 * h_step;
@@ -598,7 +710,7 @@ pub fn advance(
                 have_poly = false;
                 continue;
             }
-            break (h_step, hit_end, err, n_iter, rate);
+            break (h_step, err, n_iter, rate);
         };
         first = false;
         // Accepted.
@@ -622,30 +734,46 @@ pub fn advance(
                 ws.q_poly[j][i] = ws.z[0][i] * P[0][j] + ws.z[1][i] * P[1][j] + ws.z[2][i] * P[2][j];
             }
         }
-        ws.y_old.copy_from_slice(y);
+        ws.y_old.copy_from_slice(&yi);
         have_poly = true;
         h_poly = h_acc;
-        *t = if hit_end { t_end } else { *t + h_acc };
-        y.copy_from_slice(&ws.ynew);
+        let t_old = ti;
+        ti += h_acc;
+        yi.copy_from_slice(&ws.ynew);
         state.h_prev = h_acc;
         state.err_prev = err.max(1e-2);
-        let h_new = h_acc * fac;
-        h = if hit_end && h_acc < h && fac >= 1.0 { h.max(h_new) } else { h_new };
+        h = h_acc * fac;
         state.h_next = h;
-        if at_end(t_end - *t, t_end) {
-            *t = t_end;
+        std::mem::swap(&mut ws.f0, &mut ws.ftmp);
+        jac_due = recompute_jac;
+        current_jac = false;
+        if reaches(ti, t_end) {
+            let dense = needs_dense(ti, t_end).then(|| collocation_output(t_old, h_acc, ws));
+            state.step = Some(LastStep { t: ti, y: yi, f: ws.f0.clone(), dense });
+            mem.jac.copy_from_slice(ws.jac.as_slice());
+            mem.jac_due = jac_due;
+            mem.lu_h = if ws.factors.is_some() { ws.lu_h } else { 0.0 };
+            mem.faccon = faccon;
+            mem.predictor = Some(Collocation { y0: ws.y_old.clone(), h: h_poly, q: ws.q_poly.clone() });
+            state.newton = Some(mem);
             return Ok(());
         }
-        std::mem::swap(&mut ws.f0, &mut ws.ftmp);
-        if recompute_jac {
-            jacobian(sys, *t, y, ws, state)?;
-            current_jac = true;
-            ws.factors = None;
-        } else {
-            current_jac = false;
-        }
-        update_mass(sys, *t, y, ws)?;
     }
+}
+
+/// The collocation polynomial of the accepted step from (t0, `ws.y_old`) of length h,
+/// `y_old + q0 s + q1 s^2 + q2 s^3`, as a [`DenseOutput`] (Hairer's CONTR5; order 3 inside
+/// the step): `c_0 = q0 + q1 + q2`, `c_1 = -(q1 + q2)`, `c_2 = -q2`.
+fn collocation_output(t0: f64, h: f64, ws: &Workspace) -> DenseOutput {
+    let n = ws.y_old.len();
+    let mut coef = vec![vec![0.0; n]; 3];
+    for i in 0..n {
+        let (q0, q1, q2) = (ws.q_poly[0][i], ws.q_poly[1][i], ws.q_poly[2][i]);
+        coef[0][i] = q0 + q1 + q2;
+        coef[1][i] = -(q1 + q2);
+        coef[2][i] = -q2;
+    }
+    DenseOutput { t0, h, y0: ws.y_old.clone(), coef }
 }
 
 fn safety_of(n_iter: usize) -> f64 {

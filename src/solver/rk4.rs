@@ -1,74 +1,107 @@
-//! Classical fourth-order Runge-Kutta (the paper's integrator), with the interval split into
-//! equal steps no longer than the requested step, and a stability check: at the start of
-//! each call the spectral radius of the Jacobian is estimated by a few power iterations on
-//! finite-difference directional derivatives, and a step past RK4's stability interval stops
-//! with [`SolverError::Unstable`] instead of producing garbage.
+//! Classical fourth-order Runge-Kutta (the paper's integrator) with a fixed step, kept warm
+//! across calls: the steps run on from the last one whatever the calls' ends, which are served
+//! by the cubic Hermite interpolant of the step they fall in (from y and f at both ends; f at
+//! the end is the next step's first stage, so it costs nothing). A stability check: at a
+//! (re)start and every [`CHECK_EVERY`] steps the spectral radius of the Jacobian is estimated
+//! by a few power iterations on finite-difference directional derivatives, and a step past
+//! RK4's stability interval stops with [`SolverError::Unstable`] instead of producing garbage.
 
-use super::{eval, IntegratorState, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
+use super::{eval, needs_dense, reaches, DenseOutput, IntegratorState, LastStep, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
 /// RK4's stability interval: about 2.785 on the negative real axis and 2.828 on the
 /// imaginary axis; steps with `h rho(J)` above this limit are refused.
 pub const STABILITY_LIMIT: f64 = 2.9;
 /// Power iterations of the spectral-radius estimate (one right-hand-side call each).
 pub const POWER_ITERATIONS: usize = 8;
+/// Steps between two stability checks (besides the one at each start).
+pub const CHECK_EVERY: u64 = 50;
 
-/// Advance from `t` to `t_end` in `ceil((t_end - t) / max_step)` equal RK4 steps.
+/// Take RK4 steps of exactly `step` from the last step in the state (or from (t, y) with a new
+/// first stage) until one reaches `t_end`; that step is left in `state.step`, with its
+/// interpolant when `t_end` lies inside it.
 pub fn advance(
     sys: &mut dyn OdeSystem,
-    t: &mut f64,
-    y: &mut [f64],
+    t: f64,
+    y: &[f64],
     t_end: f64,
-    max_step: f64,
+    step: f64,
     buf: &mut [Vec<f64>],
     state: &mut IntegratorState,
 ) -> Result<(), SolverError> {
-    let span = t_end - *t;
-    if span <= 0.0 {
-        return Ok(());
-    }
-    let steps = ((span / max_step) * (1.0 - 1e-12)).ceil().max(1.0);
-    if steps > MAX_STEPS_PER_CALL as f64 {
-        return Err(SolverError::TooManySteps { t: *t, max_steps: MAX_STEPS_PER_CALL });
-    }
-    let steps = steps as u64;
-    let h = span / steps as f64;
+    let h = step;
     let n = y.len();
     let (k, rest) = buf.split_at_mut(4);
-    let (tmp, rest) = rest.split_first_mut().unwrap();
-    let t0 = *t;
-    eval(sys, t0, y, &mut k[0], state)?;
-    let rho = spectral_radius(sys, t0, y, &k[0], rest, state)?;
-    if h * rho > STABILITY_LIMIT {
-        return Err(SolverError::Unstable { t: t0, h, h_rho: h * rho, limit: STABILITY_LIMIT, h_max: 2.78 / rho });
+    let (tmp, rest) = rest.split_first_mut().expect("buffers for RK4");
+    let (ynew, rest) = rest.split_first_mut().expect("buffers for RK4");
+    let (f1, rest) = rest.split_first_mut().expect("buffers for RK4");
+    let (mut ti, mut yi, mut check) = match state.step.take() {
+        Some(last) => {
+            k[0].copy_from_slice(&last.f);
+            (last.t, last.y, false)
+        }
+        None => {
+            eval(sys, t, y, &mut k[0], state)?;
+            (t, y.to_vec(), true)
+        }
+    };
+    let steps = ((t_end - ti) / h).ceil().max(1.0);
+    if steps > MAX_STEPS_PER_CALL as f64 {
+        return Err(SolverError::TooManySteps { t: ti, max_steps: MAX_STEPS_PER_CALL });
     }
-    for s in 0..steps {
-        let ts = t0 + s as f64 * h;
-        if s > 0 {
-            eval(sys, ts, y, &mut k[0], state)?;
+    loop {
+        if check || state.stats.accepted.is_multiple_of(CHECK_EVERY) {
+            let rho = spectral_radius(sys, ti, &yi, &k[0], rest, state)?;
+            if h * rho > STABILITY_LIMIT {
+                return Err(SolverError::Unstable { t: ti, h, h_rho: h * rho, limit: STABILITY_LIMIT, h_max: 2.78 / rho });
+            }
+            check = false;
         }
         for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k[0][i];
+            tmp[i] = yi[i] + 0.5 * h * k[0][i];
         }
-        eval(sys, ts + 0.5 * h, tmp, &mut k[1], state)?;
+        eval(sys, ti + 0.5 * h, tmp, &mut k[1], state)?;
         for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k[1][i];
+            tmp[i] = yi[i] + 0.5 * h * k[1][i];
         }
-        eval(sys, ts + 0.5 * h, tmp, &mut k[2], state)?;
+        eval(sys, ti + 0.5 * h, tmp, &mut k[2], state)?;
         for i in 0..n {
-            tmp[i] = y[i] + h * k[2][i];
+            tmp[i] = yi[i] + h * k[2][i];
         }
-        eval(sys, ts + h, tmp, &mut k[3], state)?;
+        eval(sys, ti + h, tmp, &mut k[3], state)?;
         for i in 0..n {
-            y[i] += h / 6.0 * (k[0][i] + 2.0 * (k[1][i] + k[2][i]) + k[3][i]);
+            ynew[i] = yi[i] + h / 6.0 * (k[0][i] + 2.0 * (k[1][i] + k[2][i]) + k[3][i]);
         }
-        if y.iter().any(|v| !v.is_finite()) {
-            *t = ts + h;
-            return Err(SolverError::NonFinite { t: *t });
+        let t_new = ti + h;
+        if ynew.iter().any(|v| !v.is_finite()) {
+            return Err(SolverError::NonFinite { t: t_new });
         }
         state.stats.accepted += 1;
+        eval(sys, t_new, ynew, f1, state)?;
+        let reached = reaches(t_new, t_end);
+        let dense = (reached && needs_dense(t_new, t_end)).then(|| hermite(ti, h, &yi, ynew, &k[0], f1));
+        ti = t_new;
+        yi.copy_from_slice(ynew);
+        k[0].copy_from_slice(f1);
+        if reached {
+            state.step = Some(LastStep { t: ti, y: yi, f: k[0].clone(), dense });
+            return Ok(());
+        }
     }
-    *t = t_end;
-    Ok(())
+}
+
+/// The cubic Hermite interpolant of a step of length h from (t0, y0, f0) to (y1, f1), in the
+/// nested form of [`DenseOutput`].
+fn hermite(t0: f64, h: f64, y0: &[f64], y1: &[f64], f0: &[f64], f1: &[f64]) -> DenseOutput {
+    let n = y0.len();
+    let mut coef = vec![vec![0.0; n]; 3];
+    for i in 0..n {
+        let ydiff = y1[i] - y0[i];
+        let bspl = h * f0[i] - ydiff;
+        coef[0][i] = ydiff;
+        coef[1][i] = bspl;
+        coef[2][i] = ydiff - h * f1[i] - bspl;
+    }
+    DenseOutput { t0, h, y0: y0.to_vec(), coef }
 }
 
 /// Spectral radius of `df/dy` at (t, y) by power iteration on directional finite

@@ -207,7 +207,7 @@ impl Model {
                 v: from.v + s * (to.v - from.v),
                 p: from.p + s * (to.p - from.p),
                 alpha: from.alpha + s * (to.alpha - from.alpha),
-                v_rate: 0.0,
+                ..Loads::default()
             };
             match self.newton_static(&l, &x, NewtonOptions::default()) {
                 Ok(sol) => x = sol.q,
