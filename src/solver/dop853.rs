@@ -384,8 +384,9 @@ impl EmbeddedPair for Dop853 {
         f1: &[f64],
         extra: &mut [Vec<f64>],
         tmp: &mut [f64],
+        out: &mut DenseOutput,
         state: &mut IntegratorState,
-    ) -> Result<DenseOutput, SolverError> {
+    ) -> Result<(), SolverError> {
         let Step { t, h, .. } = at;
         let n = y0.len();
         // Stage vectors in the order of the extended tableau: k[0..12], f1, then the extras.
@@ -402,7 +403,8 @@ impl EmbeddedPair for Dop853 {
             }
             eval(sys, t + C_EXTRA[e] * h, tmp, &mut extra[e], state)?;
         }
-        let mut coef = vec![vec![0.0; n]; 7];
+        out.reset(t, h, y0, 7);
+        let coef = &mut out.coef;
         for i in 0..n {
             let ydiff = y1[i] - y0[i];
             let bspl = h * k[0][i] - ydiff;
@@ -419,7 +421,7 @@ impl EmbeddedPair for Dop853 {
                 coef[3 + r][i] = h * acc;
             }
         }
-        Ok(DenseOutput { t0: t, h, y0: y0.to_vec(), coef })
+        Ok(())
     }
 
     fn accept_factor(err: f64, err_prev: f64) -> f64 {

@@ -87,12 +87,13 @@ impl EmbeddedPair for Dopri5 {
         f1: &[f64],
         _extra: &mut [Vec<f64>],
         _tmp: &mut [f64],
+        out: &mut DenseOutput,
         _state: &mut IntegratorState,
-    ) -> Result<DenseOutput, SolverError> {
+    ) -> Result<(), SolverError> {
         let h = at.h;
-        let n = y0.len();
-        let mut coef = vec![vec![0.0; n]; 4];
-        for i in 0..n {
+        out.reset(at.t, h, y0, 4);
+        let coef = &mut out.coef;
+        for i in 0..y0.len() {
             let ydiff = y1[i] - y0[i];
             let bspl = h * k[0][i] - ydiff;
             coef[0][i] = ydiff;
@@ -100,7 +101,7 @@ impl EmbeddedPair for Dopri5 {
             coef[2][i] = ydiff - h * f1[i] - bspl;
             coef[3][i] = h * (D[0] * k[0][i] + D[2] * k[2][i] + D[3] * k[3][i] + D[4] * k[4][i] + D[5] * k[5][i] + D[6] * f1[i]);
         }
-        Ok(DenseOutput { t0: at.t, h, y0: y0.to_vec(), coef })
+        Ok(())
     }
 
     fn accept_factor(err: f64, err_prev: f64) -> f64 {

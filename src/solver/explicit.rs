@@ -7,6 +7,7 @@
 
 use super::{eval, initial_step, needs_dense, reaches, DenseOutput, IntegratorState, LastStep, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
+
 /// How a call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
@@ -51,7 +52,7 @@ pub(crate) trait EmbeddedPair {
     /// stage, or a new evaluation); the stages `k` are those of the step.
     fn end_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &[Vec<f64>], f: &mut [f64], state: &mut IntegratorState) -> Result<(), SolverError>;
     /// The continuous output of the accepted step `at` from `y0` to `y1` with stages `k` and
-    /// `f1 = f(t + h, y1)`; `extra` are 3 scratch vectors, `tmp` one.
+    /// `f1 = f(t + h, y1)` into `out`; `extra` are 3 scratch vectors, `tmp` one.
     #[allow(clippy::too_many_arguments)]
     fn dense(
         sys: &mut dyn OdeSystem,
@@ -62,8 +63,9 @@ pub(crate) trait EmbeddedPair {
         f1: &[f64],
         extra: &mut [Vec<f64>],
         tmp: &mut [f64],
+        out: &mut DenseOutput,
         state: &mut IntegratorState,
-    ) -> Result<DenseOutput, SolverError>;
+    ) -> Result<(), SolverError>;
     /// Step factor after an accepted step with error `err` (previous accepted error
     /// `err_prev`), already clamped.
     fn accept_factor(err: f64, err_prev: f64) -> f64;
@@ -119,14 +121,15 @@ pub(crate) fn advance<P: EmbeddedPair>(
     let (ynew, rest) = rest.split_first_mut().expect("buffers for the pair");
     let (err_v, rest) = rest.split_first_mut().expect("buffers for the pair");
     let (f1, rest) = rest.split_first_mut().expect("buffers for the pair");
-    let (mut ti, mut yi) = match state.step.take() {
+    // The start, and the memory of the last step's vectors for this call's last step.
+    let (mut ti, mut yi, mut f_end, mut dense_mem) = match state.step.take() {
         Some(last) => {
             k[0].copy_from_slice(&last.f);
-            (last.t, last.y)
+            (last.t, last.y, last.f, last.dense)
         }
         None => {
             eval(sys, t, y, &mut k[0], state)?;
-            (t, y.to_vec())
+            (t, y.to_vec(), vec![0.0; y.len()], None)
         }
     };
     let mut h = state.h_next;
@@ -163,7 +166,13 @@ pub(crate) fn advance<P: EmbeddedPair>(
         let t_new = ti + h;
         P::end_stage(sys, t_new, ynew, k, f1, state)?;
         let reached = reaches(t_new, t_end);
-        let dense = if reached && needs_dense(t_new, t_end) { Some(P::dense(sys, at, &yi, ynew, k, f1, rest, tmp, state)?) } else { None };
+        let dense = if reached && needs_dense(t_new, t_end) {
+            let mut d = dense_mem.take().unwrap_or_default();
+            P::dense(sys, at, &yi, ynew, k, f1, rest, tmp, &mut d, state)?;
+            Some(d)
+        } else {
+            None
+        };
         ti = t_new;
         yi.copy_from_slice(ynew);
         k[0].copy_from_slice(f1);
@@ -178,7 +187,8 @@ pub(crate) fn advance<P: EmbeddedPair>(
         last_rejected = false;
         state.h_next = h;
         if reached || stiff {
-            state.step = Some(LastStep { t: ti, y: yi, f: k[0].clone(), dense });
+            f_end.copy_from_slice(&k[0]);
+            state.step = Some(LastStep { t: ti, y: yi, f: f_end, dense });
             return Ok(if stiff { Outcome::Stiff } else { Outcome::Done });
         }
     }

@@ -213,13 +213,14 @@ impl Stats {
 }
 
 /// The integrator's state between calls: plain data, so a saved state restores bit-identically.
+/// (`clone_from` reuses the memory of the vectors.)
 ///
 /// It keeps the integrator warm from one `advance` call to the next: the last accepted step
 /// (whose end may lie ahead of the caller's time, which is then served from its continuous
 /// output), the step-size controller's memory and, for Radau IIA, the Jacobian, the step size
 /// of its LU factors and the Newton contraction estimate. [`IntegratorState::restart`] and
 /// [`IntegratorState::rewind`] tell it that the system jumped or changed.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct IntegratorState {
     /// Step size proposed for the next step (0 = choose one).
     pub h_next: f64,
@@ -241,7 +242,7 @@ pub struct IntegratorState {
 
 /// The last accepted step of an integrator: its end (the integrator's own time, at or ahead
 /// of the caller's) and the continuous output over it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
 pub struct LastStep {
     /// Time at the end of the step.
     pub t: f64,
@@ -257,7 +258,7 @@ pub struct LastStep {
 /// The continuous output of one step over `[t0, t0 + h]` in Hairer's nested form (the DOPRI5
 /// and DOP853 codes): with `s = (t - t0) / h`,
 /// `y(t) = y0 + s (c_0 + (1 - s) (c_1 + s (c_2 + (1 - s) (c_3 + ...))))`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DenseOutput {
     /// Start and length of the step.
     pub t0: f64,
@@ -268,18 +269,70 @@ pub struct DenseOutput {
     pub coef: Vec<Vec<f64>>,
 }
 
+impl Clone for IntegratorState {
+    fn clone(&self) -> Self {
+        let mut c = IntegratorState::default();
+        c.clone_from(self);
+        c
+    }
+    fn clone_from(&mut self, src: &Self) {
+        let IntegratorState { h_next, stats, err_prev, h_prev, stiff_hits, stiff, step, newton } = src;
+        (self.h_next, self.stats, self.err_prev, self.h_prev, self.stiff_hits, self.stiff) = (*h_next, *stats, *err_prev, *h_prev, *stiff_hits, *stiff);
+        self.step.clone_from(step);
+        self.newton.clone_from(newton);
+    }
+}
+
+impl Clone for LastStep {
+    fn clone(&self) -> Self {
+        LastStep { t: self.t, y: self.y.clone(), f: self.f.clone(), dense: self.dense.clone() }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        self.t = src.t;
+        self.y.clone_from(&src.y);
+        self.f.clone_from(&src.f);
+        self.dense.clone_from(&src.dense);
+    }
+}
+
+impl Clone for DenseOutput {
+    fn clone(&self) -> Self {
+        DenseOutput { t0: self.t0, h: self.h, y0: self.y0.clone(), coef: self.coef.clone() }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        (self.t0, self.h) = (src.t0, src.h);
+        self.y0.clone_from(&src.y0);
+        self.coef.clone_from(&src.coef);
+    }
+}
+
 impl DenseOutput {
     /// The interpolant at t into `out`.
     pub fn eval(&self, t: f64, out: &mut [f64]) {
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
         let m = self.coef.len();
-        for (i, o) in out.iter_mut().enumerate() {
-            let mut acc = self.coef[m - 1][i];
-            for k in (0..m - 1).rev() {
-                acc = self.coef[k][i] + if k % 2 == 0 { s1 } else { s } * acc;
+        out.copy_from_slice(&self.coef[m - 1]);
+        for k in (0..m - 1).rev() {
+            let mult = if k % 2 == 0 { s1 } else { s };
+            for (o, c) in out.iter_mut().zip(&self.coef[k]) {
+                *o = c + mult * *o;
             }
-            *o = self.y0[i] + s * acc;
+        }
+        for (o, y0) in out.iter_mut().zip(&self.y0) {
+            *o = y0 + s * *o;
+        }
+    }
+
+    /// Start filling the output of a step from (t0, y0) of length h with m coefficients
+    /// (reusing the memory); the coefficients are then written by the method.
+    pub(crate) fn reset(&mut self, t0: f64, h: f64, y0: &[f64], m: usize) {
+        (self.t0, self.h) = (t0, h);
+        self.y0.clear();
+        self.y0.extend_from_slice(y0);
+        self.coef.resize_with(m, Vec::new);
+        for c in &mut self.coef {
+            c.resize(y0.len(), 0.0);
         }
     }
 

@@ -89,8 +89,9 @@ fn mu_complex() -> Complex<f64> {
     Complex::new(3.0 + 0.5 * (3f64.powf(1.0 / 3.0) - 3f64.powf(2.0 / 3.0)), -0.5 * (3f64.powf(5.0 / 6.0) + 3f64.powf(7.0 / 6.0)))
 }
 
-/// What Newton's iteration carries from one call to the next (plain data, in the state).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// What Newton's iteration carries from one call to the next (plain data, in the state;
+/// `clone_from` reuses the memory of the vectors).
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
 pub struct NewtonMemory {
     /// The Jacobian the iteration matrices are made from (n x n, column-major).
     pub jac: Vec<f64>,
@@ -106,11 +107,33 @@ pub struct NewtonMemory {
 }
 
 /// The collocation polynomial `y0 + q0 s + q1 s^2 + q2 s^3`, `s = (t - t0) / h`, of one step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Collocation {
     pub y0: Vec<f64>,
     pub h: f64,
     pub q: [Vec<f64>; 3],
+}
+
+impl Clone for Collocation {
+    fn clone(&self) -> Self {
+        Collocation { y0: self.y0.clone(), h: self.h, q: self.q.clone() }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        self.y0.clone_from(&src.y0);
+        self.h = src.h;
+        self.q.clone_from(&src.q);
+    }
+}
+
+impl Clone for NewtonMemory {
+    fn clone(&self) -> Self {
+        NewtonMemory { jac: self.jac.clone(), jac_due: self.jac_due, lu_h: self.lu_h, faccon: self.faccon, predictor: self.predictor.clone() }
+    }
+    fn clone_from(&mut self, src: &Self) {
+        self.jac.clone_from(&src.jac);
+        (self.jac_due, self.lu_h, self.faccon) = (src.jac_due, src.lu_h, src.faccon);
+        self.predictor.clone_from(&src.predictor);
+    }
 }
 
 impl NewtonMemory {
@@ -545,14 +568,14 @@ pub fn advance(
     ws.second_order = sys.second_order() && n.is_multiple_of(2);
     // The start: the end of the last step (warm), or (t, y) with a new f0.
     let mut first = state.step.is_none();
-    let (mut ti, mut yi) = match state.step.take() {
+    let (mut ti, mut yi, mut f_end, mut dense_mem) = match state.step.take() {
         Some(last) => {
             ws.f0.copy_from_slice(&last.f);
-            (last.t, last.y)
+            (last.t, last.y, last.f, last.dense)
         }
         None => {
             eval(sys, t, y, &mut ws.f0, state)?;
-            (t, y.to_vec())
+            (t, y.to_vec(), vec![0.0; n], None)
         }
     };
     let mut h = state.h_next;
@@ -748,13 +771,22 @@ pub fn advance(
         jac_due = recompute_jac;
         current_jac = false;
         if reaches(ti, t_end) {
-            let dense = needs_dense(ti, t_end).then(|| collocation_output(t_old, h_acc, ws));
-            state.step = Some(LastStep { t: ti, y: yi, f: ws.f0.clone(), dense });
+            let dense = needs_dense(ti, t_end).then(|| {
+                let mut d = dense_mem.take().unwrap_or_default();
+                collocation_output(t_old, h_acc, ws, &mut d);
+                d
+            });
+            f_end.copy_from_slice(&ws.f0);
+            state.step = Some(LastStep { t: ti, y: yi, f: f_end, dense });
             mem.jac.copy_from_slice(ws.jac.as_slice());
             mem.jac_due = jac_due;
             mem.lu_h = if ws.factors.is_some() { ws.lu_h } else { 0.0 };
             mem.faccon = faccon;
-            mem.predictor = Some(Collocation { y0: ws.y_old.clone(), h: h_poly, q: ws.q_poly.clone() });
+            let mut p = mem.predictor.take().unwrap_or_default();
+            p.y0.clone_from(&ws.y_old);
+            p.h = h_poly;
+            p.q.clone_from(&ws.q_poly);
+            mem.predictor = Some(p);
             state.newton = Some(mem);
             return Ok(());
         }
@@ -764,16 +796,15 @@ pub fn advance(
 /// The collocation polynomial of the accepted step from (t0, `ws.y_old`) of length h,
 /// `y_old + q0 s + q1 s^2 + q2 s^3`, as a [`DenseOutput`] (Hairer's CONTR5; order 3 inside
 /// the step): `c_0 = q0 + q1 + q2`, `c_1 = -(q1 + q2)`, `c_2 = -q2`.
-fn collocation_output(t0: f64, h: f64, ws: &Workspace) -> DenseOutput {
-    let n = ws.y_old.len();
-    let mut coef = vec![vec![0.0; n]; 3];
-    for i in 0..n {
+fn collocation_output(t0: f64, h: f64, ws: &Workspace, out: &mut DenseOutput) {
+    out.reset(t0, h, &ws.y_old, 3);
+    let coef = &mut out.coef;
+    for i in 0..ws.y_old.len() {
         let (q0, q1, q2) = (ws.q_poly[0][i], ws.q_poly[1][i], ws.q_poly[2][i]);
         coef[0][i] = q0 + q1 + q2;
         coef[1][i] = -(q1 + q2);
         coef[2][i] = -q2;
     }
-    DenseOutput { t0, h, y0: ws.y_old.clone(), coef }
 }
 
 fn safety_of(n_iter: usize) -> f64 {

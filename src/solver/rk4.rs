@@ -34,14 +34,14 @@ pub fn advance(
     let (tmp, rest) = rest.split_first_mut().expect("buffers for RK4");
     let (ynew, rest) = rest.split_first_mut().expect("buffers for RK4");
     let (f1, rest) = rest.split_first_mut().expect("buffers for RK4");
-    let (mut ti, mut yi, mut check) = match state.step.take() {
+    let (mut ti, mut yi, mut f_end, mut dense_mem, mut check) = match state.step.take() {
         Some(last) => {
             k[0].copy_from_slice(&last.f);
-            (last.t, last.y, false)
+            (last.t, last.y, last.f, last.dense, false)
         }
         None => {
             eval(sys, t, y, &mut k[0], state)?;
-            (t, y.to_vec(), true)
+            (t, y.to_vec(), vec![0.0; n], None, true)
         }
     };
     let steps = ((t_end - ti) / h).ceil().max(1.0);
@@ -78,30 +78,34 @@ pub fn advance(
         state.stats.accepted += 1;
         eval(sys, t_new, ynew, f1, state)?;
         let reached = reaches(t_new, t_end);
-        let dense = (reached && needs_dense(t_new, t_end)).then(|| hermite(ti, h, &yi, ynew, &k[0], f1));
+        let dense = (reached && needs_dense(t_new, t_end)).then(|| {
+            let mut d = dense_mem.take().unwrap_or_default();
+            hermite(ti, h, &yi, ynew, &k[0], f1, &mut d);
+            d
+        });
         ti = t_new;
         yi.copy_from_slice(ynew);
         k[0].copy_from_slice(f1);
         if reached {
-            state.step = Some(LastStep { t: ti, y: yi, f: k[0].clone(), dense });
+            f_end.copy_from_slice(&k[0]);
+            state.step = Some(LastStep { t: ti, y: yi, f: f_end, dense });
             return Ok(());
         }
     }
 }
 
 /// The cubic Hermite interpolant of a step of length h from (t0, y0, f0) to (y1, f1), in the
-/// nested form of [`DenseOutput`].
-fn hermite(t0: f64, h: f64, y0: &[f64], y1: &[f64], f0: &[f64], f1: &[f64]) -> DenseOutput {
-    let n = y0.len();
-    let mut coef = vec![vec![0.0; n]; 3];
-    for i in 0..n {
+/// nested form of [`DenseOutput`], into `out`.
+fn hermite(t0: f64, h: f64, y0: &[f64], y1: &[f64], f0: &[f64], f1: &[f64], out: &mut DenseOutput) {
+    out.reset(t0, h, y0, 3);
+    let coef = &mut out.coef;
+    for i in 0..y0.len() {
         let ydiff = y1[i] - y0[i];
         let bspl = h * f0[i] - ydiff;
         coef[0][i] = ydiff;
         coef[1][i] = bspl;
         coef[2][i] = ydiff - h * f1[i] - bspl;
     }
-    DenseOutput { t0, h, y0: y0.to_vec(), coef }
 }
 
 /// Spectral radius of `df/dy` at (t, y) by power iteration on directional finite
