@@ -368,7 +368,14 @@ impl EmbeddedPair for Dop853 {
         Ok(if e5 == 0.0 && e3 == 0.0 { 0.0 } else { h * e5 / (n as f64 * (e5 + 0.01 * e3)).sqrt() })
     }
 
-    fn end_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], _k: &[Vec<f64>], f: &mut [f64], state: &mut IntegratorState) -> Result<(), SolverError> {
+    fn end_stage(
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        _k: &[Vec<f64>],
+        f: &mut [f64],
+        state: &mut IntegratorState,
+    ) -> Result<(), SolverError> {
         // FSAL: f(t + h, y_new) is the first stage of the next step.
         eval(sys, t, y, f, state)
     }

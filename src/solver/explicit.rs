@@ -7,7 +7,6 @@
 
 use super::{eval, initial_step, needs_dense, reaches, DenseOutput, IntegratorState, LastStep, OdeSystem, SolverError, MAX_STEPS_PER_CALL};
 
-
 /// How a call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
@@ -50,7 +49,14 @@ pub(crate) trait EmbeddedPair {
     fn step(sys: &mut dyn OdeSystem, at: Step, y: &[f64], b: &mut StepBuffers, state: &mut IntegratorState) -> Result<f64, SolverError>;
     /// `f(t, y)` of the accepted solution into `f` (first same as last: a copy of the last
     /// stage, or a new evaluation); the stages `k` are those of the step.
-    fn end_stage(sys: &mut dyn OdeSystem, t: f64, y: &[f64], k: &[Vec<f64>], f: &mut [f64], state: &mut IntegratorState) -> Result<(), SolverError>;
+    fn end_stage(
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        y: &[f64],
+        k: &[Vec<f64>],
+        f: &mut [f64],
+        state: &mut IntegratorState,
+    ) -> Result<(), SolverError>;
     /// The continuous output of the accepted step `at` from `y0` to `y1` with stages `k` and
     /// `f1 = f(t + h, y1)` into `out`; `extra` are 3 scratch vectors, `tmp` one.
     #[allow(clippy::too_many_arguments)]

@@ -277,7 +277,8 @@ impl Clone for IntegratorState {
     }
     fn clone_from(&mut self, src: &Self) {
         let IntegratorState { h_next, stats, err_prev, h_prev, stiff_hits, stiff, step, newton } = src;
-        (self.h_next, self.stats, self.err_prev, self.h_prev, self.stiff_hits, self.stiff) = (*h_next, *stats, *err_prev, *h_prev, *stiff_hits, *stiff);
+        (self.h_next, self.stats, self.err_prev, self.h_prev, self.stiff_hits, self.stiff) =
+            (*h_next, *stats, *err_prev, *h_prev, *stiff_hits, *stiff);
         self.step.clone_from(step);
         self.newton.clone_from(newton);
     }
@@ -400,7 +401,9 @@ impl IntegratorState {
     pub fn continues_at(&self, t: f64, y: &[f64], scratch: &mut [f64]) -> bool {
         match &self.step {
             None => true,
-            Some(last) => last.fits(y.len()) && last.solution_at(t, scratch) && scratch.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits()),
+            Some(last) => {
+                last.fits(y.len()) && last.solution_at(t, scratch) && scratch.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits())
+            }
         }
     }
 

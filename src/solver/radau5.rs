@@ -127,7 +127,13 @@ impl Clone for Collocation {
 
 impl Clone for NewtonMemory {
     fn clone(&self) -> Self {
-        NewtonMemory { jac: self.jac.clone(), jac_due: self.jac_due, lu_h: self.lu_h, faccon: self.faccon, predictor: self.predictor.clone() }
+        NewtonMemory {
+            jac: self.jac.clone(),
+            jac_due: self.jac_due,
+            lu_h: self.lu_h,
+            faccon: self.faccon,
+            predictor: self.predictor.clone(),
+        }
     }
     fn clone_from(&mut self, src: &Self) {
         self.jac.clone_from(&src.jac);
