@@ -29,9 +29,11 @@ use crate::simulation::SimState;
 pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
 /// The current format version (2: coil_time_constant and the Model Exchange phases; 3:
 /// max_rhs_per_step; 4: buckling_side, the branch rule's analysis cache and quasistatic flag; 5: the linear rung's
-/// reference equilibrium; 6: the input rates apart from the inputs). States of another model
-/// description are refused by their GUID, which is a hash of it.
-pub const VERSION: u32 = 6;
+/// reference equilibrium; 6: the input rates apart from the inputs; 7: the warm integrator
+/// (last step with its continuous output, Radau's Newton memory) and the rates of P and
+/// alpha in the loads). States of another model description are refused by their GUID, which
+/// is a hash of it.
+pub const VERSION: u32 = 7;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
 
