@@ -256,6 +256,29 @@ impl PipeOde<'_> {
     }
 }
 
+/// A non-finite result of the model (a trial stage of a too long step, far outside the physical
+/// range) as NaN values, which the integrators reject for a shorter step, instead of an error
+/// that would end the integration; other errors pass.
+fn rejectable(result: Result<(), ModelError>, out: &mut [f64]) -> Result<(), ModelError> {
+    match result {
+        Err(ModelError::NonFinite { .. }) => {
+            out.iter_mut().for_each(|x| *x = f64::NAN);
+            Ok(())
+        }
+        r => r,
+    }
+}
+
+/// NaN into `out` if the stage `y` is not finite (a trial stage that overflowed): the model is
+/// not evaluated there and the integrators reject the step.
+fn non_finite_stage(y: &[f64], out: &mut [f64]) -> bool {
+    let bad = y.iter().any(|x| !x.is_finite());
+    if bad {
+        out.iter_mut().for_each(|x| *x = f64::NAN);
+    }
+    bad
+}
+
 /// Smallest N at which Radau's Newton iterations use the inertia residual (two per stage) instead
 /// of the right-hand side: callgrind on examples/scene_run.rs (radau5, rtol 1e-3) counted
 /// +31 % instructions at N = 3 (rtol 1e-6), +19 % / -4.5 % / -18 % at N = 4 / 6 / 8 (rtol 1e-3).
@@ -274,16 +297,24 @@ impl OdeSystem for PipeOde<'_> {
         if !self.residual_form() {
             return Ok(false);
         }
+        if non_finite_stage(y, r) {
+            return Ok(true);
+        }
         let n = self.model.modes();
         let loads = self.loads_at(t);
         let (q, p) = y.split_at(n);
-        Ok(self.model.inertia_residual(q, p, a, &loads, r)?)
+        rejectable(self.model.inertia_residual(q, p, a, &loads, r).map(|_| ()), r)?;
+        Ok(true)
     }
     fn mass_times(&mut self, _t: f64, y: &[f64], d: &[f64], out: &mut [f64]) -> Result<bool, SystemError> {
         if !self.residual_form() {
             return Ok(false);
         }
-        Ok(self.model.mass_times(&y[..self.model.modes()], d, out)?)
+        if non_finite_stage(y, out) {
+            return Ok(true);
+        }
+        rejectable(self.model.mass_times(&y[..self.model.modes()], d, out).map(|_| ()), out)?;
+        Ok(true)
     }
     /// Free right after the right-hand side at the same y (the model keeps its factor).
     fn mass_cholesky(&mut self, _t: f64, y: &[f64], l: &mut DMatrix<f64>) -> Result<bool, SystemError> {
@@ -293,13 +324,18 @@ impl OdeSystem for PipeOde<'_> {
         l.copy_from(&self.model.mass_cholesky(&y[..self.model.modes()])?);
         Ok(true)
     }
+    /// A non-finite stage, or a non-finite acceleration, gives NaN (a rejected step), not an
+    /// error.
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        if non_finite_stage(y, dy) {
+            return Ok(());
+        }
         let n = self.model.modes();
         let loads = self.loads_at(t);
         let (q, p) = y.split_at(n);
         let (dq, dp) = dy.split_at_mut(n);
         dq.copy_from_slice(p);
-        self.model.acceleration(q, p, &loads, dp)?;
+        rejectable(self.model.acceleration(q, p, &loads, dp), dp)?;
         Ok(())
     }
     /// `[[0, I], [da/dq, da/dp]]` from the analytic Jacobian (exact model); the cubic model

@@ -168,14 +168,15 @@ fn faults() -> Vec<Fault> {
             words: &["outside the validated range [0, 20]", "stability analysis at v = 30", "keep their last values"],
         },
         Fault {
-            name: "step-size underflow: 1e13 s at rest, then flutter at tau ~ 1e13",
+            name: "step-size underflow: 1e13 s at rest, then the field on at tau ~ 1e13",
             run: |f| {
                 f.init();
                 let rest = f.step(1e13);
-                vec![rest, f.set_real(&[vr::V], &[10.0]), f.step(1.0), f.step(1.0)]
+                let field = f.set_real(&[vr::BA, vr::ALPHA], &[10.0 / magpipe::fmu::variables::start::P_PER_BA, 1.0]);
+                vec![rest, field, f.step(1.0), f.step(1.0)]
             },
             statuses: &[OK, OK, DISCARD, ERROR],
-            words: &["(tau = 10508604186703.598)", "step size underflow at t = 10508604186703.598 (h = 1.000e-6)"],
+            words: &["(tau = 10508604186703.598)", "step size underflow at t = 10508604186703.598 (h = 1.051e-1)"],
         },
         Fault {
             name: "work limit: max_rhs_per_step = 1000, one 10 s step of flutter",

@@ -128,6 +128,7 @@ pub(crate) fn advance<P: EmbeddedPair>(
     let (err_v, rest) = rest.split_first_mut().expect("buffers for the pair");
     let (f1, rest) = rest.split_first_mut().expect("buffers for the pair");
     // The start, and the memory of the last step's vectors for this call's last step.
+    let cold = state.step.is_none();
     let (mut ti, mut yi, mut f_end, mut dense_mem) = match state.step.take() {
         Some(last) => {
             k[0].copy_from_slice(&last.f);
@@ -141,6 +142,10 @@ pub(crate) fn advance<P: EmbeddedPair>(
     let mut h = state.h_next;
     if !(h > 0.0 && h.is_finite()) {
         h = initial_step(sys, ti, &yi, &k[0], P::STARTING_ORDER, rtol, atol, rest, state)?;
+    } else if cold {
+        // A start after a jump or a change of the system: the step kept from before is the
+        // first guess, at most the span of this call (the old one may be far too long now).
+        h = h.min(t_end - t);
     }
     let mut steps = 0u64;
     let mut last_rejected = false;

@@ -588,6 +588,10 @@ pub fn advance(
     if !(h > 0.0 && h.is_finite()) {
         let mut scratch = [vec![0.0; n], vec![0.0; n]];
         h = initial_step(sys, ti, &yi, &ws.f0.clone(), 3.0, rtol, atol, &mut scratch, state)?;
+    } else if first {
+        // A start after a jump or a change of the system: the step kept from before is the
+        // first guess, at most the span of this call (the old one may be far too long now).
+        h = h.min(t_end - t);
     }
     // Newton's memory: the Jacobian, its LU factors (the workspace's if they were made from
     // this J and h, else factored again: a cache miss, not counted), the contraction estimate
