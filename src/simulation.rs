@@ -218,7 +218,7 @@ struct PipeOde<'a> {
 
 /// The coil lag `tau_c x' = c - x` of the field x = (P, alpha) behind its command c, from
 /// (p0, alpha0) at the step's start, exact for a command that ramps linearly over the step,
-/// `c(s) = c0 + r s` (docs/model.md M27):
+/// `c(s) = c0 + r s` (docs/model.md M27a):
 /// `x(s) = c0 + r s + (x0 - c0) exp(-s / tau_c) - r tau_c (1 - exp(-s / tau_c))`.
 #[derive(Debug, Clone, Copy)]
 struct FieldLag {
