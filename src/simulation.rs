@@ -565,6 +565,8 @@ pub struct Simulation {
     path: Option<FlowPath>,
     /// What the last quasistatic step met (a jump, or no stable equilibrium).
     quasistatic_note: Option<QuasistaticNote>,
+    /// Scratch for the solution served from the integrator's last step.
+    scratch: Vec<f64>,
 }
 
 /// What a quasistatic step met on its way, for the FMU to log.
@@ -605,6 +607,7 @@ impl Simulation {
             linear: None,
             path: None,
             quasistatic_note: None,
+            scratch: Vec::new(),
         })
     }
 
@@ -651,6 +654,13 @@ impl Simulation {
     /// Replace the state after checking it ([`SimState::validate`]).
     pub fn restore(&mut self, state: SimState) -> Result<(), SimError> {
         state.validate(self.modes())?;
+        let mut state = state;
+        // Warm data that does not give the state's own y at its tau (an edited state) is dropped:
+        // the integrator then starts afresh there.
+        let mut scratch = vec![0.0; state.y.len()];
+        if !state.integrator.continues_at(state.tau, &state.y, &mut scratch) {
+            state.integrator.restart();
+        }
         self.state = state;
         self.integrator.state.clone_from(&self.state.integrator);
         self.linear = None;
@@ -758,14 +768,30 @@ impl Simulation {
         if !(dtau.is_finite() && dtau >= 0.0) {
             return Err(SimError::InvalidState(format!("step {dtau} must be finite and >= 0")));
         }
-        let mut y = self.state.y.clone();
         let mut tau = self.state.tau;
         let t_end = tau + dtau;
+        if self.config.reduction == Reduction::Linear && dtau > 0.0 && self.inputs_move() {
+            // The linear system is that of the loads at the step's start: it changes from one
+            // step to the next while they move (ramps, or a field still lagging behind its
+            // command), and the integrator must not run on with the last one's.
+            self.state.integrator.rewind();
+        }
+        if self.config.reduction != Reduction::Quasistatic && dtau > 0.0 {
+            // A target inside the integrator's last step: its continuous output, no stepping.
+            self.scratch.resize(self.state.y.len(), 0.0);
+            let ig = &self.state.integrator;
+            if ig.fits(self.scratch.len()) && ig.serve(t_end, &mut self.scratch) && self.scratch.iter().all(|x| x.is_finite()) {
+                self.state.y.copy_from_slice(&self.scratch);
+                self.finish_step(dtau);
+                return Ok(Stats::default());
+            }
+        }
+        let mut y = self.state.y.clone();
         self.integrator.state.clone_from(&self.state.integrator);
         let limit = self.rhs_limit().unwrap_or(u64::MAX);
         let metered = |integrator: &mut Integrator, ode: &mut dyn OdeSystem, tau: &mut f64, y: &mut [f64]| {
             let mut sys = Metered { inner: ode, used: 0, limit, exceeded: false };
-            let result = integrator.advance(&mut sys, tau, y, t_end);
+            let result = integrator.continue_to(&mut sys, tau, y, t_end);
             match result {
                 Err(SolverError::System { t, .. }) if sys.exceeded => Err(SimError::WorkLimit { limit, tau: t, tau_end: t_end }),
                 r => Ok(r?),
@@ -778,12 +804,6 @@ impl Simulation {
                 metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?
             }
             Reduction::Linear => {
-                // The linear system is that of the loads at the step's start: it changes from
-                // one step to the next while they move (ramps, or a field still lagging behind
-                // its command), and the integrator must not run on with the last one's.
-                if dtau > 0.0 && self.inputs_move() {
-                    self.integrator.state.rewind();
-                }
                 self.update_linearisation()?;
                 let lin = self.linear.as_ref().expect("update_linearisation fills the cache");
                 let mut ode = LinearOde { a: &lin.a, y_s: &lin.y_s };
@@ -802,8 +822,14 @@ impl Simulation {
             }
         };
         self.state.y = y;
-        self.state.tau = t_end;
         std::mem::swap(&mut self.state.integrator, &mut self.integrator.state);
+        self.finish_step(dtau);
+        Ok(stats)
+    }
+
+    /// The end of a successful step of `dtau`: tau, and the loads and field along their ramps.
+    fn finish_step(&mut self, dtau: f64) {
+        self.state.tau += dtau;
         self.state.field = match self.lag() {
             Some(lag) => lag.at(&self.state.loads, dtau),
             None => {
@@ -812,7 +838,6 @@ impl Simulation {
             }
         };
         self.state.loads = self.state.loads.after(dtau);
-        Ok(stats)
     }
 
     /// Whether the loads the pipe feels move during the next step: a ramp, or a field still

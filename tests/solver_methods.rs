@@ -161,3 +161,62 @@ fn radau5_observed_order_is_five() {
     let p = fixed_step_order("radau5", &[0.2, 0.1, 0.05, 0.025]);
     assert!((p - 5.0).abs() < 0.3, "Radau IIA observed order {p:.2}");
 }
+
+/// The continuous output inside a step, against cos/sin: one step [0, h] of each method with
+/// the proposed step h (every step accepted: atol = 1e10), then a call ending a third into
+/// the next step [h, 2h], served by that step's continuous output. Its error is the
+/// interpolant's local error O(h^(q+1)) (the step's start is more accurate): q = 4 for DOPRI5
+/// (Hairer's continuous extension), 7 for DOP853, 3 for RK4 (cubic Hermite) and for Radau
+/// (the collocation polynomial); the fitted slopes are asserted within 0.5 of q + 1.
+#[test]
+fn continuous_outputs_have_their_order() {
+    for (name, q) in [("rk4", 3.0), ("dopri5", 4.0), ("dop853", 7.0), ("radau5", 3.0)] {
+        let hs: &[f64] = if name == "dop853" { &[0.8, 0.6, 0.45, 0.35] } else { &[0.2, 0.1, 0.05, 0.025] };
+        let mut es = vec![];
+        for &h in hs {
+            let m = match name {
+                "rk4" => Method::Rk4 { step: h },
+                "dopri5" => Method::Dopri5 { rtol: 1.0, atol: 1e10 },
+                "dop853" => Method::Dop853 { rtol: 1.0, atol: 1e10 },
+                _ => Method::Radau5 { rtol: 1.0, atol: 1e10 },
+            };
+            let mut integ = Integrator::new(m, 2).unwrap();
+            let mut sys = Harmonic { w: 1.0 };
+            let (mut t, mut y) = (0.0, vec![1.0, 0.0]);
+            integ.state.h_next = h;
+            integ.advance(&mut sys, &mut t, &mut y, h).unwrap();
+            integ.state.h_next = h;
+            let t_out = h + h / 3.0;
+            integ.advance(&mut sys, &mut t, &mut y, t_out).unwrap();
+            let last = integ.state.step.as_ref().unwrap();
+            assert!(last.t > t_out && last.dense.is_some(), "{name}: served from the step [h, 2h]");
+            assert_eq!(integ.state.stats.accepted, 2, "{name}: two steps");
+            es.push((y[0] - t_out.cos()).abs().max((y[1] + t_out.sin()).abs()));
+        }
+        let p = slope(hs, &es);
+        eprintln!("{name}: continuous output errors {es:?}, slope {p:.2}");
+        assert!((p - (q + 1.0)).abs() < 0.5, "{name}: continuous output error slope {p:.2}, expected {}", q + 1.0);
+    }
+}
+
+/// A caller that changes y between calls (without telling the integrator) gets a fresh start
+/// from its y, not the continuation of the integrator's own last step.
+#[test]
+fn a_changed_state_between_calls_starts_afresh() {
+    let m = Method::Dop853 { rtol: 1e-10, atol: 1e-12 };
+    let mut integ = Integrator::new(m, 2).unwrap();
+    let mut sys = Harmonic { w: 1.0 };
+    let (mut t, mut y) = (0.0, vec![1.0, 0.0]);
+    integ.advance(&mut sys, &mut t, &mut y, 0.3).unwrap();
+    assert!(integ.state.step.as_ref().is_some_and(|s| s.t > 0.3), "the last step ends past the call");
+    // Rotate the state by a quarter period's worth: the exact solution from there is known.
+    let (c, s) = (0.4f64.cos(), 0.4f64.sin());
+    let y_new = vec![c * y[0] + s * y[1], -s * y[0] + c * y[1]];
+    let mut y2 = y_new.clone();
+    integ.advance(&mut sys, &mut t, &mut y2, 1.0).unwrap();
+    // x(t) = a cos(t - 0.3) + b sin(t - 0.3) from (a, b) at t = 0.3.
+    let dt: f64 = 0.7;
+    let exact = [y_new[0] * dt.cos() + y_new[1] * dt.sin(), -y_new[0] * dt.sin() + y_new[1] * dt.cos()];
+    let err = (y2[0] - exact[0]).abs().max((y2[1] - exact[1]).abs());
+    assert!(err < 1e-8, "continued from the changed state: error {err:.3e}");
+}

@@ -435,3 +435,32 @@ fn rates_are_validated_like_the_flow_rate() {
     assert_eq!(sim.state().loads, Loads::default(), "a refused rate changes nothing");
     assert!(Loads { p_rate: 1e6, alpha_rate: -1e6, ..Loads::default() }.validate().is_ok());
 }
+
+#[test]
+fn a_restored_state_with_edited_coordinates_starts_afresh_from_them() {
+    // A state whose y no longer matches its integrator's last step (edited after saving) is
+    // accepted, its warm data dropped: the run continues from the edited y (within 1e-6 of a
+    // cold reference at rtol 1e-12), not from the integrator's own step.
+    let method = Method::Dop853 { rtol: 1e-9, atol: 1e-11 };
+    let mut sim = limit_cycle(3, method);
+    for _ in 0..333 {
+        sim.advance(0.01).unwrap();
+    }
+    let mut edited = sim.state().clone();
+    assert!(edited.integrator.step.is_some());
+    edited.y[0] += 1e-2;
+    let mut again = Simulation::new(*sim.config()).unwrap();
+    again.restore(edited.clone()).unwrap();
+    assert!(again.state().integrator.step.is_none(), "the warm data is dropped");
+    assert_eq!(again.state().integrator.h_next, edited.integrator.h_next, "the step size stays the first guess");
+    let reference = reference_from(&again, 0.1);
+    for _ in 0..10 {
+        again.advance(0.01).unwrap();
+    }
+    let err = max_diff(&again.state().y, &reference);
+    assert!(err < 1e-6, "from the edited state: {err:.3e}");
+    // The unedited state keeps its warm data.
+    let mut same = Simulation::new(*sim.config()).unwrap();
+    same.restore(sim.state().clone()).unwrap();
+    assert_eq!(same.state(), sim.state());
+}

@@ -396,17 +396,19 @@ impl EmbeddedPair for Dop853 {
     ) -> Result<(), SolverError> {
         let Step { t, h, .. } = at;
         let n = y0.len();
-        // Stage vectors in the order of the extended tableau: k[0..12], f1, then the extras.
+        // Stage vectors in the order of the extended tableau: k[0..12], f1, then the extras;
+        // the sums run over the stages in order (vectorised over the components).
         for e in 0..3 {
-            let a = &A_EXTRA[e];
-            for i in 0..n {
-                let mut acc = 0.0;
-                for (s, &aj) in a.iter().enumerate().take(S + 1 + e) {
-                    if aj != 0.0 {
-                        acc += aj * extended(k, f1, extra, s)[i];
+            tmp.fill(0.0);
+            for (s, &aj) in A_EXTRA[e].iter().enumerate().take(S + 1 + e) {
+                if aj != 0.0 {
+                    for (x, v) in tmp.iter_mut().zip(extended(k, f1, extra, s)) {
+                        *x += aj * v;
                     }
                 }
-                tmp[i] = y0[i] + h * acc;
+            }
+            for (x, y) in tmp.iter_mut().zip(y0) {
+                *x = y + h * *x;
             }
             eval(sys, t + C_EXTRA[e] * h, tmp, &mut extra[e], state)?;
         }
@@ -418,15 +420,18 @@ impl EmbeddedPair for Dop853 {
             coef[0][i] = ydiff;
             coef[1][i] = bspl;
             coef[2][i] = ydiff - h * f1[i] - bspl;
-            for (r, d) in D.iter().enumerate() {
-                let mut acc = 0.0;
-                for (s, &dj) in d.iter().enumerate() {
-                    if dj != 0.0 {
-                        acc += dj * extended(k, f1, extra, s)[i];
+        }
+        for (r, d) in D.iter().enumerate() {
+            let c = &mut coef[3 + r];
+            c.fill(0.0);
+            for (s, &dj) in d.iter().enumerate() {
+                if dj != 0.0 {
+                    for (x, v) in c.iter_mut().zip(extended(k, f1, extra, s)) {
+                        *x += dj * v;
                     }
                 }
-                coef[3 + r][i] = h * acc;
             }
+            c.iter_mut().for_each(|x| *x *= h);
         }
         Ok(())
     }

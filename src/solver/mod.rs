@@ -407,6 +407,12 @@ impl IntegratorState {
         }
     }
 
+    /// The solution at `t_end` into `out` from the last step, if that step reaches `t_end`
+    /// (no stepping: its end, or its continuous output inside it); false otherwise.
+    pub fn serve(&self, t_end: f64, out: &mut [f64]) -> bool {
+        self.step.as_ref().is_some_and(|last| reaches(last.t, t_end) && last.solution_at(t_end, out))
+    }
+
     /// Whether the sizes of the warm data fit a system of dimension n.
     pub fn fits(&self, n: usize) -> bool {
         self.step.as_ref().is_none_or(|s| s.fits(n)) && self.newton.as_ref().is_none_or(|m| m.fits(n))
@@ -501,38 +507,55 @@ impl Integrator {
     /// Advance from the caller's (t, y) to `t_end` (updates both); returns the work done in
     /// this call. The integrator stays warm across calls: it continues from its last step
     /// (which may end past `t_end`: y is then its continuous output at `t_end`) as long as the
-    /// caller's (t, y) is what the previous call returned; other values, or a
+    /// caller's (t, y) is what the previous call returned, bit for bit; other values, or a
     /// [`IntegratorState::restart`], start afresh at (t, y). On error t and y are unchanged.
     pub fn advance(&mut self, sys: &mut dyn OdeSystem, t: &mut f64, y: &mut [f64], t_end: f64) -> Result<Stats, SolverError> {
-        let before = self.state.stats;
-        let n = y.len();
-        if self.buf[0].len() != n {
-            self.buf = vec![vec![0.0; n]; BUFFERS];
-            if self.radau.is_some() {
-                self.radau = Some(radau5::Workspace::new(n));
-            }
-        }
-        if !(t_end > *t) {
+        if t_end.is_nan() || t_end <= *t {
             return Ok(Stats::default());
         }
-        if !self.state.fits(n) || !self.state.continues_at(*t, y, &mut self.buf[0]) {
+        self.fit(y.len());
+        if !self.state.continues_at(*t, y, &mut self.buf[0]) {
             self.state.restart();
         }
-        let served = self.state.step.as_ref().is_some_and(|last| reaches(last.t, t_end));
-        if !served {
+        self.continue_to(sys, t, y, t_end)
+    }
+
+    /// [`Integrator::advance`] for a caller that keeps the (t, y) each call returns and tells
+    /// the integrator of every other change ([`IntegratorState::restart`],
+    /// [`IntegratorState::rewind`]): (t, y) is not checked against the last step.
+    pub fn continue_to(&mut self, sys: &mut dyn OdeSystem, t: &mut f64, y: &mut [f64], t_end: f64) -> Result<Stats, SolverError> {
+        let before = self.state.stats;
+        if t_end.is_nan() || t_end <= *t {
+            return Ok(Stats::default());
+        }
+        self.fit(y.len());
+        if !self.state.fits(y.len()) {
+            self.state.restart();
+        }
+        if !self.state.serve(t_end, &mut self.buf[0]) {
             self.step_to(sys, *t, y, t_end)?;
-        }
-        let out = &mut self.buf[0];
-        if !self.state.step.as_ref().is_some_and(|last| last.solution_at(t_end, out)) {
             // A step that reaches t_end serves it (its end, or its continuous output inside it).
-            return Err(SolverError::InvalidState("the last step does not cover the target time"));
+            if !self.state.serve(t_end, &mut self.buf[0]) {
+                return Err(SolverError::InvalidState("the last step does not cover the target time"));
+            }
         }
+        let out = &self.buf[0];
         if out.iter().any(|v| !v.is_finite()) {
             return Err(SolverError::NonFinite { t: t_end });
         }
         y.copy_from_slice(out);
         *t = t_end;
         Ok(self.state.stats.since(&before))
+    }
+
+    /// Scratch memory for a system of dimension n.
+    fn fit(&mut self, n: usize) {
+        if self.buf[0].len() != n {
+            self.buf = vec![vec![0.0; n]; BUFFERS];
+            if self.radau.is_some() {
+                self.radau = Some(radau5::Workspace::new(n));
+            }
+        }
     }
 
     /// Take steps, from the last one or from (t, y), until one reaches `t_end`.
