@@ -6,7 +6,8 @@
 //! `cargo run --release --example warm_steps -- [auto|rk4=STEP|dopri5|dop853|radau5] [N ...]`
 //! (defaults: the library default method, N = 3 6 10; the adaptive methods at rtol 1e-3,
 //! atol 1e-5, the default). Time is the CPU time of the thread (robust against other jobs on
-//! a shared machine), the best of up to 3 runs.
+//! a shared machine), the best of up to 3 runs. `WARM_STEPS_DTAU=0.001` runs that step only,
+//! once (for instruction counts under `valgrind --tool=callgrind`).
 
 use magpipe::model::Discretisation;
 use magpipe::simulation::{SimConfig, Simulation, DEFAULT_METHOD};
@@ -28,7 +29,8 @@ fn run(modes: usize, method: Method, dtau: f64) -> (Stats, f64, f64) {
     let cfg = SimConfig { disc: Discretisation::for_modes(modes), method, ..SimConfig::default() };
     let mut best = f64::INFINITY;
     let mut out = (Stats::default(), 0.0);
-    for _ in 0..3 {
+    let repeats = if std::env::var_os("WARM_STEPS_DTAU").is_some() { 1 } else { 3 };
+    for _ in 0..repeats {
         let mut sim = Simulation::new(cfg).unwrap();
         sim.set_loads(10.0, 10.0, std::f64::consts::FRAC_PI_3, false).unwrap();
         let steps = (SPAN / dtau).round() as usize;
@@ -69,9 +71,11 @@ fn main() {
     println!("{method:?}, {SPAN} tau of the limit cycle (v = 10, P = 10, alpha = pi/3)\n");
     println!("| N | dtau | rhs | Jacobians | LUs | CPU time (ms) | rhs ratio | Jacobian ratio | LU ratio | time ratio | eta1(20) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let only: Option<f64> = std::env::var("WARM_STEPS_DTAU").ok().and_then(|s| s.parse().ok());
+    let steps: Vec<f64> = only.map_or(STEPS.to_vec(), |d| vec![d]);
     for &n in &modes {
         let mut base: Option<(Stats, f64)> = None;
-        for &dtau in &STEPS {
+        for &dtau in &steps {
             let (s, wall, eta) = run(n, method, dtau);
             let (b, bw) = *base.get_or_insert((s, wall));
             let ratio = |a: u64, b: u64| if b == 0 { "-".to_string() } else { format!("{:.2}", a as f64 / b as f64) };
