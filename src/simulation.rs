@@ -113,14 +113,16 @@ pub struct SimState {
     pub tau: f64,
     /// Generalised coordinates q and velocities p, stacked: y = [q; p].
     pub y: Vec<f64>,
-    /// Loads held over the next step (v, dv/dtau, P, alpha).
+    /// Loads now (v, P, alpha) and their rates over the next step (dv/dtau, dP/dtau,
+    /// dalpha/dtau).
     pub loads: Loads,
-    /// Integrator state (next step size, counters).
+    /// Integrator state: kept warm across steps (its last step, which may end past tau, with
+    /// the continuous output; step-size memory; Radau's Jacobian; counters).
     pub integrator: IntegratorState,
     /// Cached analyses (part of the state so that a restored run continues bit-identically).
     pub analysis: AnalysisCache,
     /// The field the pipe feels now, (P, alpha): equal to the command in `loads` without a coil
-    /// lag, else relaxing towards it with `SimConfig::coil_time_constant`.
+    /// lag, else following it with `SimConfig::coil_time_constant` (docs/model.md M27a).
     pub field: (f64, f64),
     /// The quasistatic rung is on an unstable equilibrium with no stable one found (its next
     /// steps follow it by Newton alone until it is stable again).
