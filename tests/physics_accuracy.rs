@@ -9,7 +9,7 @@ use magpipe::simulation::SimConfig;
 fn case(k: usize) -> (SimConfig, Loads) {
     let (s, p, alpha, v) = MEASURED_CASES[k];
     let config = SimConfig { params: Params { segments: s, ..Params::PAPER }, disc: Discretisation::for_modes(3), ..SimConfig::default() };
-    (config, Loads { v, v_rate: 0.0, p, alpha })
+    (config, Loads::steady(v, p, alpha))
 }
 
 fn converged(k: usize) -> Converged {

@@ -315,7 +315,7 @@ impl Instance {
             return Ok(());
         }
         let i = self.inputs;
-        let loads = Loads { v: i.v, v_rate: 0.0, p: self.params.p_per_ba * i.ba, alpha: i.alpha };
+        let loads = Loads { v: i.v, v_rate: 0.0, p: self.params.p_per_ba * i.ba, alpha: i.alpha, ..Loads::default() };
         match self.interface {
             Interface::CoSimulation => {
                 let (n, e) = accuracy::modes_for_accuracy(config, &loads, target)?;
