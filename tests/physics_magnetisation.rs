@@ -29,7 +29,7 @@ fn state(n: usize) -> (Vec<f64>, Vec<f64>) {
     (q, p)
 }
 
-const LOADS: Loads = Loads { v: 7.0, v_rate: 2.0, p: 12.0, alpha: 1.1 };
+const LOADS: Loads = Loads { v: 7.0, v_rate: 2.0, p: 12.0, alpha: 1.1, p_rate: 0.0, alpha_rate: 0.0 };
 
 /// Everything the model evaluates from the magnetisation at (q, p, loads): forces N, mass
 /// matrix M, acceleration a, static residual K and its Jacobian, energy E, and (exact model)
@@ -297,7 +297,7 @@ fn unequal_two_segment_pattern_against_the_energy_gradient() {
     let n = 3;
     let mut m = model(params, n, Fidelity::Exact);
     assert_eq!(m.quadrature().len(), 33, "3 panels of 11 nodes (0.35 needs 1 panel, 0.65 needs 2 of width <= 1/2)");
-    let loads = Loads { v: 0.0, v_rate: 0.0, p: 9.0, alpha: 2.2 };
+    let loads = Loads { v: 0.0, v_rate: 0.0, p: 9.0, alpha: 2.2, p_rate: 0.0, alpha_rate: 0.0 };
     let (x, w) = fine_rule(&[0.0, 0.35, 1.0], 400, 12);
     let theta = |q: &[f64], xi: f64| -> f64 { (0..n).map(|r| q[r] * basis::phi(r + 1, xi)).sum() };
     let seg_of = |xi: f64| if xi < 0.35 { segs[0] } else { segs[1] };
