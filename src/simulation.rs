@@ -772,13 +772,11 @@ impl Simulation {
         }
         let mut tau = self.state.tau;
         let t_end = tau + dtau;
-        if self.config.reduction == Reduction::Linear && dtau > 0.0 && self.inputs_move() {
-            // The linear system is that of the loads at the step's start: it changes from one
-            // step to the next while they move (ramps, or a field still lagging behind its
-            // command), and the integrator must not run on with the last one's.
-            self.state.integrator.rewind();
-        }
-        if self.config.reduction != Reduction::Quasistatic && dtau > 0.0 {
+        // The linear system is that of the loads at the step's start: it changes from one step
+        // to the next while they move (ramps, or a field still lagging behind its command), and
+        // the integrator must not run on with the last one's.
+        let new_linear_system = self.config.reduction == Reduction::Linear && dtau > 0.0 && self.inputs_move();
+        if self.config.reduction != Reduction::Quasistatic && dtau > 0.0 && !new_linear_system {
             // A target inside the integrator's last step: its continuous output, no stepping.
             self.scratch.resize(self.state.y.len(), 0.0);
             let ig = &self.state.integrator;
@@ -790,6 +788,9 @@ impl Simulation {
         }
         let mut y = self.state.y.clone();
         self.integrator.state.clone_from(&self.state.integrator);
+        if new_linear_system {
+            self.integrator.state.rewind();
+        }
         let limit = self.rhs_limit().unwrap_or(u64::MAX);
         let metered = |integrator: &mut Integrator, ode: &mut dyn OdeSystem, tau: &mut f64, y: &mut [f64]| {
             let mut sys = Metered { inner: ode, used: 0, limit, exceeded: false };
