@@ -11,6 +11,7 @@ use super::data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::logging::{Category, Level, Logger};
 use super::state::Snapshot;
+use super::validation;
 use super::variables::SHAPE_POINTS;
 use crate::accuracy::{self, ErrorEstimate};
 use crate::model::kinematics::{ShapeSampler, Tip};
@@ -33,8 +34,6 @@ pub(super) type LoadsKey = (f64, f64, f64);
 /// Warnings given once per excursion (reset when the condition ends).
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Warned {
-    /// Derivatives of inputs that are not interpolated.
-    pub derivatives: bool,
     /// The reduced rung left its validity.
     pub rung: bool,
     /// v, P outside the validated ranges.
@@ -353,24 +352,28 @@ impl Instance {
         self.sim.as_mut().ok_or(FmuError::IllegalCall { phase, hint: "no simulation state".into() })
     }
 
-    /// Hand the inputs to the simulation: a jump applies the flow impulse (if enabled), the
-    /// derivative of v becomes the ramp dv/dtau = T0 dv/dt of the next step.
+    /// Hand the inputs to the simulation: a jump applies the flow impulse (if enabled); the
+    /// derivatives become the ramps of the next step, dv/dtau = T0 dv/dt, dP/dtau = T0 P_per_Ba
+    /// dBa/dt, dalpha/dtau = T0 dalpha/dt.
     pub(super) fn push_inputs(&mut self) -> Result<(), SimError> {
         let Some(sim) = self.sim.as_mut() else { return Ok(()) };
         let held = sim.state().loads;
         let i = self.inputs;
         let p = self.params.p_per_ba * i.ba;
-        if held.v != i.v || held.p != p || held.alpha != i.alpha {
-            // A difference at the level of rounding (v set to the end of its own ramp) is no jump.
-            let noise = 64.0 * f64::EPSILON * held.v.abs().max(i.v.abs()).max(1.0);
+        // A difference at the level of rounding (an input set to the end of its own ramp) is no jump.
+        let near = |a: f64, b: f64| (a - b).abs() <= 64.0 * f64::EPSILON * a.abs().max(b.abs()).max(1.0);
+        if !(near(held.v, i.v) && near(held.p, p) && near(held.alpha, i.alpha)) {
             // Model Exchange has no events: the flow impulse (a jump of p) is co-simulation only.
-            let impulse = self.interface == Interface::CoSimulation && self.params.flow_impulse && (i.v - held.v).abs() > noise;
+            let impulse = self.interface == Interface::CoSimulation && self.params.flow_impulse && !near(held.v, i.v);
             sim.set_loads(i.v, p, i.alpha, impulse)?;
             self.cache = OutputCache::default();
         }
-        let rate = self.rates.dv_dt * self.params.t0;
-        if held.v_rate != rate {
-            sim.set_flow_rate(rate)?;
+        let ramps = validation::loads_of(&i, &self.rates, &self.params);
+        if held.v_rate != ramps.v_rate {
+            sim.set_flow_rate(ramps.v_rate)?;
+        }
+        if held.p_rate != ramps.p_rate || held.alpha_rate != ramps.alpha_rate {
+            sim.set_field_rate(ramps.p_rate, ramps.alpha_rate)?;
         }
         Ok(())
     }

@@ -11,12 +11,11 @@ use crate::simulation::{QuasistaticNote, Reduction, SimError};
 
 impl Instance {
     /// fmi2SetRealInputDerivatives: first derivatives (per second) of the inputs over the next
-    /// step. The ramp of `v` enters the dynamics (its dv/dtau term); those of `Ba` and `alpha`
-    /// are accepted but the inputs are held over the step (fmi2Warning, logged once).
+    /// step: v, Ba and alpha ramp inside it (v's rate also enters the force, its dv/dtau term);
+    /// the warm integrator goes on from the communication point (`Simulation::set_field_rate`).
     pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> FmuResult {
         self.begin(Call::SetRealInputDerivatives)?;
         let mut rates = self.rates;
-        let mut outcome = Outcome::Ok;
         for ((&r, &order), &x) in vrs.iter().zip(orders).zip(values) {
             let var = match RealVariable::from_vr(r) {
                 Some(RealVariable::Input(var)) => var,
@@ -36,19 +35,10 @@ impl Instance {
                 RealInput::Ba => rates.dba_dt = x,
                 RealInput::Alpha => rates.dalpha_dt = x,
             }
-            if var != RealInput::V && x != 0.0 {
-                outcome = Outcome::Warning;
-            }
         }
-        loads_of(&self.inputs, &rates, &self.params).validate().map_err(|e| FmuError::bad("dv/dt", rates.dv_dt, e))?;
-        if outcome == Outcome::Warning && !self.warned.derivatives {
-            self.warned.derivatives = true;
-            self.warn(
-                "fmi2SetRealInputDerivatives: the derivatives of Ba and alpha are ignored (held over the step); only v ramps inside a step",
-            );
-        }
+        loads_of(&self.inputs, &rates, &self.params).validate().map_err(|e| FmuError::bad("input derivative", rates.dv_dt, e))?;
         self.rates = rates;
-        Ok(outcome)
+        Ok(Outcome::Ok)
     }
 
     /// fmi2DoStep: advance by `h` seconds (Δtau = h / T0) from `current` (which must match the
@@ -81,7 +71,13 @@ impl Instance {
                 self.last_successful_time = self.time;
                 if let Some(sim) = &self.sim {
                     // v moved along its ramp; the derivatives were for this step only.
-                    self.inputs.v = sim.state().loads.v;
+                    // v, Ba and alpha moved along their ramps.
+                    let l = sim.state().loads;
+                    self.inputs.v = l.v;
+                    if self.rates.dba_dt != 0.0 {
+                        self.inputs.ba = l.p / self.params.p_per_ba;
+                    }
+                    self.inputs.alpha = l.alpha;
                 }
                 self.rates = Default::default();
                 self.invalidate_outputs();

@@ -68,9 +68,16 @@ pub(super) fn check_inputs(name: &'static str, x: f64, inputs: &Inputs, rates: &
     loads_of(inputs, rates, params).validate().map_err(|e| FmuError::bad(name, x, e))
 }
 
-/// The loads of the inputs: P = P_per_Ba Ba, dv/dtau = T0 dv/dt.
+/// The loads of the inputs and their ramps: P = P_per_Ba Ba, d/dtau = T0 d/dt.
 pub(super) fn loads_of(i: &Inputs, rates: &InputRates, p: &Parameters) -> Loads {
-    Loads { v: i.v, v_rate: rates.dv_dt * p.t0, p: p.p_per_ba * i.ba, alpha: i.alpha, ..Loads::default() }
+    Loads {
+        v: i.v,
+        v_rate: rates.dv_dt * p.t0,
+        p: p.p_per_ba * i.ba,
+        alpha: i.alpha,
+        p_rate: rates.dba_dt * p.t0 * p.p_per_ba,
+        alpha_rate: rates.dalpha_dt * p.t0,
+    }
 }
 
 /// Every parameter, input and rate (an FMU state read back).
