@@ -27,7 +27,7 @@ mod fmi3;
 use variables::{Causality, Kind, Variable, VARIABLES};
 
 const MODEL_IDENTIFIER: &str = "MagPipe";
-const LOG_CATEGORIES: [&str; 4] = ["logStatusError", "logStatusWarning", "logSolver", "logAll"];
+const LOG_CATEGORIES: [&str; 5] = ["logStatusError", "logStatusWarning", "logSolver", "logAll", "logModelSwitch"];
 
 fn main() {
     for file in [

@@ -73,6 +73,7 @@
         <Item name="cubic" value="1" description="the equation of motion truncated at third order in theta"/>
         <Item name="linear" value="2" description="linearised about the equilibrium of the current inputs (co-simulation only)"/>
         <Item name="quasistatic" value="3" description="the static equilibrium at each communication point (co-simulation only)"/>
+        <Item name="auto" value="4" description="at each communication step the cheapest of exact, linear and quasistatic within model_tolerance (co-simulation only)"/>
       </Enumeration>
     </SimpleType>
     <SimpleType name="Integrator" description="The co-simulation integrator">
@@ -97,6 +98,7 @@
     <Category name="logStatusWarning" description="Warnings: ignored input derivatives, failed stability analyses"/>
     <Category name="logSolver" description="Integrator work per communication step and initialisation details"/>
     <Category name="logAll" description="Every FMI call with its arguments"/>
+    <Category name="logModelSwitch" description="model = auto: each switch of rungs with its reason"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="60" tolerance="1e-6" stepSize="0.01"/>

@@ -202,7 +202,7 @@ pub const VARIABLES: &[Variable] = &[
     parameter("L", "length", 15, LENGTH, "0.47", (Some("0"), None),
         "Pipe length (scales tip_x, tip_y, shape_x, shape_y to metres)"),
     parameter("model", "model", 22, Kind::Enumeration { declared_type: "ModelRung" }, "0", (None, None),
-        "Model ladder: 0 = exact, 1 = cubic Taylor truncation, 2 = linearised about the static equilibrium of the current inputs, 3 = quasistatic (static equilibrium at each communication point; valid below v_cr for slow inputs)"),
+        "Model ladder: 0 = exact, 1 = cubic Taylor truncation, 2 = linearised about the static equilibrium of the current inputs, 3 = quasistatic (static equilibrium at each communication point; valid below v_cr for slow inputs), 4 = auto (at each step the cheapest of 0, 2, 3 within model_tolerance; see active_model)"),
     parameter("solver", "solver", 23, Kind::Enumeration { declared_type: "Integrator" }, "0", (None, None),
         "Time integrator: 0 = automatic (DOP853, switching once to Radau IIA 5 when its steps are limited by stability), 1 = RK4 with fixed step rk4_step, 2 = DOPRI5, 3 = Radau IIA 5 (implicit), 4 = DOP853; the adaptive ones use relative tolerance 'tolerance'"),
     parameter("tolerance", "tolerance", 16, DIMENSIONLESS, "1e-06", (Some("1e-14"), Some("1")),
@@ -258,6 +258,10 @@ pub const VARIABLES: &[Variable] = &[
         "Signed strength of the magnetisation of segment {k}, relative to the remanence B^r in P_per_Ba (1 = the paper's; 0 = unmagnetised)"),
     parameter_array("magnetisation_angle", "magnetisation_angle", 440, ANGLE, "0", (Some("-1000"), Some("1000")), 16, 1,
         "Direction of the magnetisation of segment {k} from the pipe's tangent, counted as theta (0 = along the tangent, as in the paper)"),
+    parameter("model_tolerance", "model_tolerance", 31, DIMENSIONLESS, "0.001", (Some("1e-09"), Some("0.1")),
+        "model = 4 (auto): the tip error, relative to L, that a reduced rung (quasistatic or linear) may add to the exact model's trace; a rung is entered within half of it and left beyond it (docs/model_auto.md)"),
+    output("active_model", "active_model", 120, Kind::Integer, Dependencies::Inputs, 1,
+        "The rung that made the last step: model, or for model = 4 (auto) the one it chose: 0 exact, 2 linear, 3 quasistatic"),
 ];
 
 /// The continuous states of Model Exchange, after [`VARIABLES`]: q[i] = `Q_VR_FIRST` + i - 1,

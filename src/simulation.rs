@@ -13,6 +13,9 @@ use crate::model::statics::StaticsError;
 use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
 use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats, SystemError};
 
+mod ladder;
+pub use ladder::{AnalysisKey, AutoState, Estimates, Reason, Switch, ADIABATIC, DEFAULT_MODEL_TOLERANCE, ENTRY_SHARE, REUSE_CHANGE, REUSE_DISTANCE};
+
 /// The rung of the model ladder: how much of the dynamics a scene pays for (issue 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum Reduction {
@@ -25,6 +28,10 @@ pub enum Reduction {
     /// The static equilibrium of the loads at each communication point, warm-started from the
     /// last one (p = 0). Valid below v_cr for inputs slow against the first natural period.
     Quasistatic,
+    /// At each communication step the cheapest of the three above (the exact model for Full)
+    /// whose tip error stays within [`SimConfig::model_tolerance`] (issue 16, src/simulation/ladder.rs,
+    /// docs/model_auto.md).
+    Auto,
 }
 
 /// Everything that fixes a simulation before it starts.
@@ -43,6 +50,8 @@ pub struct SimConfig {
     /// +1 or -1: at a symmetric branch point of the equilibria with two stable sides, the side
     /// whose tip displacement eta1 has this sign (src/model/branches/, [`PathOptions::side`]).
     pub buckling_side: f64,
+    /// The tip error (relative to L) that [`Reduction::Auto`] allows a reduced rung to add.
+    pub model_tolerance: f64,
 }
 
 /// A deterministic bound on the work of one [`Simulation::advance`], counted in right-hand-side
@@ -80,6 +89,7 @@ impl Default for SimConfig {
             coil_time_constant: 0.0,
             work_limit: WorkLimit::Unlimited,
             buckling_side: 1.0,
+            model_tolerance: DEFAULT_MODEL_TOLERANCE,
         }
     }
 }
@@ -129,6 +139,9 @@ pub struct SimState {
     pub quasistatic_unstable: bool,
     /// The equilibrium the linear rung is linearised about (empty until its first step).
     pub linear_reference: Vec<f64>,
+    /// [`Reduction::Auto`]: the active rung, the reason of its last switch, the inputs' jumps
+    /// since the last step and where the criterion's analysis was made.
+    pub auto: AutoState,
 }
 
 impl SimState {
@@ -167,6 +180,9 @@ impl SimState {
             .validate()
             .map_err(|e| SimError::InvalidState(format!("field: {e}")))?;
         check_warm(&self.integrator, 2 * n)?;
+        if !self.auto.is_valid(n) {
+            return bad("model = auto: a rung, jump or analysis key out of range or of the wrong size".into());
+        }
         Ok(())
     }
 }
@@ -569,6 +585,11 @@ pub struct Simulation {
     quasistatic_note: Option<QuasistaticNote>,
     /// Scratch for the solution served from the integrator's last step.
     scratch: Vec<f64>,
+    /// [`Reduction::Auto`]'s linearised pipe at `state.auto.analysis` (derived data: recomputed
+    /// from that key after a restore).
+    criterion: Option<ladder::Criterion>,
+    /// The switches of [`Reduction::Auto`] since they were last taken (for the FMU's log).
+    switches: Vec<Switch>,
 }
 
 /// What a quasistatic step met on its way, for the FMU to log.
@@ -589,6 +610,8 @@ impl Simulation {
         if config.buckling_side != 1.0 && config.buckling_side != -1.0 {
             return Err(SimError::InvalidState(format!("buckling_side {} must be +1 or -1", config.buckling_side)));
         }
+        crate::model::params::check_range("model_tolerance", config.model_tolerance, 1e-9, 0.1, "[1e-9, 0.1] L")
+            .map_err(ModelError::from)?;
         let model = Model::new(config.params, config.disc, config.fidelity)?;
         let n = model.modes();
         let integrator = Integrator::new(config.method, 2 * n)?;
@@ -605,11 +628,14 @@ impl Simulation {
                 field: (0.0, 0.0),
                 quasistatic_unstable: false,
                 linear_reference: Vec::new(),
+                auto: AutoState::default(),
             },
             linear: None,
             path: None,
             quasistatic_note: None,
             scratch: Vec::new(),
+            criterion: None,
+            switches: Vec::new(),
         })
     }
 
@@ -666,6 +692,8 @@ impl Simulation {
         self.state = state;
         self.integrator.state.clone_from(&self.state.integrator);
         self.linear = None;
+        self.criterion = None;
+        self.switches.clear();
         Ok(())
     }
 
@@ -679,6 +707,9 @@ impl Simulation {
         self.state.y[..n].copy_from_slice(q);
         self.state.y[n..].copy_from_slice(p);
         self.state.integrator.restart();
+        // Auto: a state set from outside may carry any transient; the criterion looks at it
+        // from the exact model.
+        self.state.auto.active = Reduction::Full;
         Ok(())
     }
 
@@ -732,6 +763,12 @@ impl Simulation {
             let (q, p) = self.state.y.split_at_mut(n);
             self.model.apply_flow_jump(q, p, dv)?;
         }
+        if self.config.reduction == Reduction::Auto {
+            let j = &mut self.state.auto.jump;
+            j[0] += v - self.state.loads.v;
+            j[1] += p - self.state.loads.p;
+            j[2] += alpha - self.state.loads.alpha;
+        }
         self.state.loads = new;
         self.state.field = field;
         self.state.integrator.restart();
@@ -770,13 +807,21 @@ impl Simulation {
         if !(dtau.is_finite() && dtau >= 0.0) {
             return Err(SimError::InvalidState(format!("step {dtau} must be finite and >= 0")));
         }
+        match self.config.reduction {
+            Reduction::Auto => self.advance_auto(dtau),
+            rung => self.advance_rung(rung, dtau),
+        }
+    }
+
+    /// One step of `dtau` with one rung (Full, Linear or Quasistatic).
+    fn advance_rung(&mut self, rung: Reduction, dtau: f64) -> Result<Stats, SimError> {
         let mut tau = self.state.tau;
         let t_end = tau + dtau;
         // The linear system is that of the loads at the step's start: it changes from one step
         // to the next while they move (ramps, or a field still lagging behind its command), and
         // the integrator must not run on with the last one's.
-        let new_linear_system = self.config.reduction == Reduction::Linear && dtau > 0.0 && self.inputs_move();
-        if self.config.reduction != Reduction::Quasistatic && dtau > 0.0 && !new_linear_system {
+        let new_linear_system = rung == Reduction::Linear && dtau > 0.0 && self.inputs_move();
+        if rung != Reduction::Quasistatic && dtau > 0.0 && !new_linear_system {
             // A target inside the integrator's last step: its continuous output, no stepping.
             self.scratch.resize(self.state.y.len(), 0.0);
             let ig = &self.state.integrator;
@@ -800,8 +845,8 @@ impl Simulation {
                 r => Ok(r?),
             }
         };
-        let stats = match self.config.reduction {
-            Reduction::Full => {
+        let stats = match rung {
+            Reduction::Full | Reduction::Auto => {
                 let lag = self.lag();
                 let mut ode = PipeOde { model: &mut self.model, loads: self.state.loads, tau0: tau, lag };
                 metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?

@@ -32,6 +32,7 @@ pub(super) fn config_of(p: &Parameters, experiment: &Experiment) -> Result<SimCo
             Err(_) => return Err(FmuError::bad("max_rhs_per_step", p.max_rhs_per_step, "must be >= 0")),
         },
         buckling_side: f64::from(p.buckling_side),
+        model_tolerance: p.model_tolerance,
     })
 }
 
@@ -69,7 +70,7 @@ pub(super) fn magnetisation_of(p: &Parameters) -> Result<Magnetisation, FmuError
 /// cubic model, N of this build, and no coil lag (whose field would be two more states).
 pub(super) fn check_model_exchange(p: &Parameters) -> Result<(), FmuError> {
     if !matches!(p.model, 0 | 1) {
-        return Err(FmuError::bad("model", p.model, "Model Exchange integrates the full model: model must be 0 (exact) or 1 (cubic); the linear and quasistatic rungs (2, 3) are co-simulation only"));
+        return Err(FmuError::bad("model", p.model, "Model Exchange integrates the full model: model must be 0 (exact) or 1 (cubic); the linear, quasistatic and auto rungs (2, 3, 4) are co-simulation only"));
     }
     if usize::try_from(p.modes).ok() != Some(ME_MODES) {
         return Err(FmuError::bad(
@@ -95,6 +96,18 @@ pub(super) fn model_rung(model: i32) -> Result<(Fidelity, Reduction), FmuError> 
         1 => Ok((Fidelity::Cubic, Reduction::Full)),
         2 => Ok((Fidelity::Exact, Reduction::Linear)),
         3 => Ok((Fidelity::Exact, Reduction::Quasistatic)),
-        _ => Err(FmuError::bad("model", model, "must be 0 (exact), 1 (cubic), 2 (linear) or 3 (quasistatic)")),
+        4 => Ok((Fidelity::Exact, Reduction::Auto)),
+        _ => Err(FmuError::bad("model", model, "must be 0 (exact), 1 (cubic), 2 (linear), 3 (quasistatic) or 4 (auto)")),
+    }
+}
+
+/// The value of the model enumeration of a rung (the inverse of [`model_rung`]).
+pub(super) fn model_code(rung: Reduction, fidelity: Fidelity) -> i32 {
+    match (rung, fidelity) {
+        (Reduction::Full, Fidelity::Cubic) => 1,
+        (Reduction::Full, _) => 0,
+        (Reduction::Linear, _) => 2,
+        (Reduction::Quasistatic, _) => 3,
+        (Reduction::Auto, _) => 4,
     }
 }

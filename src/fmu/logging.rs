@@ -19,10 +19,12 @@ pub enum Category {
     Solver,
     /// Every FMI call.
     All,
+    /// `model = auto`: the switches of rungs with their reasons.
+    ModelSwitch,
 }
 
 impl Category {
-    pub const ALL: [Category; 4] = [Category::Error, Category::Warning, Category::Solver, Category::All];
+    pub const ALL: [Category; 5] = [Category::Error, Category::Warning, Category::Solver, Category::All, Category::ModelSwitch];
 
     /// The category's name in the modelDescription.
     pub fn name(self) -> &'static str {
@@ -31,6 +33,7 @@ impl Category {
             Category::Warning => "logStatusWarning",
             Category::Solver => "logSolver",
             Category::All => "logAll",
+            Category::ModelSwitch => "logModelSwitch",
         }
     }
 

@@ -81,6 +81,7 @@ impl Instance {
                 }
                 self.rates = Default::default();
                 self.invalidate_outputs();
+                self.log_switches();
                 let outcome = self.check_quasistatic_validity();
                 self.log(super::logging::Level::Ok, super::logging::Category::Solver, || {
                     format!(
@@ -109,7 +110,8 @@ impl Instance {
         let rung = match sim.config().reduction {
             Reduction::Quasistatic => "the quasistatic equilibrium",
             Reduction::Linear => "the linear model's reference equilibrium",
-            Reduction::Full => return Outcome::Ok,
+            // Auto checks its rungs itself (src/simulation/ladder.rs) and logs its switches.
+            Reduction::Full | Reduction::Auto => return Outcome::Ok,
         };
         let advice = match sim.config().reduction {
             Reduction::Linear => "the linear model (model = 2) is linearised about the unstable one",
@@ -156,6 +158,29 @@ impl Instance {
         }
     }
 
+    /// model = auto: each switch of rungs in the step, with its reason (logModelSwitch).
+    fn log_switches(&mut self) {
+        let Some(sim) = self.sim.as_mut() else { return };
+        let switches = sim.take_switches();
+        if switches.is_empty() {
+            return;
+        }
+        let tolerance = sim.config().model_tolerance;
+        let t0 = self.params.t0;
+        for s in switches {
+            self.log(super::logging::Level::Ok, super::logging::Category::ModelSwitch, || {
+                format!(
+                    "t = {} s (tau = {}): model auto switches from {} to {}: {}",
+                    s.tau * t0,
+                    s.tau,
+                    rung_name(s.from),
+                    rung_name(s.to),
+                    s.reason.describe(tolerance)
+                )
+            });
+        }
+    }
+
     /// Log `message` as a warning and return fmi2Warning, once per excursion of the reduced
     /// rung into an unstable equilibrium.
     fn warn_rung_once(&mut self, message: String) -> Outcome {
@@ -186,5 +211,15 @@ impl Instance {
             format!("{what}: not provided (MagPipe steps synchronously)")
         });
         Ok(Outcome::Discard)
+    }
+}
+
+/// The name of a rung in the model enumeration.
+fn rung_name(r: Reduction) -> &'static str {
+    match r {
+        Reduction::Full => "exact",
+        Reduction::Linear => "linear",
+        Reduction::Quasistatic => "quasistatic",
+        Reduction::Auto => "auto",
     }
 }

@@ -199,6 +199,10 @@ impl Instance {
         self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
         match var {
             IntegerOutput::ModesUsed => Ok((self.sim.as_ref().map_or(0, |s| s.modes() as i32), Outcome::Ok)),
+            IntegerOutput::ActiveModel => {
+                let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
+                Ok((super::config::model_code(sim.active_rung(), sim.config().fidelity), Outcome::Ok))
+            }
             IntegerOutput::Instability => {
                 let (_, _, outcome) = self.analysis_output()?;
                 let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
