@@ -121,6 +121,7 @@ fn run(cfg: SimConfig, schedule: &Schedule, derivatives: bool) -> Run {
         out.eta1.push(s.tip().unwrap().eta1);
         let key = s.state().auto.analysis.as_ref().map(|k| k.tau);
         if key != last_key {
+            if std::env::var_os("MIXED_SCENE_ANALYSES").is_some() { eprintln!("analysis at tau {tau:.1} rung {:?}", s.active_rung()); }
             out.analyses += 1;
             last_key = key;
         }
@@ -170,7 +171,13 @@ fn main() {
         "mixed scene: v_cr = {v_cr:.4} at P = {P_END}, alpha = 2 pi / 3: onset at tau = {onset:.2}; inputs {}; communication step {DTAU} tau; model_tolerance {tolerance:e}",
         if derivatives { "ramping inside the steps (input derivatives)" } else { "held over each step (zero-order hold)" }
     );
-    let reference = run(SimConfig { method: Method::Dop853 { rtol: 1e-10, atol: 1e-12 }, ..base }, &vec![], derivatives);
+    // (With --only, under callgrind, no reference: the errors are NaN.)
+    let reference = if only.is_some() {
+        let steps = (END / DTAU).round() as usize;
+        Run { eta1: vec![f64::NAN; steps], rung: vec![0; steps], cpu: 0.0, rhs: 0, newton: 0, steps: [0; 3], switches: 0, analyses: 0 }
+    } else {
+        run(SimConfig { method: Method::Dop853 { rtol: 1e-10, atol: 1e-12 }, ..base }, &vec![], derivatives)
+    };
     let n_onset = (onset / DTAU).floor() as usize;
     let n_range = (RANGE_FROM / DTAU).round() as usize;
     let range_ref = range(&reference.eta1[n_range..]);

@@ -708,8 +708,9 @@ impl Simulation {
         self.state.y[n..].copy_from_slice(p);
         self.state.integrator.restart();
         // Auto: a state set from outside may carry any transient; the criterion looks at it
-        // from the exact model.
+        // from the exact model. The inputs' jumps before it are behind it.
         self.state.auto.active = Reduction::Full;
+        self.state.auto.jump = [0.0; 3];
         Ok(())
     }
 

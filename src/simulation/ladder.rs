@@ -23,18 +23,20 @@ pub const DEFAULT_MODEL_TOLERANCE: f64 = 1e-3;
 /// the 10 % by which a reused analysis may be off).
 pub const ENTRY_SHARE: f64 = 0.5;
 
-/// Adiabatic bound of the quasistatic rung: its decay rate sigma must satisfy
-/// `sigma^2 >= ADIABATIC |dsigma/dtau|` while it falls. The first-order lag `e = -A^-2 B u'`
-/// has a relative error of about `|dsigma/dtau| / sigma^2` (the next term of the slow-manifold
-/// expansion, docs/model_auto.md); 4 keeps it below 25 %, within [`ENTRY_SHARE`]'s margin.
-pub const ADIABATIC: f64 = 4.0;
+/// Adiabatic bound: the quasistatic rung needs at least this many relaxation times `1 / sigma`
+/// before a Hopf point or a fold at the present rates (the decay rate sigma, resp. the smallest
+/// squared eigenvalue modulus, extrapolated linearly to zero); the linear rung needs it before
+/// a fold. Measured (docs/model_auto.md): 4 let the snap-through of a fold in alpha start from a
+/// state 2e-3 to 5e-3 off the exact one; 10 keeps it within 4e-4, 20 and 40 do no better.
+pub const ADIABATIC: f64 = 10.0;
 
 /// An analysis of the criterion is reused while the predicted relative change of its decay
 /// rate and of its lag since it was made stays below this (learned from the last two analyses).
 pub const REUSE_CHANGE: f64 = 0.1;
 
-/// ... and while the inputs stay within this distance `|dv| + |dP| / 10 + |dalpha|` of it.
-pub const REUSE_DISTANCE: f64 = 0.05;
+/// ... and while the inputs stay within this distance `|dv| + |dP| / 10 + |dalpha|` of it (an
+/// analysis of an unstable equilibrium: until the decay rate could be back at zero).
+pub const REUSE_DISTANCE: f64 = 0.2;
 
 /// Why `model = auto` runs the rung it runs: the reason of its last switch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -56,9 +58,9 @@ pub enum Reason {
     /// The equilibrium is unstable: the largest real part `growth` per tau is >= 0 (above
     /// v_cr: flutter, or divergence).
     Unstable { growth: f64 },
-    /// The decay rate `decay` falls at `rate` per tau^2 faster than the adiabatic bound allows
-    /// (`decay^2 < ADIABATIC |rate|`, or zero within two steps): a fold or Hopf point ahead.
-    NearCritical { decay: f64, rate: f64 },
+    /// A Hopf point or fold is `to_critical` tau ahead at the present rates: fewer than
+    /// [`ADIABATIC`] relaxation times `1 / decay` (or two steps).
+    NearCritical { decay: f64, to_critical: f64 },
     /// The inputs are fast: the quasistatic rung's second-order and nonlinear errors `error`
     /// exceed the tolerance.
     FastInputs { error: f64 },
@@ -86,9 +88,8 @@ impl Reason {
             }
             Reason::NoEquilibrium => "no stable equilibrium near the state (past a fold, or a large excursion)".into(),
             Reason::Unstable { growth } => format!("the equilibrium is unstable (largest real part {growth:.3e} per tau >= 0: above v_cr)"),
-            Reason::NearCritical { decay, rate } => format!(
-                "the slowest decay rate {decay:.3e} per tau falls at {:.3e} per tau^2 (decay^2 < {ADIABATIC} |rate| or zero within two steps): a fold or Hopf point ahead",
-                -rate
+            Reason::NearCritical { decay, to_critical } => format!(
+                "a Hopf point or fold is {to_critical:.3e} tau ahead at the present rates, fewer than {ADIABATIC} relaxation times 1/{decay:.3e} (or two steps)"
             ),
             Reason::FastInputs { error } => format!("the inputs are fast: second-order lag and nonlinear remainder {error:.2e} L above the tolerance {tolerance:.1e} L"),
             Reason::Transient { amplitude } => format!("a transient of tip amplitude {amplitude:.2e} L about the quasistatic state is not within the tolerance {tolerance:.1e} L (entered below half of it)"),
@@ -106,6 +107,12 @@ pub struct Estimates {
     pub decay: f64,
     /// Its rate of change, per tau^2 (from the last two analyses).
     pub decay_rate: f64,
+    /// Time (tau) to a Hopf point at the present rates (the decay rate extrapolated linearly
+    /// to zero; infinite if it does not fall).
+    pub to_hopf: f64,
+    /// Time (tau) to a fold (the smallest squared eigenvalue modulus extrapolated linearly to
+    /// zero: near a fold it is proportional to the distance; infinite if it does not fall).
+    pub to_fold: f64,
     /// Whether the equilibrium passes the static test (det K_q > 0).
     pub statically_stable: bool,
     /// The first-order lag `|C e|`, `e = -A^-2 B u' - A^-1 E v'` (and the staircase's for held
@@ -151,8 +158,9 @@ pub struct AutoState {
     pub pinned: Option<Reduction>,
     /// Where the criterion's analysis was made (its matrices are recomputed from this).
     pub analysis: Option<AnalysisKey>,
-    /// (tau, decay rate, lag scale) of the analysis before it: the rates of change.
-    pub previous: Option<(f64, f64, f64)>,
+    /// (tau, decay rate, lag scale, load distance to `analysis`, slowest modulus squared) of
+    /// the analysis before it: the rates of change.
+    pub previous: Option<[f64; 5]>,
     /// The equilibrium of the last quasistatic step and its change over that step (empty:
     /// none; the secant warm start of the next).
     pub equilibrium: Vec<f64>,
@@ -187,7 +195,7 @@ impl AutoState {
         let rung = |r: Reduction| r != Reduction::Auto;
         let key_ok = self.analysis.as_ref().is_none_or(|k| {
             k.q.len() == modes
-                && k.q.iter().chain([k.tau, k.dtau, k.decay, k.lag_scale].iter()).all(|x| x.is_finite())
+                && k.q.iter().chain([k.tau, k.dtau, k.decay, k.lag_scale, k.slowest].iter()).all(|x| x.is_finite())
                 && k.loads.validate().is_ok()
                 && k.dtau > 0.0
         });
@@ -198,7 +206,7 @@ impl AutoState {
                 .all(|v| (v.is_empty() || v.len() == modes) && v.iter().all(|x| x.is_finite() && x.abs() <= super::MAX_COORDINATE))
             && self.nonlinear.is_none_or(|(a, b)| a.is_finite() && b.is_finite())
             && self.jump.iter().chain(&self.drive).all(|x| x.is_finite())
-            && self.previous.is_none_or(|(a, b, c)| a.is_finite() && b.is_finite() && c.is_finite())
+            && self.previous.is_none_or(|p| p.iter().all(|x| x.is_finite()))
             && key_ok
     }
 }
@@ -217,6 +225,9 @@ pub struct AnalysisKey {
     pub decay: f64,
     /// Size of the lag per unit input rate (Frobenius norm of `lag_rate`).
     pub lag_scale: f64,
+    /// The smallest squared modulus of the eigenvalues, per tau^2: it falls linearly to zero
+    /// at a fold (det K_q = 0), where the flow-damped first pair turns real before it.
+    pub slowest: f64,
 }
 
 /// The distance of two loads for the reuse rule: `|dv| + |dP| / 10 + |dalpha|`.
@@ -294,7 +305,8 @@ impl Criterion {
         linear_ramp.column_mut(0).axpy(1.0, &(&c_tip * &aie), 1.0);
         let lag_scale = (&c_tip * &lag_rate).norm();
         let modal = modal_decomposition(&ss.a, &eig, &c_tip);
-        let key = AnalysisKey { tau, loads: steady, q: q.to_vec(), dtau, decay: -growth, lag_scale };
+        let slowest = eig.iter().map(|z| z.norm_sqr()).fold(f64::INFINITY, f64::min);
+        let key = AnalysisKey { tau, loads: steady, q: q.to_vec(), dtau, decay: -growth, lag_scale, slowest };
         Ok(Criterion {
             key,
             statically_stable,
@@ -335,13 +347,18 @@ impl Criterion {
         (&ramp + &self.lag_jump * &j, ramp + &self.lag_jump_start * j)
     }
 
+    /// The first-order tip lag |C e| at the end of a step with these loads and jumps.
+    pub fn lag(&self, loads: &Loads, jump: &[f64; 3]) -> f64 {
+        tip_norm(&(&self.c_tip * self.expected_lag(loads, jump).0))
+    }
+
     /// The first-order lag state at the end of a step with these loads and jumps.
     pub fn lag_state(&self, loads: &Loads, jump: &[f64; 3]) -> DVector<f64> {
         self.expected_lag(loads, jump).0
     }
 
     /// The error estimates of the quasistatic rung (with its first-order lag) over a step from
-    /// the state `y` with these loads and jumps, as tip errors relative to L: (the first-order
+    /// the state `y` about the equilibrium state `ys` with these loads and jumps, as tip errors relative to L: (the first-order
     /// lag |C e| itself, the amplitude of the free transient the state carries, the
     /// second-order term `rho |C e|`, the nonlinear remainder's effect at the lagged state).
     ///
@@ -352,6 +369,7 @@ impl Criterion {
         &self,
         model: &mut Model,
         y: &[f64],
+        ys: &DVector<f64>,
         loads: &Loads,
         jump: &[f64; 3],
         rho: f64,
@@ -359,15 +377,14 @@ impl Criterion {
     ) -> Result<([f64; 4], Option<(f64, f64)>), SimError> {
         let (end, start) = self.expected_lag(loads, jump);
         let lag = tip_norm(&(&self.c_tip * &end));
-        let ys = self.equilibrium_near(loads);
-        let free = DVector::from_column_slice(y) - &ys - start;
+        let free = DVector::from_column_slice(y) - ys - start;
         let transient = self.transient_amplitude(&free);
         let (nonlinear, memo) = match memo {
             _ if lag == 0.0 => (0.0, memo),
             Some((at, value)) if at > 0.0 && (0.5..=2.0).contains(&(lag / at)) => (value * (lag / at).powi(2), memo),
             _ => {
-                let lagged = &ys + &end;
-                let value = self.remainder_effect(model, lagged.as_slice(), &ys, loads)?;
+                let lagged = ys + &end;
+                let value = self.remainder_effect(model, lagged.as_slice(), ys, loads)?;
                 (value, Some((lag, value)))
             }
         };
@@ -400,13 +417,13 @@ impl Criterion {
         Ok(tip_norm(&(&self.c_tip * response)))
     }
 
-    /// The tip effect of the linear rung's error over a step from the state `y`: the
+    /// The tip effect of the linear rung's error over a step from the state `y` about the
+    /// equilibrium state `ys`: the
     /// nonlinear remainder's ([`Criterion::remainder_effect`]) plus what it misses of the
     /// loads' ramps.
-    pub fn linear_error(&self, model: &mut Model, y: &[f64], loads: &Loads) -> Result<f64, SimError> {
-        let ys = self.equilibrium_near(loads);
+    pub fn linear_error(&self, model: &mut Model, y: &[f64], ys: &DVector<f64>, loads: &Loads) -> Result<f64, SimError> {
         let ramp = tip_norm(&(&self.linear_ramp * Self::rates(loads)));
-        Ok(self.remainder_effect(model, y, &ys, loads)? + ramp)
+        Ok(self.remainder_effect(model, y, ys, loads)? + ramp)
     }
 }
 
@@ -451,6 +468,11 @@ struct Trend {
     lag_rate: f64,
     /// The relative change of the analysis' decay rate and lag since it was made.
     stale: f64,
+    /// Time (tau) until a Hopf point at the present rates: the decay rate extrapolated
+    /// linearly to zero (infinite if it does not fall).
+    to_hopf: f64,
+    /// Time (tau) until a fold: the slowest squared modulus extrapolated linearly to zero.
+    to_fold: f64,
 }
 
 /// What a failed auto step must put back (the integrator only once a switch touched it).
@@ -590,29 +612,50 @@ impl Simulation {
         if self.config.reduction != Reduction::Auto || !(dtau > 0.0 && dtau.is_finite()) {
             return Err(SimError::InvalidState("auto_estimates: a model = auto simulation and a step > 0".into()));
         }
-        let jump = self.state.auto.jump;
-        self.estimates(dtau, &jump, true)
+        // A look only: the analysis it may make is not kept (the run goes on as without it).
+        let kept = self.state.auto.clone();
+        let jump = kept.jump;
+        let result = self.estimates(dtau, &jump, true);
+        self.state.auto = kept;
+        result
     }
 
     /// The estimates; `linear` false skips the linear rung's (one acceleration).
     fn estimates(&mut self, dtau: f64, jump: &[f64; 3], linear: bool) -> Result<Option<Estimates>, SimError> {
         let loads = self.effective_loads();
-        let Some(Trend { decay, decay_rate, lag_rate, stale }) = self.criterion_for(dtau)? else {
+        let Some(mut trend) = self.criterion_for(dtau, false)? else {
             return Ok(None);
         };
-        // The next term of the slow-manifold expansion, relative to the first, plus what the
-        // analysis' matrices may have changed since they were made.
-        let rho = if decay > 0.0 { (decay_rate.abs() / (decay * decay)).max(lag_rate.abs() / decay) + stale } else { f64::INFINITY };
+        if trend.stale > 0.0 {
+            // A reused analysis whose staleness would take more than a quarter of the entry
+            // share of the tolerance: a new one (cheaper than a needless exact step).
+            let crit = self.criterion.as_ref().expect("criterion_for fills it");
+            let lag = crit.lag(&loads, jump);
+            if trend.stale * lag > 0.25 * ENTRY_SHARE * self.config.model_tolerance {
+                match self.criterion_for(dtau, true)? {
+                    Some(t) => trend = t,
+                    None => return Ok(None),
+                }
+            }
+        }
+        let Trend { decay, decay_rate, lag_rate, stale, to_hopf, to_fold } = trend;
+        // The next term of the slow-manifold expansion, relative to the first: the relative
+        // change of the lag and of the slowest time scale within one relaxation time 1/sigma,
+        // plus what the analysis' matrices may have changed since they were made.
+        let rho = if decay > 0.0 { (decay_rate.abs() / decay).max(lag_rate.abs()).max(1.0 / to_fold) / decay + stale } else { f64::INFINITY };
         let y = self.state.y.clone();
+        let ys = if decay > 0.0 { self.equilibrium_now(jump) } else { DVector::zeros(y.len()) };
         let crit = self.criterion.as_ref().expect("criterion_for fills it");
         let statically_stable = crit.statically_stable;
         let memo = self.state.auto.nonlinear;
-        let ([lag, transient, second_order, nonlinear], memo) = crit.quasistatic_error(&mut self.model, &y, &loads, jump, rho, memo)?;
+        let ([lag, transient, second_order, nonlinear], memo) = crit.quasistatic_error(&mut self.model, &y, &ys, &loads, jump, rho, memo)?;
         self.state.auto.nonlinear = memo;
-        let linear_error = if linear { crit.linear_error(&mut self.model, &y, &loads)? } else { f64::NAN };
+        let linear_error = if linear { crit.linear_error(&mut self.model, &y, &ys, &loads)? } else { f64::NAN };
         Ok(Some(Estimates {
             decay,
             decay_rate,
+            to_hopf,
+            to_fold,
             statically_stable,
             lag,
             transient,
@@ -621,6 +664,27 @@ impl Simulation {
             quasistatic_error: transient + second_order + nonlinear,
             linear_error,
         }))
+    }
+
+    /// The equilibrium state (q_s, 0) of the loads now, to second order: on the quasistatic
+    /// rung its last equilibrium moved by the jump with dq_s/du; otherwise Newton from the
+    /// analysis' first-order one (itself if Newton fails).
+    fn equilibrium_now(&mut self, jump: &[f64; 3]) -> DVector<f64> {
+        let n = self.modes();
+        let loads = self.effective_loads().held();
+        let crit = self.criterion.as_ref().expect("an analysis");
+        let first = crit.equilibrium_near(&loads);
+        let last = &self.state.auto.equilibrium;
+        if self.state.auto.active == Reduction::Quasistatic && last.len() == n {
+            let before = Loads::steady(loads.v - jump[0], loads.p - jump[1], loads.alpha - jump[2]);
+            let d = &first - crit.equilibrium_near(&before);
+            return DVector::from_fn(2 * n, |i, _| if i < n { last[i] + d[i] } else { 0.0 });
+        }
+        let opts = crate::model::statics::NewtonOptions { max_iterations: NEWTON_ITERATIONS, ..Default::default() };
+        match self.model.newton_static(&loads, &first.as_slice()[..n], opts) {
+            Ok(sol) => DVector::from_fn(2 * n, |i, _| if i < n { sol.q[i] } else { 0.0 }),
+            Err(_) => first,
+        }
     }
 
     /// The rung for the next step of `dtau` (docs/model_auto.md, "The criterion").
@@ -638,11 +702,13 @@ impl Simulation {
         if !e.statically_stable {
             return Ok((Reduction::Full, Reason::NoEquilibrium));
         }
-        let rate = e.decay_rate;
-        let near_critical = rate < 0.0 && (decay * decay < ADIABATIC * -rate || decay + 2.0 * dtau * rate <= 0.0);
+        // Fewer than ADIABATIC relaxation times 1/sigma (or two steps) to a Hopf point or fold.
+        let near = |t: f64| t * decay < ADIABATIC || t < 2.0 * dtau;
+        let (near_hopf, near_fold) = (near(e.to_hopf), near(e.to_fold));
+        let near_critical = near_hopf || near_fold;
         let limit = share(Reduction::Quasistatic) * budget;
         let quasistatic_refusal = if near_critical {
-            Reason::NearCritical { decay, rate }
+            Reason::NearCritical { decay, to_critical: e.to_hopf.min(e.to_fold) }
         } else if e.quasistatic_error <= limit {
             return Ok((Reduction::Quasistatic, Reason::Slow { decay, error: e.quasistatic_error }));
         } else if e.transient >= e.second_order + e.nonlinear {
@@ -653,9 +719,15 @@ impl Simulation {
         let remainder = {
             let y = self.state.y.clone();
             let loads = self.effective_loads();
+            let ys = self.equilibrium_now(jump);
             let crit = self.criterion.as_ref().expect("criterion_for fills it");
-            crit.linear_error(&mut self.model, &y, &loads)?
+            crit.linear_error(&mut self.model, &y, &ys, &loads)?
         };
+        // The linear rung carries the pipe past a Hopf point (its motion is linear there while
+        // small), not into a fold (a quadratic effect).
+        if near_fold {
+            return Ok((Reduction::Full, quasistatic_refusal));
+        }
         if remainder <= share(Reduction::Linear) * budget {
             return Ok((Reduction::Linear, Reason::SmallMotion { remainder }));
         }
@@ -666,24 +738,37 @@ impl Simulation {
     /// from the analysis) and its rate of change. A new analysis (Newton's equilibrium near
     /// the state, the linearised pipe there) unless the last one may be reused
     /// ([`REUSE_CHANGE`], [`REUSE_DISTANCE`]); None if there is no equilibrium near the state.
-    fn criterion_for(&mut self, dtau: f64) -> Result<Option<Trend>, SimError> {
+    fn criterion_for(&mut self, dtau: f64, refresh: bool) -> Result<Option<Trend>, SimError> {
         let n = self.modes();
         let loads = self.effective_loads().held();
         let tau = self.state.tau;
-        let rates = |key: &AnalysisKey, previous: Option<(f64, f64, f64)>| match previous {
-            Some((t, d, g)) if key.tau > t => ((key.decay - d) / (key.tau - t), (key.lag_scale - g) / (key.tau - t)),
-            _ => (0.0, 0.0),
+        // Rates of change per tau (decay, lag scale) and slope of the decay per unit load
+        // distance, from the analysis and the one before it.
+        let rates = |key: &AnalysisKey, previous: Option<[f64; 5]>| match previous {
+            Some([t, d, g, dist, m]) if key.tau > t => {
+                let span = key.tau - t;
+                let slope = if dist > 0.0 { (key.decay - d) / dist } else { 0.0 };
+                ((key.decay - d) / span, (key.lag_scale - g) / span, slope, (key.slowest - m) / span)
+            }
+            _ => (0.0, 0.0, 0.0, 0.0),
         };
-        if let Some(key) = &self.state.auto.analysis {
-            let (decay_rate, lag_rate) = rates(key, self.state.auto.previous);
+        // Time to a critical point from the value now and its rate.
+        let to_zero = |value: f64, rate: f64| if rate < 0.0 && value > 0.0 { value / -rate } else { f64::INFINITY };
+        if let Some(key) = self.state.auto.analysis.as_ref().filter(|_| !refresh) {
+            let previous = self.state.auto.previous;
+            let (decay_rate, lag_rate, slope, slowest_rate) = rates(key, previous);
             let dt = tau - key.tau;
-            let same = key.loads == loads;
-            let reusable = key.q.len() == n
-                && key.dtau == dtau
-                && load_distance(&loads, &key.loads) <= REUSE_DISTANCE
-                && (same || self.state.auto.previous.is_some())
-                && dt * decay_rate.abs() <= REUSE_CHANGE * key.decay.abs()
-                && dt * lag_rate.abs() <= REUSE_CHANGE * key.lag_scale;
+            let distance = load_distance(&loads, &key.loads);
+            let fits = key.q.len() == n && key.dtau == dtau;
+            let reusable = if key.decay <= 0.0 {
+                // Unstable: only the exact model runs; again once the decay could be back at 0.
+                fits && distance <= 1.0 && (distance == 0.0 || (previous.is_some() && distance * slope.abs() <= 0.5 * key.decay.abs()))
+            } else {
+                fits && distance <= REUSE_DISTANCE
+                    && (distance == 0.0 || previous.is_some())
+                    && dt * decay_rate.abs() <= REUSE_CHANGE * key.decay
+                    && dt * lag_rate.abs() <= REUSE_CHANGE * key.lag_scale
+            };
             if reusable {
                 if self.criterion.as_ref().is_none_or(|c| &c.key != key) {
                     let key = key.clone();
@@ -691,7 +776,9 @@ impl Simulation {
                 }
                 let lag_rate = lag_rate / key.lag_scale.max(f64::MIN_POSITIVE);
                 let stale = dt * (decay_rate.abs() / key.decay.abs().max(f64::MIN_POSITIVE)).max(lag_rate.abs());
-                return Ok(Some(Trend { decay: key.decay + decay_rate * dt, decay_rate, lag_rate, stale }));
+                let decay = key.decay + decay_rate * dt;
+                let (to_hopf, to_fold) = (to_zero(decay, decay_rate), to_zero(key.slowest + slowest_rate * dt, slowest_rate));
+                return Ok(Some(Trend { decay, decay_rate, lag_rate, stale, to_hopf, to_fold }));
             }
         }
         // The equilibrium near the state: from the linear rung's reference or the state's q.
@@ -707,11 +794,13 @@ impl Simulation {
         let crit = Criterion::new(&mut self.model, &sol.q, &loads, dtau, tau)?;
         let key = crit.key.clone();
         let a = &mut self.state.auto;
-        a.previous = a.analysis.as_ref().map(|k| (k.tau, k.decay, k.lag_scale));
-        let (decay_rate, lag_rate) = rates(&key, a.previous);
+        a.previous = a.analysis.as_ref().map(|k| [k.tau, k.decay, k.lag_scale, load_distance(&key.loads, &k.loads), k.slowest]);
+        let (decay_rate, lag_rate, _, slowest_rate) = rates(&key, a.previous);
         a.analysis = Some(key.clone());
         self.criterion = Some(crit);
-        Ok(Some(Trend { decay: key.decay, decay_rate, lag_rate: lag_rate / key.lag_scale.max(f64::MIN_POSITIVE), stale: 0.0 }))
+        let (to_hopf, to_fold) = (to_zero(key.decay, decay_rate), to_zero(key.slowest, slowest_rate));
+        let lag_rate = lag_rate / key.lag_scale.max(f64::MIN_POSITIVE);
+        Ok(Some(Trend { decay: key.decay, decay_rate, lag_rate, stale: 0.0, to_hopf, to_fold }))
     }
 
     /// A quasistatic step of auto: Newton from the criterion's first-order prediction of the
