@@ -1,11 +1,11 @@
 //! `model = auto` (issue 16): at each communication step the cheapest rung of the model ladder
 //! whose tip error stays within [`SimConfig::model_tolerance`](super::SimConfig) (docs/model_auto.md):
-//! quasistatic where the equilibrium is stable, the inputs are slow against its decay (the
-//! predicted lag of the linearised pipe, docs/model.md M22) and its decay rate does not fall
-//! towards a fold or Hopf point; linear where the motion about the equilibrium stays small (the
-//! nonlinear remainder); the exact model otherwise. The active rung and the reason of the last
-//! switch are part of [`SimState`](super::SimState); the matrices of the criterion are derived
-//! data, recomputed from the key kept there.
+//! quasistatic where the equilibrium is stable, the inputs are slow against its relaxation and
+//! no Hopf point or fold is near (the state is the equilibrium plus its first-order lag, the
+//! slow manifold of the linearised pipe, docs/model.md M22); linear where the motion about the
+//! equilibrium stays small (the nonlinear remainder); the exact model otherwise. The active rung
+//! and the reason of the last switch are part of [`SimState`](super::SimState); the matrices of
+//! the criterion are derived data, recomputed from the key kept there.
 
 use nalgebra::{linalg::Schur, Complex, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -30,18 +30,27 @@ pub const ENTRY_SHARE: f64 = 0.5;
 /// state 2e-3 to 5e-3 off the exact one; 10 keeps it within 4e-4, 20 and 40 do no better.
 pub const ADIABATIC: f64 = 10.0;
 
-/// An analysis of the criterion is reused while the predicted relative change of its decay
-/// rate and of its lag since it was made stays below this (learned from the last two analyses).
+/// An analysis of the criterion is reused while its decay rate and its lag matrices have changed
+/// by less than this (relative) since it was made: the decay rate as its rate of change between
+/// the last two analyses predicts, the lag matrices as the miss of the first-order equilibrium
+/// and the distance of the inputs say ([`STALE_PER_DISTANCE`]).
 pub const REUSE_CHANGE: f64 = 0.1;
 
 /// ... and while the inputs stay within this distance `|dv| + |dP| / 10 + |dalpha|` of it (an
 /// analysis of an unstable equilibrium: until the decay rate could be back at zero).
-pub const REUSE_DISTANCE: f64 = 0.2;
+pub const REUSE_DISTANCE: f64 = 0.1;
+
+/// The relative change of the lag matrices per unit load distance that a reused analysis is
+/// taken to have (relative to the gross lag, [`Criterion::gross_lag`]): measured at most 0.5 on
+/// the v ramp at v = 3, 0.2 to 0.3 on the field sweep and towards the fold in alpha
+/// (docs/model_auto.md); twice the largest.
+pub const STALE_PER_DISTANCE: f64 = 1.0;
 
 /// Why `model = auto` runs the rung it runs: the reason of its last switch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub enum Reason {
-    /// The first step (the exact model until the criterion has been evaluated).
+    /// A new simulation, or coordinates set from outside: the exact model, until the first
+    /// step's criterion.
     #[default]
     Start,
     /// Fixed from outside ([`super::Simulation::pin_rung`]).
@@ -115,14 +124,18 @@ pub struct Estimates {
     pub to_fold: f64,
     /// Whether the equilibrium passes the static test (det K_q > 0).
     pub statically_stable: bool,
-    /// The first-order lag `|C e|`, `e = -A^-2 B u' - A^-1 E v'` (and the staircase's for held
-    /// inputs) of the state behind the equilibrium: what the plain quasistatic rung (model = 3)
-    /// misses; auto's quasistatic rung adds it.
+    /// The first-order lag `|C e|` of the state behind the equilibrium at the end of the step,
+    /// `e = -A^-2 B u' - A^-1 E v'` for ramps plus `(I - X)^-1 X (A^-1 B du + E dv)`,
+    /// `X = exp(A dtau)`, for the jumps of held inputs: what the plain quasistatic rung
+    /// (model = 3) misses; auto's quasistatic rung adds it.
     pub lag: f64,
+    /// The size of the terms the lag is made of ([`Criterion::gross_lag`]).
+    pub gross_lag: f64,
     /// Tip amplitude bound of the free transient the state carries about the lagged state.
     pub transient: f64,
-    /// The second-order term of the lag, `rho |C e|` with
-    /// `rho = max(|dsigma/dtau| / sigma^2, |d|e|/dtau| / (|e| sigma))`.
+    /// The second-order term of the lag, `rho` times the gross lag (the size of the terms the
+    /// lag is made of), with `rho = max(|dsigma/dtau| / sigma, |d|e|/dtau| / |e|, 1 / t_fold) / sigma`
+    /// plus the relative change of the analysis since it was made.
     pub second_order: f64,
     /// The nonlinear remainder's tip effect at the lagged state.
     pub nonlinear: f64,
@@ -347,11 +360,6 @@ impl Criterion {
         (&ramp + &self.lag_jump * &j, ramp + &self.lag_jump_start * j)
     }
 
-    /// The first-order tip lag |C e| at the end of a step with these loads and jumps.
-    pub fn lag(&self, loads: &Loads, jump: &[f64; 3]) -> f64 {
-        tip_norm(&(&self.c_tip * self.expected_lag(loads, jump).0))
-    }
-
     /// The first-order lag state at the end of a step with these loads and jumps.
     pub fn lag_state(&self, loads: &Loads, jump: &[f64; 3]) -> DVector<f64> {
         self.expected_lag(loads, jump).0
@@ -360,7 +368,8 @@ impl Criterion {
     /// The error estimates of the quasistatic rung (with its first-order lag) over a step from
     /// the state `y` about the equilibrium state `ys` with these loads and jumps, as tip errors relative to L: (the first-order
     /// lag |C e| itself, the amplitude of the free transient the state carries, the
-    /// second-order term `rho |C e|`, the nonlinear remainder's effect at the lagged state).
+    /// second-order term `rho` times the gross lag ([`Criterion::gross_lag`]), the nonlinear
+    /// remainder's effect at the lagged state).
     ///
     /// The nonlinear term is quadratic in the lag: it is evaluated (one acceleration) when the
     /// lag left [1/2, 2] times the one of `memo` = (lag, value) of its last evaluation, else
@@ -377,6 +386,7 @@ impl Criterion {
     ) -> Result<([f64; 4], Option<(f64, f64)>), SimError> {
         let (end, start) = self.expected_lag(loads, jump);
         let lag = tip_norm(&(&self.c_tip * &end));
+        let gross = self.gross_lag(loads, jump);
         let free = DVector::from_column_slice(y) - ys - start;
         let transient = self.transient_amplitude(&free);
         let (nonlinear, memo) = match memo {
@@ -388,7 +398,17 @@ impl Criterion {
                 (value, Some((lag, value)))
             }
         };
-        Ok(([lag, transient, rho * lag, nonlinear], memo))
+        Ok(([lag, transient, rho * gross, nonlinear], memo))
+    }
+
+    /// The size of the terms the lag is made of, which may cancel in it: the ramp's lag at the
+    /// mean rate `u' + du / dtau` plus half a step's motion of the equilibrium (a zero-order hold
+    /// lags its inputs by half a step). Errors of the lag matrices scale with this, not with
+    /// the lag.
+    pub fn gross_lag(&self, loads: &Loads, jump: &[f64; 3]) -> f64 {
+        let j = DVector::from_column_slice(jump);
+        let mean_rate = Self::rates(loads) + &j / self.key.dtau;
+        tip_norm(&(&self.c_tip * (&self.lag_rate * mean_rate))) + 0.5 * tip_norm(&(&self.c_tip * (&self.dys_du * j)))
     }
 
     /// The tip amplitude bound of the free motion from the deviation `x`:
@@ -626,25 +646,35 @@ impl Simulation {
         let Some(mut trend) = self.criterion_for(dtau, false)? else {
             return Ok(None);
         };
-        if trend.stale > 0.0 {
-            // A reused analysis whose staleness would take more than a quarter of the entry
-            // share of the tolerance: a new one (cheaper than a needless exact step).
+        let y = self.state.y.clone();
+        let (mut ys, mut measured) = if trend.decay > 0.0 { self.equilibrium_now(jump) } else { (DVector::zeros(y.len()), 0.0) };
+        let distance = |s: &Self| s.state.auto.analysis.as_ref().map_or(0.0, |k| load_distance(&s.effective_loads().held(), &k.loads));
+        measured = measured.max(STALE_PER_DISTANCE * distance(self));
+        if trend.decay > 0.0 && (trend.stale > 0.0 || measured > 0.0) {
+            // A reused analysis that has changed by more than REUSE_CHANGE, or whose change would
+            // take more than a quarter of the entry share of the tolerance: a new one (cheaper
+            // than a needless exact step).
             let crit = self.criterion.as_ref().expect("criterion_for fills it");
-            let lag = crit.lag(&loads, jump);
-            if trend.stale * lag > 0.25 * ENTRY_SHARE * self.config.model_tolerance {
+            let lag = crit.gross_lag(&loads, jump);
+            let stale = trend.stale.max(measured);
+            if stale > REUSE_CHANGE || stale * lag > 0.25 * ENTRY_SHARE * self.config.model_tolerance {
                 match self.criterion_for(dtau, true)? {
                     Some(t) => trend = t,
                     None => return Ok(None),
                 }
+                (ys, measured) = if trend.decay > 0.0 { self.equilibrium_now(jump) } else { (DVector::zeros(y.len()), 0.0) };
+                measured = measured.max(STALE_PER_DISTANCE * distance(self));
             }
         }
         let Trend { decay, decay_rate, lag_rate, stale, to_hopf, to_fold } = trend;
         // The next term of the slow-manifold expansion, relative to the first: the relative
         // change of the lag and of the slowest time scale within one relaxation time 1/sigma,
         // plus what the analysis' matrices may have changed since they were made.
-        let rho = if decay > 0.0 { (decay_rate.abs() / decay).max(lag_rate.abs()).max(1.0 / to_fold) / decay + stale } else { f64::INFINITY };
-        let y = self.state.y.clone();
-        let ys = if decay > 0.0 { self.equilibrium_now(jump) } else { DVector::zeros(y.len()) };
+        let rho = if decay > 0.0 {
+            (decay_rate.abs() / decay).max(lag_rate.abs()).max(1.0 / to_fold) / decay + stale.max(measured)
+        } else {
+            f64::INFINITY
+        };
         let crit = self.criterion.as_ref().expect("criterion_for fills it");
         let statically_stable = crit.statically_stable;
         let memo = self.state.auto.nonlinear;
@@ -658,6 +688,7 @@ impl Simulation {
             to_fold,
             statically_stable,
             lag,
+            gross_lag: crit.gross_lag(&loads, jump),
             transient,
             second_order,
             nonlinear,
@@ -669,21 +700,37 @@ impl Simulation {
     /// The equilibrium state (q_s, 0) of the loads now, to second order: on the quasistatic
     /// rung its last equilibrium moved by the jump with dq_s/du; otherwise Newton from the
     /// analysis' first-order one (itself if Newton fails).
-    fn equilibrium_now(&mut self, jump: &[f64; 3]) -> DVector<f64> {
+    ///
+    /// Also the measured staleness of the analysis: with `q(u) = q_a + J du + H du^2 / 2`, the
+    /// first-order prediction misses `H du^2 / 2`, so `2 |miss| / |J du|` is the relative change
+    /// of J (which the lag matrices follow) since the analysis, along the inputs' actual path.
+    fn equilibrium_now(&mut self, jump: &[f64; 3]) -> (DVector<f64>, f64) {
         let n = self.modes();
         let loads = self.effective_loads().held();
         let crit = self.criterion.as_ref().expect("an analysis");
         let first = crit.equilibrium_near(&loads);
+        let staleness = |accurate: &[f64], predicted: &DVector<f64>| {
+            let moved = (0..n).map(|i| (predicted[i] - crit.key.q[i]).abs()).fold(0.0, f64::max);
+            let miss = (0..n).map(|i| (accurate[i] - predicted[i]).abs()).fold(0.0, f64::max);
+            if moved > 0.0 { 2.0 * miss / moved } else { 0.0 }
+        };
         let last = &self.state.auto.equilibrium;
         if self.state.auto.active == Reduction::Quasistatic && last.len() == n {
-            let before = Loads::steady(loads.v - jump[0], loads.p - jump[1], loads.alpha - jump[2]);
-            let d = &first - crit.equilibrium_near(&before);
-            return DVector::from_fn(2 * n, |i, _| if i < n { last[i] + d[i] } else { 0.0 });
+            let before = crit.equilibrium_near(&Loads::steady(loads.v - jump[0], loads.p - jump[1], loads.alpha - jump[2]));
+            let stale = staleness(last, &before);
+            let d = &first - before;
+            return (DVector::from_fn(2 * n, |i, _| if i < n { last[i] + d[i] } else { 0.0 }), stale);
         }
         let opts = crate::model::statics::NewtonOptions { max_iterations: NEWTON_ITERATIONS, ..Default::default() };
         match self.model.newton_static(&loads, &first.as_slice()[..n], opts) {
-            Ok(sol) => DVector::from_fn(2 * n, |i, _| if i < n { sol.q[i] } else { 0.0 }),
-            Err(_) => first,
+            Ok(sol) => {
+                let crit = self.criterion.as_ref().expect("an analysis");
+                let moved = (0..n).map(|i| (first[i] - crit.key.q[i]).abs()).fold(0.0, f64::max);
+                let miss = (0..n).map(|i| (sol.q[i] - first[i]).abs()).fold(0.0, f64::max);
+                let stale = if moved > 0.0 { 2.0 * miss / moved } else { 0.0 };
+                (DVector::from_fn(2 * n, |i, _| if i < n { sol.q[i] } else { 0.0 }), stale)
+            }
+            Err(_) => (first, f64::INFINITY),
         }
     }
 
@@ -719,7 +766,7 @@ impl Simulation {
         let remainder = {
             let y = self.state.y.clone();
             let loads = self.effective_loads();
-            let ys = self.equilibrium_now(jump);
+            let (ys, _) = self.equilibrium_now(jump);
             let crit = self.criterion.as_ref().expect("criterion_for fills it");
             crit.linear_error(&mut self.model, &y, &ys, &loads)?
         };
@@ -775,7 +822,7 @@ impl Simulation {
                     self.criterion = Some(Criterion::new(&mut self.model, &key.q, &key.loads, key.dtau, key.tau)?);
                 }
                 let lag_rate = lag_rate / key.lag_scale.max(f64::MIN_POSITIVE);
-                let stale = dt * (decay_rate.abs() / key.decay.abs().max(f64::MIN_POSITIVE)).max(lag_rate.abs());
+                let stale = dt * decay_rate.abs() / key.decay.abs().max(f64::MIN_POSITIVE);
                 let decay = key.decay + decay_rate * dt;
                 let (to_hopf, to_fold) = (to_zero(decay, decay_rate), to_zero(key.slowest + slowest_rate * dt, slowest_rate));
                 return Ok(Some(Trend { decay, decay_rate, lag_rate, stale, to_hopf, to_fold }));
