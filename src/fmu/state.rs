@@ -31,9 +31,9 @@ pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
 /// max_rhs_per_step; 4: buckling_side, the branch rule's analysis cache and quasistatic flag; 5: the linear rung's
 /// reference equilibrium; 6: the input rates apart from the inputs; 7: the warm integrator
 /// (last step with its continuous output, Radau's Newton memory) and the rates of P and
-/// alpha in the loads). States of another model description are refused by their GUID, which
-/// is a hash of it.
-pub const VERSION: u32 = 7;
+/// alpha in the loads; 8: model = auto's state in the simulation state and model_tolerance).
+/// States of another model description are refused by their GUID, which is a hash of it.
+pub const VERSION: u32 = 8;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
 
