@@ -81,7 +81,7 @@ impl Instance {
                 }
                 self.rates = Default::default();
                 self.invalidate_outputs();
-                self.log_switches();
+                self.log_switches(current);
                 let outcome = self.check_quasistatic_validity();
                 self.log(super::logging::Level::Ok, super::logging::Category::Solver, || {
                     format!(
@@ -158,20 +158,19 @@ impl Instance {
         }
     }
 
-    /// model = auto: each switch of rungs in the step, with its reason (logModelSwitch).
-    fn log_switches(&mut self) {
+    /// model = auto: each switch of rungs in the step from `current`, with its reason
+    /// (logModelSwitch).
+    fn log_switches(&mut self, current: f64) {
         let Some(sim) = self.sim.as_mut() else { return };
         let switches = sim.take_switches();
         if switches.is_empty() {
             return;
         }
         let tolerance = sim.config().model_tolerance;
-        let t0 = self.params.t0;
         for s in switches {
             self.log(super::logging::Level::Ok, super::logging::Category::ModelSwitch, || {
                 format!(
-                    "t = {} s (tau = {}): model auto switches from {} to {}: {}",
-                    s.tau * t0,
+                    "t = {current} s (tau = {:.6}): model auto switches from {} to {}: {}",
                     s.tau,
                     rung_name(s.from),
                     rung_name(s.to),
