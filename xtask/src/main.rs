@@ -8,7 +8,9 @@
 //! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and out/demo_*.png
 //! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
 //!   limit cycle through FMPy (examples/bench_fmpy.py), Model Exchange with CVODE against
-//!   co-simulation at equal accuracy (examples/bench_me.py)
+//!   co-simulation at equal accuracy (examples/bench_me.py), and the cost against the
+//!   communication step on the FMI functions and through FMPy (examples/communication_steps.rs,
+//!   examples/bench_communication_fmpy.py; out/communication_steps.png)
 //! - `memcheck` valgrind memcheck over the release build of examples/memcheck_cycles.rs (1000
 //!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
 //! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
@@ -283,6 +285,18 @@ fn bench() -> Result<()> {
     let fmu = fmu()?;
     let python = venv()?;
     run(Command::new(&python).current_dir(root()).arg("examples/bench_fmpy.py").arg("--fmu").arg(&fmu))?;
+    // Cost against the communication step: on the FMI functions, then through FMPy (chart).
+    let json = root().join("out").join("communication_steps.json");
+    run(cargo().args(["run", "--release", "--example", "communication_steps", "--", "--json"]).arg(&json))?;
+    run(Command::new(&python)
+        .current_dir(root())
+        .arg("examples/bench_communication_fmpy.py")
+        .arg("--fmu")
+        .arg(&fmu)
+        .arg("--rust")
+        .arg(&json)
+        .arg("--out")
+        .arg(root().join("out").join("communication_steps.png")))?;
     // Model Exchange (FMPy + CVODE) against the co-simulation integrator at equal accuracy.
     run(Command::new(&python).current_dir(root()).arg("examples/bench_me.py").arg("--fmu").arg(&fmu))
 }
