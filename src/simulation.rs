@@ -428,16 +428,23 @@ pub const SETTLE_MIN: f64 = 100.0;
 struct LinearOde<'a> {
     a: &'a DMatrix<f64>,
     y_s: &'a [f64],
+    /// The affine terms of the linearisation about (y_s, u_0) along the inputs' ramps:
+    /// `y' = A (y - y_s) + c + b (t - t0)`, c = f(y_s, u_0) (the ramp of v's own force; zero for
+    /// held inputs) and b = B du/dtau (the inputs' first-order effect).
+    forcing: &'a [f64],
+    forcing_rate: &'a [f64],
+    t0: f64,
 }
 
 impl OdeSystem for LinearOde<'_> {
     fn dim(&self) -> usize {
         self.y_s.len()
     }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let n = self.y_s.len();
+        let dt = t - self.t0;
         for i in 0..n {
-            let mut acc = 0.0;
+            let mut acc = self.forcing[i] + self.forcing_rate[i] * dt;
             for j in 0..n {
                 acc += self.a[(i, j)] * (y[j] - self.y_s[j]);
             }
@@ -509,9 +516,14 @@ impl OdeSystem for Metered<'_> {
 /// recomputed deterministically from `loads` and the cached static equilibrium).
 #[derive(Debug, Clone)]
 struct LinearCache {
+    /// The loads of the step's start (v's ramp included) and the mean rates of v, P and alpha
+    /// over the step (the field's through the coil lag).
     loads: Loads,
+    rates: [f64; 3],
     a: DMatrix<f64>,
     y_s: Vec<f64>,
+    forcing: Vec<f64>,
+    forcing_rate: Vec<f64>,
 }
 
 /// Largest |q_i| (rad) a state may hold. Beyond it the pipe has wound round hundreds of times,
@@ -807,9 +819,10 @@ impl Simulation {
                 metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?
             }
             Reduction::Linear => {
-                self.update_linearisation()?;
+                self.update_linearisation(dtau)?;
                 let lin = self.linear.as_ref().expect("update_linearisation fills the cache");
-                let mut ode = LinearOde { a: &lin.a, y_s: &lin.y_s };
+                let (forcing, forcing_rate) = (&lin.forcing[..], &lin.forcing_rate[..]);
+                let mut ode = LinearOde { a: &lin.a, y_s: &lin.y_s, forcing, forcing_rate, t0: tau };
                 metered(&mut self.integrator, &mut ode, &mut tau, &mut y)?
             }
             Reduction::Quasistatic => {
@@ -976,14 +989,31 @@ impl Simulation {
         Ok(self.state.analysis.stable_equilibria)
     }
 
-    /// Recompute A and y_s of the linear rung when the loads changed. The reference follows the
-    /// inputs as the quasistatic rung does (the branch rule applied along the input history:
-    /// warm-started, snapping where its branch is lost), from the branch rule's equilibrium at the
-    /// first step; it is part of the state, so a restored run continues bit-identically.
-    fn update_linearisation(&mut self) -> Result<(), SimError> {
-        let loads = Loads { v_rate: 0.0, ..self.effective_loads() };
+    /// Recompute A, y_s and the ramps' forcing of the linear rung when the loads or their rates
+    /// changed. The reference follows the inputs as the quasistatic rung does (the branch rule
+    /// applied along the input history: warm-started, snapping where its branch is lost), from the
+    /// branch rule's equilibrium at the first step; it is part of the state, so a restored run
+    /// continues bit-identically. Inputs that ramp over the step (mean rates over `dtau`, the
+    /// field's through its lag) enter at first order, `B du/dtau (t - t0)`, with v's own ramp
+    /// force `f(y_s, u_0)`: the linearisation about the start of the step along its inputs
+    /// (docs/model.md M22), so a ramped sweep is no staircase of references.
+    fn update_linearisation(&mut self, dtau: f64) -> Result<(), SimError> {
+        let moving = self.effective_loads();
+        let loads = Loads { v_rate: 0.0, ..moving };
+        let rates = if dtau > 0.0 && self.inputs_move() {
+            let (p1, alpha1) = match self.lag() {
+                Some(lag) => lag.at(&self.state.loads, dtau),
+                None => {
+                    let l = self.state.loads.after(dtau);
+                    (l.p, l.alpha)
+                }
+            };
+            [moving.v_rate, (p1 - loads.p) / dtau, (alpha1 - loads.alpha) / dtau]
+        } else {
+            [moving.v_rate, 0.0, 0.0]
+        };
         let n = self.modes();
-        if self.linear.as_ref().is_some_and(|c| c.loads == loads) && self.state.linear_reference.len() == n {
+        if self.linear.as_ref().is_some_and(|c| c.loads == loads && c.rates == rates) && self.state.linear_reference.len() == n {
             return Ok(());
         }
         let q_s = if self.state.linear_reference.len() == n {
@@ -999,9 +1029,21 @@ impl Simulation {
         };
         self.state.linear_reference = q_s.clone();
         let a = self.model.linearise(&q_s, &loads)?.state_matrix()?;
+        let mut forcing = vec![0.0; 2 * n];
+        let mut forcing_rate = vec![0.0; 2 * n];
+        let zero = vec![0.0; n];
+        if rates[0] != 0.0 {
+            self.model.acceleration(&q_s, &zero, &moving, &mut forcing[n..])?;
+        }
+        if rates.iter().any(|&r| r != 0.0) {
+            let b = self.model.input_jacobian(&q_s, &zero, &loads)?;
+            for i in 0..n {
+                forcing_rate[n + i] = (0..3).map(|k| b[(i, k)] * rates[k]).sum();
+            }
+        }
         let mut y_s = q_s;
-        y_s.resize(2 * self.modes(), 0.0);
-        self.linear = Some(LinearCache { loads, a, y_s });
+        y_s.resize(2 * n, 0.0);
+        self.linear = Some(LinearCache { loads, rates, a, y_s, forcing, forcing_rate });
         Ok(())
     }
 
