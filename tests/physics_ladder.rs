@@ -95,3 +95,37 @@ fn coil_lag_is_a_first_order_filter() {
     assert!(gap < 1e-6, "gap {gap:.2e}");
     assert!(Simulation::new(SimConfig { coil_time_constant: f64::NAN, ..cfg }).is_err());
 }
+
+/// Linear rung on a ramped field sweep (alpha at 0.01 rad/tau for 40 tau from the equilibrium at
+/// v = 3, P = 10, given as a rate, `set_field_rate`): the pipe's motion about its moving
+/// equilibrium is small, so the linear rung with the ramps' first-order forcing (M22a) follows
+/// the full model to second order in the rate. Asserted: the gap is below 1e-6 (1.9e-7 measured), a hundredth
+/// of the quasistatic rung's lag on the same sweep (2.7e-4: first order in the rate) and of the
+/// gap the same rung shows when alpha is held over each step instead (1.8e-3: a staircase).
+#[test]
+fn linear_rung_follows_a_ramped_sweep_to_second_order() {
+    let run = |r: Reduction, held: bool| {
+        let mut s = sim(r);
+        s.set_loads(3.0, 10.0, 0.0, false).unwrap();
+        s.start_at_equilibrium().unwrap();
+        let rate = 0.01;
+        (1..=80)
+            .map(|k| {
+                if held {
+                    s.set_loads(3.0, 10.0, rate * 0.5 * (k - 1) as f64, false).unwrap();
+                } else {
+                    s.set_field_rate(0.0, rate).unwrap();
+                }
+                s.advance(0.5).unwrap();
+                s.tip().unwrap().eta1
+            })
+            .collect::<Vec<f64>>()
+    };
+    let gap = |a: &[f64], b: &[f64]| a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    let full = run(Reduction::Full, false);
+    let linear = gap(&full, &run(Reduction::Linear, false));
+    let quasistatic = gap(&full, &run(Reduction::Quasistatic, false));
+    let staircase = gap(&full, &run(Reduction::Linear, true));
+    eprintln!("gaps to the full model: linear {linear:.2e}, quasistatic {quasistatic:.2e}, linear on a staircase {staircase:.2e}");
+    assert!(linear < 1e-6 && linear < quasistatic / 100.0 && linear < staircase / 100.0, "{linear:.2e} {quasistatic:.2e} {staircase:.2e}");
+}
