@@ -64,6 +64,9 @@
       <BaseUnit kg="-1" s="2" A="1"/>
       <DisplayUnit name="1/mT" factor="0.001"/>
     </Unit>
+    <Unit name="1/rad">
+      <BaseUnit rad="-1"/>
+    </Unit>
   </UnitDefinitions>
 
   <TypeDefinitions>

@@ -8,6 +8,7 @@ use thiserror::Error;
 
 use crate::model::branches::{BranchError, FlowPath, Instability, PathOptions, Settle};
 use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::sensitivity::{CriticalSensitivity, DesignParameter, SensitivityError};
 use crate::model::stability::{CriticalOptions, StabilityError};
 use crate::model::statics::StaticsError;
 use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
@@ -100,6 +101,8 @@ pub enum SimError {
     Stability(#[from] StabilityError),
     #[error(transparent)]
     Branch(#[from] BranchError),
+    #[error(transparent)]
+    Sensitivity(#[from] SensitivityError),
     #[error("invalid state: {0}")]
     InvalidState(String),
     #[error("work limit reached at tau = {tau} on the way to tau = {tau_end}: more than {limit} right-hand-side evaluations in one step (an analytic Jacobian counts as {JACOBIAN_COST})")]
@@ -577,6 +580,9 @@ pub struct Simulation {
     /// The branch rule's path in v at the current field (derived data: recomputed, never
     /// saved, since it is a function of the field and the configuration).
     path: Option<FlowPath>,
+    /// `dv_cr/d(P, alpha)` at the field of `path`, or why not (derived data like the path,
+    /// never saved).
+    critical_sensitivity: Option<Result<CriticalSensitivity, SensitivityError>>,
     /// What the last quasistatic step met (a jump, or no stable equilibrium).
     quasistatic_note: Option<QuasistaticNote>,
     /// Scratch for the solution served from the integrator's last step.
@@ -620,6 +626,7 @@ impl Simulation {
             },
             linear: None,
             path: None,
+            critical_sensitivity: None,
             quasistatic_note: None,
             scratch: Vec::new(),
         })
@@ -718,6 +725,7 @@ impl Simulation {
             let opts = self.path_options();
             let v_max = CriticalOptions::default().v_max;
             self.path = Some(self.model.flow_path(l.p, l.alpha, v_max, &opts, &mut DynamicSettle::default())?);
+            self.critical_sensitivity = None;
         }
         Ok(self.path.as_ref().expect("just computed"))
     }
@@ -1072,6 +1080,20 @@ impl Simulation {
                 _ => Instability::None,
             },
         })
+    }
+
+    /// `dv_cr/dP` and `dv_cr/dalpha` at the field the pipe feels (the FMU's `dvcr_dBa` over
+    /// `P_per_Ba` and `dvcr_dalpha`; docs/model.md M36), from the branch rule's path of
+    /// [`Simulation::analysis`]: implicit derivatives at the crossing, 0 where v_cr is constant
+    /// nearby ([`Model::critical_velocity_sensitivity`]); cached with the path.
+    pub fn critical_velocity_sensitivity(&mut self) -> Result<CriticalSensitivity, SimError> {
+        self.flow_path()?;
+        if self.critical_sensitivity.is_none() {
+            let path = self.path.as_ref().expect("computed");
+            let pars = [DesignParameter::MagneticLoad, DesignParameter::FieldAngle];
+            self.critical_sensitivity = Some(self.model.critical_velocity_sensitivity(path, &pars));
+        }
+        Ok(self.critical_sensitivity.clone().expect("computed")?)
     }
 
     /// Tip displacements of the current state.

@@ -26,6 +26,8 @@ pub(super) struct OutputCache {
     pub shape: Option<([f64; SHAPE_POINTS], [f64; SHAPE_POINTS])>,
     /// (critical_velocity, stability_margin, outcome) for the loads held by the simulation.
     pub analysis: Option<(f64, f64, Outcome)>,
+    /// (dv_cr/dP, dv_cr/dalpha, outcome) for the field held by the simulation.
+    pub sensitivity: Option<(f64, f64, Outcome)>,
 }
 
 /// Loads for which the stability analysis failed (not retried until they change).
@@ -63,6 +65,9 @@ pub struct Instance {
     pub(super) sampler: Option<ShapeSampler>,
     pub(super) cache: OutputCache,
     pub(super) analysis_failed_for: Option<LoadsKey>,
+    /// The field (P, alpha) whose dvcr_dBa, dvcr_dalpha were last explained in the log (where
+    /// they are 0 by definition or could not be computed), so that it is said once per field.
+    pub(super) sensitivity_noted_for: Option<(f64, f64)>,
     pub(super) states: HashMap<u64, Snapshot>,
     pub(super) next_state_id: u64,
     pub(super) warned: Warned,
@@ -95,6 +100,7 @@ impl Instance {
             sampler: None,
             cache: OutputCache::default(),
             analysis_failed_for: None,
+            sensitivity_noted_for: None,
             states: HashMap::new(),
             next_state_id: 1,
             warned: Warned::default(),
@@ -302,6 +308,7 @@ impl Instance {
         self.derivatives = None;
         self.error_cache = None;
         self.analysis_failed_for = None;
+        self.sensitivity_noted_for = None;
         Ok(())
     }
 

@@ -160,6 +160,7 @@ impl Instance {
         self.cache = OutputCache::default();
         self.derivatives = None;
         self.analysis_failed_for = None;
+        self.sensitivity_noted_for = None;
         Ok(())
     }
 }

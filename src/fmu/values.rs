@@ -6,9 +6,11 @@ use super::calls::Call;
 use super::data::{Inputs, Parameters, Phase};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::{Instance, OutputCache};
+use super::logging::{Category, Level};
 use super::validation::{check_inputs, check_integer_parameter, check_real_parameter};
 use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealInput, RealOutput, RealVariable, VarType, SHAPE_POINTS};
 use crate::accuracy::{self, ErrorEstimate};
+use crate::model::branches::Instability;
 use crate::model::params::Num;
 use crate::model::Loads;
 
@@ -158,6 +160,9 @@ impl Instance {
             RealOutput::CriticalVelocity => self.analysis_output().map(|(vcr, _, o)| (vcr, o)),
             // The core's margin is per tau; the output per second (t = T0 tau).
             RealOutput::StabilityMargin => self.analysis_output().map(|(_, margin, o)| (margin / self.params.t0, o)),
+            // dv_cr/dBa = P_per_Ba dv_cr/dP (P = P_per_Ba Ba).
+            RealOutput::DvcrDba => self.sensitivity_output().map(|(d, _, o)| (d * self.params.p_per_ba, o)),
+            RealOutput::DvcrDalpha => self.sensitivity_output().map(|(_, d, o)| (d, o)),
             RealOutput::CriticalVelocityError => self.error_estimate().map(|(e, o)| (e.critical_velocity, o)),
             RealOutput::TipError => self.error_estimate().map(|(e, o)| (length * e.tip, o)),
             RealOutput::ShapeX(k) => Ok((length * self.shape()?.0[k], Outcome::Ok)),
@@ -255,6 +260,49 @@ impl Instance {
         }
         self.cache.analysis = Some(a);
         Ok(a)
+    }
+
+    /// `(dv_cr/dP, dv_cr/dalpha)` for the current field ([`Simulation::critical_velocity_sensitivity`],
+    /// docs/sensitivity.md), cached with the outputs. Never NaN: 0 where critical_velocity is
+    /// constant nearby (stable up to v = 30, or no stable equilibrium at rest), said once per
+    /// field in the log (logSolver); 0 with fmi2Warning and a logged reason where it has no
+    /// derivative (a loss at a branch point) or the analysis failed.
+    fn sensitivity_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
+        let (_, _, analysis) = self.analysis_output()?;
+        if let Some(s) = self.cache.sensitivity {
+            return Ok(s);
+        }
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let (l, held) = (sim.effective_loads(), sim.state().loads);
+        let (key, loads) = ((l.p, l.alpha), (held.v, held.p, held.alpha));
+        let first = self.sensitivity_noted_for != Some(key);
+        let result = if self.analysis_failed_for == Some(loads) {
+            Err("the stability analysis failed (see the warning above)".to_string())
+        } else {
+            sim.critical_velocity_sensitivity().map_err(|e| e.to_string())
+        };
+        let where_ = format!("P = {}, alpha = {}", l.p, l.alpha);
+        let value = match result {
+            Ok(c) if c.kind == Instability::None || c.at_rest => {
+                if first {
+                    let why = if c.at_rest { "no stable equilibrium is left at rest (critical_velocity = 0)" } else { "the pipe is stable up to v = 30 (critical_velocity = 30)" };
+                    self.log(Level::Ok, Category::Solver, || format!("at {where_} {why}: dvcr_dBa and dvcr_dalpha are 0"));
+                }
+                (0.0, 0.0, analysis)
+            }
+            Ok(c) => (c.derivatives[0], c.derivatives[1], analysis),
+            Err(e) => {
+                if first {
+                    self.warn(&format!("dvcr_dBa and dvcr_dalpha at {where_} are 0: {e}"));
+                }
+                (0.0, 0.0, Outcome::Warning)
+            }
+        };
+        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let value = (finite(value.0), finite(value.1), value.2);
+        self.sensitivity_noted_for = Some(key);
+        self.cache.sensitivity = Some(value);
+        Ok(value)
     }
 
     /// The estimated discretisation errors at the current inputs (src/accuracy.rs), computed

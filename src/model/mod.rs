@@ -13,6 +13,7 @@ pub mod kinematics;
 pub mod params;
 pub mod quadrature;
 pub mod residual;
+pub mod sensitivity;
 pub mod stability;
 pub mod statics;
 

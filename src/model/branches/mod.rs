@@ -200,6 +200,33 @@ pub struct FlowPath {
     pub critical: PathCritical,
 }
 
+/// The derivative in `par` of a quantity `eval(loads)` that is linear in P cos(alpha),
+/// P sin(alpha) and v^2 (K and K_q, M19-M20), from exact differences of its values.
+fn load_combination<T>(par: Parameter, base: &Loads, mut eval: impl FnMut(Loads) -> Result<T, ModelError>) -> Result<T, ModelError>
+where
+    T: Clone + std::ops::Sub<Output = T> + std::ops::Mul<f64, Output = T>,
+{
+    match par {
+        Parameter::MagneticLoad => {
+            let k1 = eval(Loads { p: 1.0, ..*base })?;
+            let k0 = eval(Loads { p: 0.0, ..*base })?;
+            Ok(k1 - k0)
+        }
+        Parameter::FlowVelocity => {
+            let k1 = eval(Loads { v: 1.0, ..*base })?;
+            let k0 = eval(Loads { v: 0.0, ..*base })?;
+            Ok((k1 - k0) * (2.0 * base.v))
+        }
+        Parameter::FieldAngle => {
+            let k0 = eval(Loads { p: 0.0, ..*base })?;
+            let a = eval(Loads { p: 1.0, alpha: 0.0, ..*base })? - k0.clone();
+            let b = eval(Loads { p: 1.0, alpha: std::f64::consts::FRAC_PI_2, ..*base })? - k0;
+            let (s, c) = base.alpha.sin_cos();
+            Ok((b * c - a * s) * base.p)
+        }
+    }
+}
+
 /// A branch traced through folds and branch points, stable and unstable parts alike (for
 /// bifurcation diagrams).
 #[derive(Debug, Clone, Default)]
@@ -220,25 +247,19 @@ impl Model {
     /// v^2, eq. 26, so differences of residuals give the derivative without truncation).
     pub fn load_derivative(&mut self, q: &[f64], loads: &Loads, par: Parameter) -> Result<DVector<f64>, ModelError> {
         let base = Loads { v_rate: 0.0, ..*loads };
-        match par {
-            Parameter::MagneticLoad => {
-                let k1 = self.static_residual(q, &Loads { p: 1.0, ..base }, None)?;
-                let k0 = self.static_residual(q, &Loads { p: 0.0, ..base }, None)?;
-                Ok(k1 - k0)
-            }
-            Parameter::FlowVelocity => {
-                let k1 = self.static_residual(q, &Loads { v: 1.0, ..base }, None)?;
-                let k0 = self.static_residual(q, &Loads { v: 0.0, ..base }, None)?;
-                Ok((k1 - k0) * (2.0 * base.v))
-            }
-            Parameter::FieldAngle => {
-                let k0 = self.static_residual(q, &Loads { p: 0.0, ..base }, None)?;
-                let a = self.static_residual(q, &Loads { p: 1.0, alpha: 0.0, ..base }, None)? - &k0;
-                let b = self.static_residual(q, &Loads { p: 1.0, alpha: std::f64::consts::FRAC_PI_2, ..base }, None)? - &k0;
-                let (s, c) = base.alpha.sin_cos();
-                Ok((b * c - a * s) * base.p)
-            }
-        }
+        load_combination(par, &base, |l| self.static_residual(q, &l, None))
+    }
+
+    /// `dK_q/d lambda` at q for one load (docs/model.md M33): the same exact differences as
+    /// [`Model::load_derivative`], of the Jacobian M20 (also linear in P cos(alpha), P sin(alpha), v^2).
+    pub fn load_derivative_of_stiffness(&mut self, q: &[f64], loads: &Loads, par: Parameter) -> Result<DMatrix<f64>, ModelError> {
+        let base = Loads { v_rate: 0.0, ..*loads };
+        let n = self.modes();
+        load_combination(par, &base, |l| {
+            let mut kq = DMatrix::zeros(n, n);
+            self.static_residual(q, &l, Some(&mut kq))?;
+            Ok(kq)
+        })
     }
 
     /// The stable equilibrium near a state (q, p) of the dynamics at `loads`, if the state is
