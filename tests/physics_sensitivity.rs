@@ -399,6 +399,10 @@ fn critical_velocity_sensitivities_at_a_fold_match_central_differences() {
     let sens = m.critical_velocity_sensitivity(&fp, &pars).unwrap();
     let v_fold = fold_by_moore_spence(&c, &sens.q, sens.v_cr);
     assert!((v_fold - sens.v_cr).abs() < 1e-9, "Moore-Spence {v_fold} against the path's {}", sens.v_cr);
+    // alpha = pi with chi_n = 0 is mirror-symmetric and the fold is on the buckled branch the
+    // rule chose: alpha and phi break the symmetry (a kink of v_cr; the derivatives compared here
+    // are the buckled branch's, which Moore-Spence follows), P and m keep it.
+    assert_eq!(sens.kink, vec![false, true, false, true]);
     for (k, &par) in pars.iter().enumerate() {
         let fd = (fold_by_moore_spence(&c.moved(par, H), &sens.q, sens.v_cr) - fold_by_moore_spence(&c.moved(par, -H), &sens.q, sens.v_cr))
             / (2.0 * H);
@@ -411,20 +415,29 @@ fn critical_velocity_sensitivities_at_a_fold_match_central_differences() {
 }
 
 #[test]
-fn where_v_cr_is_constant_its_derivatives_are_zero_and_misuse_is_an_error() {
-    // Stable up to v = 30 (S = 1, alpha = 0: the field straightens the pipe) and no stable
-    // equilibrium at rest: the derivatives are 0 by definition; a segment the model has not is
-    // an error.
-    let mut m = Case { name: "", params: alternating(1), p: 10.0, alpha: 0.0, v: 0.0, nodes: 0 }.model(Fidelity::Exact);
-    let fp = m.flow_path(40.0, 0.0, 30.0, &PathOptions::default(), &mut DynamicSettle::default()).unwrap();
-    let s = m.critical_velocity_sensitivity(&fp, &[D::MagneticLoad, D::FieldAngle]).unwrap();
-    assert_eq!(s.kind, fp.critical.kind);
-    if s.kind == Instability::None {
-        assert_eq!(s.derivatives, vec![0.0, 0.0]);
+fn identities_zeros_where_v_cr_is_constant_and_misuse() {
+    let mut m = Case { name: "", params: alternating(1), p: 0.0, alpha: 0.0, v: 0.0, nodes: 0 }.model(Fidelity::Exact);
+    let opts = PathOptions::default();
+    let pars = [D::MagneticLoad, D::FieldAngle, D::SegmentStrength(0), D::SegmentAngle(0)];
+    // S = 1, alpha = pi: the straight pipe, mirror-symmetric in alpha about pi, so dv_cr/dalpha =
+    // 0; and a uniform direction phi is the field turned by -phi (M3), so dv_cr/dphi =
+    // -dv_cr/dalpha, and strengths times c are the field times c, so m dv_cr/dm = P dv_cr/dP.
+    for (p, alpha) in [(5.0, PI), (10.0, PI / 3.0)] {
+        let fp = m.flow_path(p, alpha, 30.0, &opts, &mut DynamicSettle::default()).unwrap();
+        let d = m.critical_velocity_sensitivity(&fp, &pars).unwrap().derivatives;
+        if alpha == PI {
+            assert!(d[1].abs() < 1e-12, "dv_cr/dalpha = {} at alpha = pi", d[1]);
+        }
+        assert!((d[3] + d[1]).abs() < 1e-12 * d[1].abs().max(1.0), "direction {} against field angle {}", d[3], d[1]);
+        assert!((d[2] - p * d[0]).abs() < 1e-10 * d[2].abs().max(1.0), "strength {} against P dv/dP {}", d[2], p * d[0]);
     }
+    // S = 1, alpha = 0, P = 1000: stable up to v = 30, v_cr is v_max nearby: derivatives 0.
+    let fp = m.flow_path(1000.0, 0.0, 30.0, &opts, &mut DynamicSettle::default()).unwrap();
+    let s = m.critical_velocity_sensitivity(&fp, &pars).unwrap();
+    assert_eq!((s.kind, s.v_cr, s.derivatives), (Instability::None, 30.0, vec![0.0; 4]));
+    // A segment the magnetisation has not (S = 1 has no free end) is an error, not a number.
     let q = vec![0.3, -0.1, 0.05];
-    assert!(m.residual_partials(&q, &Loads::steady(1.0, 5.0, 0.5), D::SegmentEnd(0)).is_err(), "S = 1 has no free end");
-    assert!(m.residual_partials(&q, &Loads::steady(1.0, 5.0, 0.5), D::SegmentStrength(1)).is_err());
+    for par in [D::SegmentEnd(0), D::SegmentStrength(1), D::SegmentAngle(1)] {
+        assert!(m.residual_partials(&q, &Loads::steady(1.0, 5.0, 0.5), par).is_err(), "{par:?}");
+    }
 }
-
-

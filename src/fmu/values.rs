@@ -264,9 +264,10 @@ impl Instance {
 
     /// `(dv_cr/dP, dv_cr/dalpha)` for the current field ([`Simulation::critical_velocity_sensitivity`],
     /// docs/sensitivity.md), cached with the outputs. Never NaN: 0 where critical_velocity is
-    /// constant nearby (stable up to v = 30, or no stable equilibrium at rest), said once per
-    /// field in the log (logSolver); 0 with fmi2Warning and a logged reason where it has no
-    /// derivative (a loss at a branch point) or the analysis failed.
+    /// constant nearby (stable up to v = 30, or no stable equilibrium at rest) and at a kink of a
+    /// mirror-symmetric field (the mean of the one-sided derivatives), said once per field in the
+    /// log (logSolver); 0 with fmi2Warning and a logged reason where it has no derivative (a loss
+    /// at a branch point) or the analysis failed.
     fn sensitivity_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
         let (_, _, analysis) = self.analysis_output()?;
         if let Some(s) = self.cache.sensitivity {
@@ -290,7 +291,20 @@ impl Instance {
                 }
                 (0.0, 0.0, analysis)
             }
-            Ok(c) => (c.derivatives[0], c.derivatives[1], analysis),
+            Ok(c) => {
+                let kinked = |k: usize| c.kink[k].then_some(c.derivatives[k]);
+                for (name, one_sided) in [("Ba", kinked(0)), ("alpha", kinked(1))] {
+                    if let (Some(d), true) = (one_sided, first) {
+                        self.log(Level::Ok, Category::Solver, || {
+                            format!(
+                                "at {where_} critical_velocity has a kink in {name}: the field is mirror-symmetric and the path took the buckling_side branch, the mirror image takes over on the other side; one-sided derivatives +-{d:e} (per unit of P or rad), dvcr_d{name} is their mean 0"
+                            )
+                        });
+                    }
+                }
+                let value = |k: usize| if c.kink[k] { 0.0 } else { c.derivatives[k] };
+                (value(0), value(1), analysis)
+            }
             Err(e) => {
                 if first {
                     self.warn(&format!("dvcr_dBa and dvcr_dalpha at {where_} are 0: {e}"));

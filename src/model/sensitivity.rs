@@ -122,6 +122,13 @@ pub struct CriticalSensitivity {
     pub q: Vec<f64>,
     /// Whether stability was lost while the field was applied at rest (v_cr = 0).
     pub at_rest: bool,
+    /// For each parameter: whether v_cr has a kink there. In a mirror-symmetric problem (chi_n = 0,
+    /// alpha a multiple of pi: `-q` is an equilibrium with `q`) whose crossing is at an
+    /// asymmetric equilibrium (a side the rule chose, `PathOptions::side`), a parameter that
+    /// breaks the symmetry (alpha, a direction phi_r) moves the path to the mirror image on one
+    /// side: v_cr is even in it, and `derivatives` holds the one-sided derivative on the chosen
+    /// branch (the other side's is its negative; the central difference is 0).
+    pub kink: Vec<bool>,
 }
 
 /// The linearisation at an equilibrium with one simple eigenvalue lambda, its right and left
@@ -155,6 +162,10 @@ impl EigenPoint {
 /// Relative size of the smallest singular value of K_q below which a loss of stability counts as
 /// located on a singular point (a fold or branch point).
 const SINGULAR_TOL: f64 = 1e-6;
+
+/// Residual below which the mirror image of an equilibrium counts as one too (the corrector and
+/// Newton solve K to 1e-11; rounding of sin(k pi) is 1e-16 of P).
+const MIRROR_TOL: f64 = 1e-9;
 
 /// Relative tolerance in v of the refined Hopf point (a few hundred rounding errors of Re lambda
 /// over its slope).
@@ -544,13 +555,32 @@ impl Model {
         Err(SensitivityError::HopfRefinement { v, re: lambda.re })
     }
 
+    /// Which parameters break the mirror symmetry of the equilibrium q of `loads`, if the
+    /// problem has one there (`-q` is an equilibrium too, and distinct): `dK/dp` not odd in q
+    /// (alpha, a direction phi_r; P, strengths and ends keep it). See [`CriticalSensitivity::kink`].
+    fn mirror_kinks(&mut self, q: &[f64], loads: &Loads, pars: &[DesignParameter]) -> Result<Vec<bool>, SensitivityError> {
+        let mirror: Vec<f64> = q.iter().map(|x| -x).collect();
+        let size = q.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        if size <= 1e-9 || self.static_residual(&mirror, loads, None)?.amax() > MIRROR_TOL {
+            return Ok(vec![false; pars.len()]);
+        }
+        let mut out = Vec::with_capacity(pars.len());
+        for &par in pars {
+            let (a, _) = self.residual_partials(q, loads, par)?;
+            let (b, _) = self.residual_partials(&mirror, loads, par)?;
+            out.push((a + &b).amax() > MIRROR_TOL * b.amax().max(1.0));
+        }
+        Ok(out)
+    }
+
     /// `dv_cr/dp` along the branch rule's path (M36) for each parameter: at a Hopf point (flutter)
     /// `-Re(dlambda/dp) / Re(dlambda/dv)` at the crossing refined by [`Model::refine_hopf`]; at a
     /// fold (divergence with nothing stable) `-psi^T dK/dp / psi^T dK/dv` with psi the left null
     /// vector of K_q; 0 where v_cr is constant nearby (lost at rest, or not lost up to v_max),
     /// and 0 for the flow velocity itself (v_cr is a function of the field and the design).
     /// A divergence at a branch point (psi^T dK/dv = 0) or at an unlocated point is
-    /// [`SensitivityError::NotDifferentiable`].
+    /// [`SensitivityError::NotDifferentiable`]; kinks of a mirror-symmetric problem are flagged
+    /// in [`CriticalSensitivity::kink`].
     pub fn critical_velocity_sensitivity(&mut self, path: &FlowPath, pars: &[DesignParameter]) -> Result<CriticalSensitivity, SensitivityError> {
         let crit = &path.critical;
         let constant = |v_cr: f64, at_rest: bool| CriticalSensitivity {
@@ -559,6 +589,7 @@ impl Model {
             derivatives: vec![0.0; pars.len()],
             q: crit.q_s.clone(),
             at_rest,
+            kink: vec![false; pars.len()],
         };
         let Some(v_cr) = crit.v_cr else {
             let v_max = path.knots.last().map_or(0.0, |k| k.0);
@@ -579,7 +610,8 @@ impl Model {
                     let d = if par == DesignParameter::FlowVelocity { 0.0 } else { -self.eigenvalue_derivative(&pt, par)?.re / slope };
                     derivatives.push(d);
                 }
-                Ok(CriticalSensitivity { kind: crit.kind, v_cr: pt.loads.v, derivatives, q: pt.q, at_rest: false })
+                let kink = self.mirror_kinks(&pt.q, &pt.loads, pars)?;
+                Ok(CriticalSensitivity { kind: crit.kind, v_cr: pt.loads.v, derivatives, q: pt.q, at_rest: false, kink })
             }
             Instability::Divergence => {
                 let loads = Loads::steady(v_cr, path.p, path.alpha);
@@ -613,7 +645,8 @@ impl Model {
                     };
                     derivatives.push(d);
                 }
-                Ok(CriticalSensitivity { kind: crit.kind, v_cr, derivatives, q, at_rest: false })
+                let kink = self.mirror_kinks(&q, &loads, pars)?;
+                Ok(CriticalSensitivity { kind: crit.kind, v_cr, derivatives, q, at_rest: false, kink })
             }
             Instability::None => Ok(constant(v_cr, false)),
         }
