@@ -163,3 +163,20 @@ def test_wrong_token_is_refused(fmu3, md3, tmp_path):
     with pytest.raises(Exception, match="Failed to instantiate"):
         s.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
     assert any("does not match this FMU's" in m for m in messages)
+
+
+def test_the_sensitivity_outputs_are_those_of_the_fmi2_fmu(slave3, slave):
+    # dvcr_dBa and dvcr_dalpha (docs/sensitivity.md) come from the same instance code: bit for bit.
+    fields = [(10.0, 1.0472), (15.0, 3.141592653589793)]
+    s, vr = slave3, slave3.vr
+    p_per_ba = s.getFloat64([vr["P_per_Ba"]])[0]
+    s.setFloat64([vr["Ba"], vr["alpha"]], [fields[0][0] / p_per_ba, fields[0][1]])
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    two = slave()
+    two.init(Ba=fields[0][0] / p_per_ba, alpha=fields[0][1])
+    for p, alpha in fields:
+        s.setFloat64([vr["Ba"], vr["alpha"]], [p / p_per_ba, alpha])
+        two.set(Ba=p / p_per_ba, alpha=alpha)
+        got = s.getFloat64([vr["dvcr_dBa"], vr["dvcr_dalpha"], vr["critical_velocity"]])
+        assert got == two.get("dvcr_dBa", "dvcr_dalpha", "critical_velocity") and got[0] != 0.0

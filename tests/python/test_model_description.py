@@ -14,7 +14,7 @@ PARAMETERS = [
 PARAMETERS += [f"{a}[{k}]" for a in ("segment_end", "magnetisation", "magnetisation_angle") for k in range(1, 17)]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
-OUTPUTS += ["instability", "stable_equilibria", "critical_velocity_error", "tip_error", "modes_used"]
+OUTPUTS += ["instability", "stable_equilibria", "critical_velocity_error", "tip_error", "modes_used", "dvcr_dBa", "dvcr_dalpha"]
 
 
 def test_fmpy_validation_reports_no_problem(fmu_path):
@@ -65,6 +65,7 @@ def test_variables_causality_and_units(md):
     ppb = float(by_name["P_per_Ba"].start)
     assert math.isclose(float(by_name["Ba"].max), 20.0 / ppb, rel_tol=1e-3) and float(by_name["Ba"].min) == -float(by_name["Ba"].max)
     assert by_name["stability_margin"].unit == "1/s"
+    assert (by_name["dvcr_dBa"].unit, by_name["dvcr_dalpha"].unit) == ("1/T", "1/rad")
     assert md.defaultExperiment.tolerance is not None and float(md.defaultExperiment.tolerance) == 1e-6
     # Every variable is described; every unit used is declared with its display units.
     units = {u.name: {d.name for d in u.displayUnits} for u in md.unitDefinitions}
@@ -90,7 +91,7 @@ def test_model_structure_and_capabilities(md):
     assert deps["eta1"] == x[:n] and deps["shape_y[20]"] == x[:n]
     dd = {u.variable.name: [d.name for d in u.dependencies] for u in md.derivatives}
     assert dd["der(q[1])"] == ["p[1]"] and dd["der(p[1])"] == x + ["v", "Ba", "alpha"]
-    assert deps["critical_velocity"] == ["Ba", "alpha"]
+    assert deps["critical_velocity"] == deps["dvcr_dBa"] == deps["dvcr_dalpha"] == ["Ba", "alpha"]
     assert deps["stability_margin"] == ["v", "Ba", "alpha"]
     assert deps["instability"] == ["Ba", "alpha"] and deps["stable_equilibria"] == ["v", "Ba", "alpha"]
     for name in ("instability", "stable_equilibria"):
