@@ -21,7 +21,8 @@ use super::stability::{Linearisation, StabilityError};
 use super::statics::{NewtonOptions, StaticsError};
 use super::{basis, Fidelity, Loads, Magnetisation, Model, ModelError, Segment};
 
-/// A number the design can change: a load, or one of the magnetisation pattern (M3).
+/// A number the design can change: a load, or one of the magnetisation pattern (M3); the
+/// parameter p of M32-M36.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DesignParameter {
     /// The magnetic load P (M2; the FMU's `P_per_Ba * Ba`).
@@ -98,7 +99,8 @@ pub struct StaticSensitivity {
     pub tip: Vec<Tip>,
 }
 
-/// The derivatives of the stability margin (the largest real part, M22) in a list of parameters.
+/// The derivatives of the stability margin (the largest real part of M22) in a list of
+/// parameters (M36).
 #[derive(Debug, Clone)]
 pub struct MarginSensitivity {
     /// The rightmost eigenvalue (Im >= 0 of a pair).
@@ -136,9 +138,13 @@ pub struct CriticalSensitivity {
 /// needs (M35).
 #[derive(Debug, Clone)]
 pub struct EigenPoint {
+    /// The equilibrium q* (M19).
     pub q: Vec<f64>,
+    /// Its steady loads.
     pub loads: Loads,
+    /// M^d, C^d, K^d there (M21).
     pub linearisation: Linearisation,
+    /// The eigenvalue lambda of M22.
     pub eigenvalue: Complex<f64>,
     /// Right vector x: `(lambda^2 M + lambda C + K_q) x = 0`, unit length.
     right: DVector<Complex<f64>>,
@@ -470,7 +476,8 @@ impl Model {
         // y^H (2 lambda M + C) x with the imaginary part of 2 lambda M taken apart (M is real).
         let pencil_slope = form(&left, &slope_matrix, &right) + form(&left, &lin.mass, &right) * Complex::new(0.0, 2.0 * lambda.im);
         let scale = (lin.mass.norm() * 2.0 * lambda.norm() + lin.damping.norm()).max(f64::MIN_POSITIVE);
-        if !(pencil_slope.norm() > 1e-10 * scale) {
+        let slope = pencil_slope.norm();
+        if slope.is_nan() || slope <= 1e-10 * scale {
             return Err(SensitivityError::DefectiveEigenvalue { re: lambda.re, im: lambda.im });
         }
         let kq_lu = lin.stiffness.clone().lu();
