@@ -31,6 +31,7 @@ struct Case {
     v: f64,
     /// Gauss nodes per panel (0 = the default rule, M18).
     nodes: usize,
+    fidelity: Fidelity,
 }
 
 impl Case {
@@ -38,13 +39,13 @@ impl Case {
         Loads::steady(self.v, self.p, self.alpha)
     }
 
-    fn model(&self, fidelity: Fidelity) -> Model {
-        Model::new(self.params, Discretisation { nodes_per_panel: self.nodes, ..Discretisation::for_modes(3) }, fidelity).unwrap()
+    fn model(&self) -> Model {
+        Model::new(self.params, Discretisation { nodes_per_panel: self.nodes, ..Discretisation::for_modes(3) }, self.fidelity).unwrap()
     }
 
     /// The loads and every number of the magnetisation.
     fn parameters(&self) -> Vec<D> {
-        let s = self.model(Fidelity::Exact).magnetisation_pattern().len();
+        let s = self.model().magnetisation_pattern().len();
         [D::MagneticLoad, D::FieldAngle, D::FlowVelocity].into_iter().chain(D::magnetisation(s)).collect()
     }
 
@@ -52,7 +53,7 @@ impl Case {
     /// alternating segments written as one first).
     fn moved(&self, par: D, h: f64) -> Case {
         let mut c = *self;
-        let mut segments = self.model(Fidelity::Exact).magnetisation_pattern();
+        let mut segments = self.model().magnetisation_pattern();
         match par {
             D::MagneticLoad => c.p += h,
             D::FieldAngle => c.alpha += h,
@@ -86,11 +87,18 @@ fn four_segments() -> Params {
 /// from any such threshold) are checked on the default rule.
 fn cases() -> Vec<Case> {
     vec![
-        Case { name: "S = 1, P = 10, alpha = pi/3", params: alternating(1), p: 10.0, alpha: PI / 3.0, v: 2.0, nodes: 0 },
-        Case { name: "S = 2, P = 5, alpha = 1", params: alternating(2), p: 5.0, alpha: 1.0, v: 3.0, nodes: 16 },
-        Case { name: "S = 3, P = 8, alpha = 2", params: alternating(3), p: 8.0, alpha: 2.0, v: 1.5, nodes: 16 },
-        Case { name: "4 segments, P = 6, alpha = 0.8", params: four_segments(), p: 6.0, alpha: 0.8, v: 2.5, nodes: 0 },
+        Case { name: "S = 1, P = 10, alpha = pi/3", params: alternating(1), p: 10.0, alpha: PI / 3.0, v: 2.0, nodes: 0, fidelity: Fidelity::Exact },
+        Case { name: "S = 2, P = 5, alpha = 1", params: alternating(2), p: 5.0, alpha: 1.0, v: 3.0, nodes: 16, fidelity: Fidelity::Exact },
+        Case { name: "S = 3, P = 8, alpha = 2", params: alternating(3), p: 8.0, alpha: 2.0, v: 1.5, nodes: 16, fidelity: Fidelity::Exact },
+        Case { name: "4 segments, P = 6, alpha = 0.8", params: four_segments(), p: 6.0, alpha: 0.8, v: 2.5, nodes: 0, fidelity: Fidelity::Exact },
     ]
+}
+
+/// The cubic model (docs/model.md section 11) at the first and the last case: its magnetic
+/// density in Taylor form (M33) and its second derivatives by differences (M34).
+fn cubic_cases() -> Vec<Case> {
+    let c = cases();
+    [c[0], c[3]].into_iter().map(|c| Case { fidelity: Fidelity::Cubic, ..c }).collect()
 }
 
 /// The equilibrium of a case on the branch from the straight pipe (unique for these cases).
@@ -100,7 +108,7 @@ fn equilibrium(m: &mut Model, c: &Case) -> Vec<f64> {
 
 /// The equilibrium of a moved case by Newton from the unmoved one.
 fn equilibrium_near(c: &Case, q: &[f64]) -> (Model, Vec<f64>) {
-    let mut m = c.model(Fidelity::Exact);
+    let mut m = c.model();
     let q = m.newton_static(&c.loads(), q, Default::default()).unwrap().q;
     (m, q)
 }
@@ -126,14 +134,14 @@ fn residual_partials_match_central_differences_of_the_rediscretised_model() {
     // dK/dp and dK_q/dp at fixed q (M33), ends included (Leibniz's boundary term against the
     // model rebuilt with the end moved and its panels with it).
     let mut worst = 0.0f64;
-    for c in cases() {
-        let mut m = c.model(Fidelity::Exact);
+    for c in cases().into_iter().chain(cubic_cases()) {
+        let mut m = c.model();
         let q = equilibrium(&mut m, &c);
         for par in c.parameters() {
             let (dk, dkq) = m.residual_partials(&q, &c.loads(), par).unwrap();
             let eval = |h: f64| {
                 let moved = c.moved(par, h);
-                let mut mm = moved.model(Fidelity::Exact);
+                let mut mm = moved.model();
                 let mut kq = DMatrix::zeros(3, 3);
                 let k = mm.static_residual(&q, &moved.loads(), Some(&mut kq)).unwrap();
                 (k, kq)
@@ -143,7 +151,7 @@ fn residual_partials_match_central_differences_of_the_rediscretised_model() {
             let fd_kq = (kqp - kqm) / (2.0 * H);
             let (ek, ekq) = (rel(dk.as_slice(), fd_k.as_slice()), rel(dkq.as_slice(), fd_kq.as_slice()));
             if measure() {
-                println!("{}: {par:?}: dK {ek:.1e}, dK_q {ekq:.1e} (|dK| {:.2e})", c.name, fd_k.amax());
+                println!("{} {:?}: {par:?}: dK {ek:.1e}, dK_q {ekq:.1e} (|dK| {:.2e})", c.name, c.fidelity, fd_k.amax());
             }
             // Central differences with h = 1e-5: truncation h^2 |K'''| / 6 and rounding
             // 1e-16 |K| / h, both below 1e-9 of the derivative.
@@ -168,7 +176,8 @@ fn the_second_derivatives_match_central_differences_of_the_linearisation() {
     // the same.
     for fidelity in [Fidelity::Exact, Fidelity::Cubic] {
         for c in cases() {
-            let mut m = c.model(fidelity);
+            let c = Case { fidelity, ..c };
+            let mut m = c.model();
             let q = equilibrium(&mut m, &c);
             let d = [0.7, -0.4, 0.25];
             let got = stacked(&m.linearisation_derivative(&q, &c.loads(), &d).unwrap());
@@ -197,7 +206,7 @@ fn equilibrium_and_tip_sensitivities_match_central_differences() {
     // by Newton (to |K| <= 1e-12) at p +- h.
     let mut worst = 0.0f64;
     for c in cases() {
-        let mut m = c.model(Fidelity::Exact);
+        let mut m = c.model();
         let q = equilibrium(&mut m, &c);
         let pars = c.parameters();
         let sens = m.static_sensitivity(&q, &c.loads(), &pars).unwrap();
@@ -237,7 +246,7 @@ fn eigenvalue_and_margin_sensitivities_match_central_differences() {
     // the real and the imaginary part against eigenvalues of re-solved equilibria.
     let mut worst = 0.0f64;
     for c in cases() {
-        let mut m = c.model(Fidelity::Exact);
+        let mut m = c.model();
         let q = equilibrium(&mut m, &c);
         let pars = c.parameters();
         let margin = m.margin_sensitivity(&q, &c.loads(), &pars).unwrap();
@@ -281,7 +290,7 @@ fn path(m: &mut Model, c: &Case) -> FlowPath {
 /// The Hopf point of a case near (v0, q0, lambda0): secant iterations on Re lambda(v) of the
 /// eigenvalue that continues lambda0, the equilibrium re-solved by Newton at each v; to 1e-13.
 fn hopf_by_secant(c: &Case, v0: f64, q0: &[f64], lambda0: Complex<f64>) -> f64 {
-    let mut m = c.model(Fidelity::Exact);
+    let mut m = c.model();
     let mut q = q0.to_vec();
     let mut lambda = lambda0;
     let mut re = |v: f64, q: &mut Vec<f64>, lambda: &mut Complex<f64>| {
@@ -309,8 +318,8 @@ fn critical_velocity_sensitivities_at_hopf_points_match_central_differences() {
     // dv_cr/dp = -Re(dlambda/dp) / Re(dlambda/dv) at the refined Hopf point (M36) against the
     // Hopf points of the moved designs, found by secant iterations (no derivative of M35).
     let mut worst = 0.0f64;
-    for c in cases() {
-        let mut m = c.model(Fidelity::Exact);
+    for c in cases().into_iter().chain(cubic_cases()) {
+        let mut m = c.model();
         let fp = path(&mut m, &c);
         assert_eq!(fp.critical.kind, Instability::Flutter, "{}", c.name);
         let pars: Vec<D> = c.parameters().into_iter().filter(|p| *p != D::FlowVelocity).collect();
@@ -329,7 +338,7 @@ fn critical_velocity_sensitivities_at_hopf_points_match_central_differences() {
             let fd = derivative4(|h| Complex::new(hopf_by_secant(&c.moved(par, h), sens.v_cr, &sens.q, lambda), 0.0), 1e-3).re;
             let e = (sens.derivatives[k] - fd).abs() / fd.abs().max(1e-3);
             if measure() {
-                println!("{} (v_cr = {:.8}): {par:?}: dv_cr {:.6e}, difference {fd:.6e}, error {e:.1e}", c.name, sens.v_cr, sens.derivatives[k]);
+                println!("{} {:?} (v_cr = {:.8}): {par:?}: dv_cr {:.6e}, difference {fd:.6e}, error {e:.1e}", c.name, c.fidelity, sens.v_cr, sens.derivatives[k]);
             }
             // h = 1e-3: truncation h^4 |v_cr^(5)| / 30 ~ 1e-11; the roots to about 3e-12 (the
             // eigenvalues' noise over the slope of Re lambda), over h: 3e-9.
@@ -346,7 +355,7 @@ fn critical_velocity_sensitivities_at_hopf_points_match_central_differences() {
 /// `K(q, v) = 0, K_q(q, v) phi = 0, phi0 . phi = 1` in (q, phi, v), with a central-difference
 /// Jacobian; to a residual of 1e-13.
 fn fold_by_moore_spence(c: &Case, q0: &[f64], v0: f64) -> f64 {
-    let mut m = c.model(Fidelity::Exact);
+    let mut m = c.model();
     let n = q0.len();
     let mut kq = DMatrix::zeros(n, n);
     m.static_residual(q0, &Loads { v: v0, ..c.loads() }, Some(&mut kq)).unwrap();
@@ -391,8 +400,8 @@ fn critical_velocity_sensitivities_at_a_fold_match_central_differences() {
     // S = 1, alpha = pi, P = 15: the buckled branch folds at v = 2.9376 with nothing stable past
     // it (instability 2). dv_cr/dp = -psi^T dK/dp / psi^T dK/dv (M36) against the folds of the
     // moved designs from the Moore-Spence system.
-    let c = Case { name: "S = 1, alpha = pi, P = 15", params: alternating(1), p: 15.0, alpha: PI, v: 0.0, nodes: 0 };
-    let mut m = c.model(Fidelity::Exact);
+    let c = Case { name: "S = 1, alpha = pi, P = 15", params: alternating(1), p: 15.0, alpha: PI, v: 0.0, nodes: 0, fidelity: Fidelity::Exact };
+    let mut m = c.model();
     let fp = path(&mut m, &c);
     assert_eq!(fp.critical.kind, Instability::Divergence);
     let pars = [D::MagneticLoad, D::FieldAngle, D::SegmentStrength(0), D::SegmentAngle(0)];
@@ -416,7 +425,7 @@ fn critical_velocity_sensitivities_at_a_fold_match_central_differences() {
 
 #[test]
 fn identities_zeros_where_v_cr_is_constant_and_misuse() {
-    let mut m = Case { name: "", params: alternating(1), p: 0.0, alpha: 0.0, v: 0.0, nodes: 0 }.model(Fidelity::Exact);
+    let mut m = Case { name: "", params: alternating(1), p: 0.0, alpha: 0.0, v: 0.0, nodes: 0, fidelity: Fidelity::Exact }.model();
     let opts = PathOptions::default();
     let pars = [D::MagneticLoad, D::FieldAngle, D::SegmentStrength(0), D::SegmentAngle(0)];
     // S = 1, alpha = pi: the straight pipe, mirror-symmetric in alpha about pi, so dv_cr/dalpha =
