@@ -24,9 +24,7 @@ mod fmi2;
 #[allow(dead_code)]
 mod fmi3;
 
-use variables::{Causality, Kind, Variable, VARIABLES};
-
-const MODEL_IDENTIFIER: &str = "MagPipe";
+use variables::{Causality, Kind, Variable, Variant, PHYSICAL_REPLACEMENTS, VARIABLES};
 const LOG_CATEGORIES: [&str; 4] = ["logStatusError", "logStatusWarning", "logSolver", "logAll"];
 
 fn main() {
@@ -42,18 +40,27 @@ fn main() {
     }
     println!("cargo:rerun-if-env-changed=MAGPIPE_MODES");
     let modes = variables::modes_from_env(std::env::var("MAGPIPE_MODES").ok().as_deref()).unwrap_or_else(|e| fail(&[e]));
-    let text = fmi2::model_description(modes).unwrap_or_else(|e| fail(&[e]));
-    let frame = parse(&text).unwrap_or_else(|e| fail(&[e]));
-    let text3 = fmi3::model_description(modes).unwrap_or_else(|e| fail(&[e]));
-    let token = parse_fmi3(&text3).unwrap_or_else(|e| fail(&[e]));
-    let errors = check(&frame);
-    if !errors.is_empty() {
-        fail(&errors);
+    let mut code = String::new();
+    for variant in Variant::ALL {
+        let text = fmi2::model_description_of(variant, modes).unwrap_or_else(|e| fail(&[e]));
+        let frame = parse(&text).unwrap_or_else(|e| fail(&[e]));
+        let text3 = fmi3::model_description_of(variant, modes).unwrap_or_else(|e| fail(&[e]));
+        let token = parse_fmi3(&text3).unwrap_or_else(|e| fail(&[e]));
+        let errors = check(&frame, variant);
+        if !errors.is_empty() {
+            fail(&errors);
+        }
+        let prefix = if variant == Variant::Physical { "PHYSICAL_" } else { "" };
+        code += &match variant {
+            Variant::Regular => emit(&frame, &text, modes),
+            Variant::Physical => emit_physical(&frame, &text, modes),
+        };
+        code += &format!(
+            "/// The FMI 3.0 model description of this build ({0}).\npub const {prefix}MODEL_DESCRIPTION_FMI3: &str = {text3:?};\n/// The FMI 3.0 instantiation token of {0} (a hash of that description).\npub const {prefix}INSTANTIATION_TOKEN: &str = {token:?};\n",
+            variant.model_identifier()
+        );
     }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("variables.rs");
-    let code = emit(&frame, &text, modes) + &format!(
-        "/// The FMI 3.0 model description of this build.\npub const MODEL_DESCRIPTION_FMI3: &str = {text3:?};\n/// The FMI 3.0 instantiation token (a hash of that description).\npub const INSTANTIATION_TOKEN: &str = {token:?};\n"
-    );
     std::fs::write(&out, code).unwrap_or_else(|e| fail(&[format!("cannot write {}: {e}", out.display())]));
 }
 
@@ -151,7 +158,7 @@ fn parse_fmi3(text: &str) -> Result<String, String> {
 
 // ----- check ---------------------------------------------------------------------------------
 
-fn check(frame: &Frame) -> Vec<String> {
+fn check(frame: &Frame, variant: Variant) -> Vec<String> {
     let mut errors = Vec::new();
     if frame.fmi_version != "2.0" {
         errors.push("fmiVersion must be \"2.0\"".into());
@@ -161,8 +168,8 @@ fn check(frame: &Frame) -> Vec<String> {
     }
     let flag = |element: &str, name: &str| frame.flags.get(&(element.to_string(), name.to_string())).map(String::as_str);
     for element in ["CoSimulation", "ModelExchange"] {
-        if flag(element, "modelIdentifier") != Some(MODEL_IDENTIFIER) {
-            errors.push(format!("{element}/@modelIdentifier must be {MODEL_IDENTIFIER}"));
+        if flag(element, "modelIdentifier") != Some(variant.model_identifier()) {
+            errors.push(format!("{element}/@modelIdentifier must be {}", variant.model_identifier()));
         }
     }
     for (element, name) in [
@@ -199,8 +206,25 @@ fn check(frame: &Frame) -> Vec<String> {
             errors.push(format!("duplicate valueReference {vr} ({name})"));
         }
     }
-    for v in VARIABLES {
+    for v in &variant.variables() {
         errors.extend(check_variable(v, frame));
+    }
+    if variant == Variant::Physical {
+        for (field, _) in PHYSICAL_REPLACEMENTS {
+            if !VARIABLES.iter().any(|v| v.field == *field) {
+                errors.push(format!("PHYSICAL_REPLACEMENTS replaces {field}, which is not a field of VARIABLES"));
+            }
+        }
+        // src/fmu/physical.rs maps MagPipePhysical's own rows as Real scalars; a name shared
+        // with MagPipe keeps its value reference (one `vr` constant).
+        for p in physical_rows() {
+            if p.count != 1 || !matches!(p.kind, Kind::Real { .. }) {
+                errors.push(format!("{}: MagPipePhysical's own variables are Real scalars", p.name));
+            }
+            if VARIABLES.iter().any(|v| v.name == p.name && v.vr != p.vr) {
+                errors.push(format!("{}: a name MagPipe has keeps its value reference in MagPipePhysical", p.name));
+            }
+        }
     }
     errors
 }
@@ -217,6 +241,7 @@ fn check_variable(v: &Variable, frame: &Frame) -> Vec<String> {
     match (v.causality, v.start) {
         (Causality::Output, Some(_)) => errors.push(format!("output {name} is calculated: it must not have a start value")),
         (Causality::Input | Causality::Parameter, None) => errors.push(format!("{name} needs a start value")),
+        (Causality::CalculatedParameter, Some(_)) => errors.push(format!("calculated parameter {name}: it must not have a start value")),
         _ => {}
     }
     if v.count == 0 || (v.count != 1 && v.causality == Causality::Input) {
@@ -400,28 +425,27 @@ fn emit_enum(w: &mut String, name: &str, doc: &str, list: &[&Variable], frame: &
     let _ = writeln!(w, "}}\n");
 }
 
-/// A struct with one field per row, its Default from the start values and typed accessors.
-fn emit_struct(w: &mut String, name: &str, doc: &str, causality: Causality, modes: usize) {
-    let fields: Vec<&Variable> = VARIABLES.iter().filter(|v| v.causality == causality).collect();
+/// A struct with one field per row, its Default from the start values and typed accessors
+/// through the enums `enum_of("Real")`, `enum_of("Integer")`, `enum_of("Boolean")`.
+fn emit_struct(w: &mut String, name: &str, doc: &str, fields: &[&Variable], enum_of: &dyn Fn(&str) -> String, modes: usize) {
     let _ = writeln!(w, "/// {doc}");
     let _ = writeln!(w, "#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]\npub struct {name} {{");
-    for v in &fields {
+    for v in fields {
         let ty = if v.count == 1 { rust_type(v.kind).to_string() } else { format!("[{}; {}]", rust_type(v.kind), v.count) };
         let _ = writeln!(w, "    /// {} ({})\n    pub {}: {ty},", v.description, v.name, v.field);
     }
     let _ = writeln!(w, "}}\nimpl Default for {name} {{\n    fn default() -> Self {{\n        {name} {{");
-    for v in &fields {
+    for v in fields {
         let value = if v.count == 1 { literal(v, modes) } else { format!("[{}; {}]", literal(v, modes), v.count) };
         let _ = writeln!(w, "            {}: {value},", v.field);
     }
     let _ = writeln!(w, "        }}\n    }}\n}}\nimpl {name} {{");
-    let prefix = if causality == Causality::Input { "RealInput" } else { "" };
-    for (ty, rust, en) in [("Real", "f64", "Real"), ("Integer", "i32", "Integer"), ("Boolean", "bool", "Boolean")] {
+    for (ty, rust) in [("Real", "f64"), ("Integer", "i32"), ("Boolean", "bool")] {
         let list: Vec<&&Variable> = fields.iter().filter(|v| access_type(v.kind) == ty).collect();
         if list.is_empty() {
             continue;
         }
-        let enum_name = if causality == Causality::Input { prefix.to_string() } else { format!("{en}Parameter") };
+        let enum_name = enum_of(ty);
         let getter = ty.to_ascii_lowercase();
         let _ = writeln!(
             w,
@@ -449,39 +473,17 @@ fn emit_struct(w: &mut String, name: &str, doc: &str, causality: Causality, mode
     let _ = writeln!(w, "}}\n");
 }
 
-fn emit(frame: &Frame, text: &str, modes: usize) -> String {
-    let mut s = String::new();
-    let w = &mut s;
-    let _ = writeln!(w, "// Generated by build.rs from modelDescription/variables.rs. Do not edit.");
-    let _ = writeln!(
-        w,
-        "/// The FMU's GUID (fmi2Instantiate checks it; a hash of the model description).\npub const GUID: &str = {:?};",
-        frame.guid
-    );
-    let _ = writeln!(w, "/// The modelIdentifier: the shared library is binaries/<platform>/{MODEL_IDENTIFIER}.so.\npub const MODEL_IDENTIFIER: &str = {MODEL_IDENTIFIER:?};");
-    let _ = writeln!(
-        w,
-        "/// The log categories of the model description, in order.\npub const LOG_CATEGORIES: [&str; {}] = {LOG_CATEGORIES:?};",
-        LOG_CATEGORIES.len()
-    );
-    let _ =
-        writeln!(w, "/// Number of centreline points of shape_x / shape_y.\npub const SHAPE_POINTS: usize = {};", variables::SHAPE_POINTS);
-    let _ = writeln!(
-        w,
-        "/// N of this build (MAGPIPE_MODES, default 3): Model Exchange has 2 N continuous states.\npub const ME_MODES: usize = {modes};"
-    );
-    let _ = writeln!(w, "/// The FMI 2.0 model description of this build.\npub const MODEL_DESCRIPTION: &str = {text:?};");
-    let _ = writeln!(
-        w,
-        "/// Every scalar of ModelVariables, in order (index = position + 1).\npub const VARIABLES: [VariableInfo; {}] = [",
-        fmi2::scalars().len()
-    );
-    for sc in fmi2::scalars() {
+/// `pub const {name}: [VariableInfo; n]`: the scalars of a description, in order.
+fn emit_table(w: &mut String, name: &str, doc: &str, variables: &[Variable], modes: usize) {
+    let scalars = fmi2::scalars_of(variables);
+    let _ = writeln!(w, "/// {doc}\npub const {name}: [VariableInfo; {}] = [", scalars.len());
+    for sc in scalars {
         let v = sc.variable;
         let causality = match v.causality {
             Causality::Input => "Input",
             Causality::Parameter => "Parameter",
             Causality::Output => "Output",
+            Causality::CalculatedParameter => "CalculatedParameter",
         };
         let start =
             v.start.map_or("None".to_string(), |st| format!("Some({:?})", if st == "@MODES" { modes.to_string() } else { st.to_string() }));
@@ -494,8 +496,48 @@ fn emit(frame: &Frame, text: &str, modes: usize) -> String {
         );
     }
     let _ = writeln!(w, "];");
-    let _ = writeln!(w, "/// Value references, one constant per variable (arrays: the first element).\npub mod vr {{");
-    for v in VARIABLES {
+}
+
+/// The rows of MagPipePhysical that MagPipe does not have as they are (new or changed).
+fn physical_rows() -> Vec<Variable> {
+    variables::physical_variables().into_iter().filter(|p| !VARIABLES.contains(p)).collect()
+}
+
+/// The rows of MagPipePhysical whose names MagPipe does not have (their own `vr` and `start` constants).
+fn physical_names() -> Vec<Variable> {
+    physical_rows().into_iter().filter(|p| !VARIABLES.iter().any(|v| v.name == p.name)).collect()
+}
+
+fn emit(frame: &Frame, text: &str, modes: usize) -> String {
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "// Generated by build.rs from modelDescription/variables.rs. Do not edit.");
+    let _ = writeln!(
+        w,
+        "/// The FMU's GUID (fmi2Instantiate checks it; a hash of the model description).\npub const GUID: &str = {:?};",
+        frame.guid
+    );
+    let id = Variant::Regular.model_identifier();
+    let _ = writeln!(w, "/// The modelIdentifier: the shared library is binaries/<platform>/{id}.so.\npub const MODEL_IDENTIFIER: &str = {id:?};");
+    let _ = writeln!(
+        w,
+        "/// The log categories of the model description, in order.\npub const LOG_CATEGORIES: [&str; {}] = {LOG_CATEGORIES:?};",
+        LOG_CATEGORIES.len()
+    );
+    let _ =
+        writeln!(w, "/// Number of centreline points of shape_x / shape_y.\npub const SHAPE_POINTS: usize = {};", variables::SHAPE_POINTS);
+    let _ = writeln!(
+        w,
+        "/// N of this build (MAGPIPE_MODES, default 3): Model Exchange has 2 N continuous states.\npub const ME_MODES: usize = {modes};"
+    );
+    let _ = writeln!(w, "/// The FMI 2.0 model description of this build.\npub const MODEL_DESCRIPTION: &str = {text:?};");
+    emit_table(w, "VARIABLES", "Every scalar of ModelVariables, in order (index = position + 1).", VARIABLES, modes);
+    let extra = physical_names();
+    let _ = writeln!(
+        w,
+        "/// Value references, one constant per variable (arrays: the first element), MagPipePhysical's own after MagPipe's.\npub mod vr {{"
+    );
+    for v in VARIABLES.iter().chain(&extra) {
         let suffix = if v.count == 1 { "" } else { "_FIRST" };
         let _ = writeln!(w, "    pub const {}{suffix}: u32 = {};", upper(v.name), v.vr);
     }
@@ -507,8 +549,8 @@ fn emit(frame: &Frame, text: &str, modes: usize) -> String {
     ] {
         let _ = writeln!(w, "    /// Value reference of the first of the N variables {name} (the others follow).\n    pub const {name}_FIRST: u32 = {first};");
     }
-    let _ = writeln!(w, "}}\n/// Start values of the inputs and parameters, typed.\npub mod start {{");
-    for v in VARIABLES.iter().filter(|v| v.causality != Causality::Output) {
+    let _ = writeln!(w, "}}\n/// Start values of the inputs and parameters, typed (MagPipePhysical's own after MagPipe's).\npub mod start {{");
+    for v in VARIABLES.iter().chain(&extra).filter(|v| v.start.is_some()) {
         let _ = writeln!(w, "    pub const {}: {} = {};", upper(v.name), rust_type(v.kind), literal(v, modes));
     }
     let _ = writeln!(w, "}}\n");
@@ -523,7 +565,46 @@ fn emit(frame: &Frame, text: &str, modes: usize) -> String {
         let list: Vec<&Variable> = rows(causality, ty).collect();
         emit_enum(w, name, doc, &list, frame, modes);
     }
-    emit_struct(w, "Parameters", "The FMU's parameters (all fixed: set before initialisation).", Causality::Parameter, modes);
-    emit_struct(w, "Inputs", "The inputs as last set.", Causality::Input, modes);
+    let parameters: Vec<&Variable> = VARIABLES.iter().filter(|v| v.causality == Causality::Parameter).collect();
+    let parameter_enum = |ty: &str| format!("{ty}Parameter");
+    emit_struct(w, "Parameters", "The FMU's parameters (all fixed: set before initialisation).", &parameters, &parameter_enum, modes);
+    let inputs: Vec<&Variable> = VARIABLES.iter().filter(|v| v.causality == Causality::Input).collect();
+    emit_struct(w, "Inputs", "The inputs as last set.", &inputs, &|_| "RealInput".to_string(), modes);
+    s
+}
+
+/// MagPipePhysical's side: its GUID, description, table of scalars, and the enums of its own
+/// rows ([`physical_rows`]): `PhysicalInput`, `PipeParameter` (with the struct
+/// `PipeParameters`), `CalculatedParameter`, `PhysicalOutput`.
+fn emit_physical(frame: &Frame, text: &str, modes: usize) -> String {
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(
+        w,
+        "/// MagPipePhysical's GUID (fmi2Instantiate with it makes a MagPipePhysical instance; a hash of its model description).\npub const PHYSICAL_GUID: &str = {:?};",
+        frame.guid
+    );
+    let id = Variant::Physical.model_identifier();
+    let _ = writeln!(w, "/// MagPipePhysical's modelIdentifier (the same library, named binaries/<platform>/{id}.so).\npub const PHYSICAL_MODEL_IDENTIFIER: &str = {id:?};");
+    let _ = writeln!(w, "/// MagPipePhysical's FMI 2.0 model description of this build.\npub const PHYSICAL_MODEL_DESCRIPTION: &str = {text:?};");
+    emit_table(w, "PHYSICAL_VARIABLES", "Every scalar of MagPipePhysical's ModelVariables, in order.", &variables::physical_variables(), modes);
+    let own = physical_rows();
+    let of = |causality: Causality| -> Vec<&Variable> { own.iter().filter(|v| v.causality == causality).collect() };
+    for (name, doc, causality) in [
+        ("PhysicalInput", "MagPipePhysical's own Real inputs.", Causality::Input),
+        ("PipeParameter", "MagPipePhysical's pipe properties (Real parameters).", Causality::Parameter),
+        ("CalculatedParameter", "MagPipePhysical's calculated parameters (MagPipe's groups and scales).", Causality::CalculatedParameter),
+        ("PhysicalOutput", "MagPipePhysical's own Real outputs.", Causality::Output),
+    ] {
+        emit_enum(w, name, doc, &of(causality), frame, modes);
+    }
+    emit_struct(
+        w,
+        "PipeParameters",
+        "MagPipePhysical's pipe properties, SI units (all fixed: set before initialisation).",
+        &of(Causality::Parameter),
+        &|_| "PipeParameter".to_string(),
+        modes,
+    );
     s
 }

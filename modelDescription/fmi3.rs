@@ -5,9 +5,9 @@
 //! Int32, Enumerations Int64; units, types, log categories and the default experiment are
 //! taken from the FMI 2.0 frame. The instantiation token is a hash of the emitted text.
 
-use super::fmi2::{escape, FRAME as FMI2_FRAME};
+use super::fmi2::{escape, physical_frame};
 use super::variables::{
-    Causality, Dependencies, Kind, Variable, DER_P_VR_FIRST, DER_Q_VR_FIRST, MAX_BUILD_MODES, P_VR_FIRST, Q_VR_FIRST, TIME_VR, VARIABLES,
+    Causality, Dependencies, Kind, Variable, Variant, DER_P_VR_FIRST, DER_Q_VR_FIRST, MAX_BUILD_MODES, P_VR_FIRST, Q_VR_FIRST, TIME_VR,
 };
 
 /// The frame of the FMI 3.0 model description.
@@ -23,12 +23,13 @@ fn element(kind: Kind) -> &'static str {
     }
 }
 
-/// The blocks of the FMI 2.0 frame from `<UnitDefinitions>` to the default experiment, with the
-/// FMI 2.0 SimpleTypes rewritten as FMI 3.0 EnumerationTypes.
-fn shared_blocks() -> Result<String, String> {
-    let start = FMI2_FRAME.find("  <UnitDefinitions>").ok_or("fmi2.xml has no UnitDefinitions")?;
-    let end = FMI2_FRAME.find("<!-- @MODEL_VARIABLES -->").ok_or("fmi2.xml has no @MODEL_VARIABLES")?;
-    let blocks: String = FMI2_FRAME[start..end]
+/// The blocks of the variant's FMI 2.0 frame from `<UnitDefinitions>` to the default experiment,
+/// with the FMI 2.0 SimpleTypes rewritten as FMI 3.0 EnumerationTypes.
+fn shared_blocks(variant: Variant) -> Result<String, String> {
+    let fmi2_frame = super::fmi2::frame(variant)?;
+    let start = fmi2_frame.find("  <UnitDefinitions>").ok_or("fmi2.xml has no UnitDefinitions")?;
+    let end = fmi2_frame.find("<!-- @MODEL_VARIABLES -->").ok_or("fmi2.xml has no @MODEL_VARIABLES")?;
+    let blocks: String = fmi2_frame[start..end]
         .lines()
         .filter(|l| !matches!(l.trim(), "<Enumeration>" | "</Enumeration>"))
         .map(|l| {
@@ -50,6 +51,7 @@ fn attributes(v: &Variable, count: usize) -> String {
         (Causality::Parameter, _) => "causality=\"parameter\" variability=\"fixed\" initial=\"exact\"".to_string(),
         (Causality::Output, Kind::Real { .. }) => "causality=\"output\" variability=\"continuous\" initial=\"calculated\"".to_string(),
         (Causality::Output, _) => "causality=\"output\" variability=\"discrete\" initial=\"calculated\"".to_string(),
+        (Causality::CalculatedParameter, _) => "causality=\"calculatedParameter\" variability=\"fixed\" initial=\"calculated\"".to_string(),
     };
     if let Some(s) = v.start {
         let s = if s == "@MODES" { count.to_string() } else { s.to_string() };
@@ -86,11 +88,27 @@ fn variable(tag: &str, name: &str, vr: u32, attributes: &str, description: &str,
     }
 }
 
-/// The model description for `modes` states q (and as many p).
+/// MagPipe's model description for `modes` states q (and as many p).
 pub fn model_description(modes: usize) -> Result<String, String> {
+    model_description_of(Variant::Regular, modes)
+}
+
+/// The FMI 3.0 frame of a variant.
+pub fn frame(variant: Variant) -> Result<String, String> {
+    match variant {
+        Variant::Regular => Ok(FRAME.to_string()),
+        Variant::Physical => {
+            physical_frame(FRAME, ("instantiationToken=\"{9c2d4e71-3a5b-4f0e-", "instantiationToken=\"{9c2d4e71-3a5b-5b3d-"), Variant::Regular.model_identifier_fmi3())
+        }
+    }
+}
+
+/// The model description of `variant` for `modes` states q (and as many p).
+pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, String> {
     if !(1..=MAX_BUILD_MODES).contains(&modes) {
         return Err(format!("N = {modes} modes: must be in [1, {MAX_BUILD_MODES}]"));
     }
+    let variables = variant.variables();
     let n = modes;
     let mut vars = String::from("<ModelVariables>\n");
     vars.push_str(&variable(
@@ -101,7 +119,7 @@ pub fn model_description(modes: usize) -> Result<String, String> {
         "FMU time t = T0 tau (s)",
         None,
     ));
-    for v in VARIABLES {
+    for v in &variables {
         let description = v.description.replace("{k}", "k").replace("{last}", &(v.first_index + v.count - 1).to_string());
         let dimension = (v.count > 1).then_some(v.count);
         vars.push_str(&variable(element(v.kind), v.name, v.vr, &attributes(v, n), &description, dimension));
@@ -129,9 +147,11 @@ pub fn model_description(modes: usize) -> Result<String, String> {
     vars.push_str(&variable("Float64", "der(p)", DER_P_VR_FIRST, &dp, "dp/dt = a / T0, a = -M(q)^-1 N(q, p; v, P, alpha)", Some(n)));
     vars.push_str("  </ModelVariables>");
 
-    let vr_of = |name: &str| VARIABLES.iter().find(|v| v.name == name).map(|v| v.vr.to_string()).unwrap_or_default();
-    let (v, ba, alpha) = (vr_of("v"), vr_of("Ba"), vr_of("alpha"));
-    let outputs: Vec<&Variable> = VARIABLES.iter().filter(|v| v.causality == Causality::Output).collect();
+    let vr_of = |name: &str| variables.iter().find(|v| v.name == name).map(|v| v.vr.to_string()).unwrap_or_default();
+    // The flow input (v or U) is the one input that is not the field's.
+    let flow = variables.iter().find(|v| v.causality == Causality::Input && !["Ba", "alpha"].contains(&v.name));
+    let (v, ba, alpha) = (flow.map(|v| v.vr.to_string()).unwrap_or_default(), vr_of("Ba"), vr_of("alpha"));
+    let outputs: Vec<&Variable> = variables.iter().filter(|v| v.causality == Causality::Output).collect();
     let mut structure = String::from("<ModelStructure>\n");
     for o in &outputs {
         let deps = match o.dependencies {
@@ -146,13 +166,14 @@ pub fn model_description(modes: usize) -> Result<String, String> {
     structure.push_str(&format!(
         "    <ContinuousStateDerivative valueReference=\"{DER_P_VR_FIRST}\" dependencies=\"{Q_VR_FIRST} {P_VR_FIRST} {v} {ba} {alpha}\"/>\n"
     ));
-    for vr in outputs.iter().map(|o| o.vr).chain([Q_VR_FIRST, P_VR_FIRST, DER_Q_VR_FIRST, DER_P_VR_FIRST]) {
+    let calculated = variables.iter().filter(|v| v.causality == Causality::CalculatedParameter).map(|v| v.vr);
+    for vr in outputs.iter().map(|o| o.vr).chain(calculated).chain([Q_VR_FIRST, P_VR_FIRST, DER_Q_VR_FIRST, DER_P_VR_FIRST]) {
         structure.push_str(&format!("    <InitialUnknown valueReference=\"{vr}\"/>\n"));
     }
     structure.push_str("  </ModelStructure>");
 
-    let text = FRAME
-        .replace("<!-- @FROM_FMI2 -->", &shared_blocks()?)
+    let text = frame(variant)?
+        .replace("<!-- @FROM_FMI2 -->", &shared_blocks(variant)?)
         .replace("<!-- @MODEL_VARIABLES -->", &vars)
         .replace("<!-- @MODEL_STRUCTURE -->", &structure);
     let h = super::fmi2::fnv(text.as_bytes());

@@ -34,6 +34,9 @@ pub enum Causality {
     Parameter,
     /// Output computed from the state and inputs (`initial="calculated"`); `discrete` for Integers.
     Output,
+    /// Fixed parameter computed from the other parameters (`initial="calculated"`, no start):
+    /// MagPipePhysical's dimensionless groups and scales, readable from initialisation on.
+    CalculatedParameter,
 }
 
 /// What an output depends on (ModelStructure/Outputs).
@@ -81,6 +84,13 @@ pub struct Variable {
 const DIMENSIONLESS: Kind = Kind::Real { unit: "1", display_unit: None, quantity: None };
 const LENGTH: Kind = Kind::Real { unit: "m", display_unit: Some("mm"), quantity: Some("Length") };
 const ANGLE: Kind = Kind::Real { unit: "rad", display_unit: Some("deg"), quantity: Some("Angle") };
+const TIME: Kind = Kind::Real { unit: "s", display_unit: None, quantity: Some("Time") };
+const PER_TESLA: Kind = Kind::Real { unit: "1/T", display_unit: None, quantity: None };
+const VELOCITY: Kind = Kind::Real { unit: "m/s", display_unit: None, quantity: Some("Velocity") };
+const PRESSURE: Kind = Kind::Real { unit: "Pa", display_unit: Some("MPa"), quantity: Some("Pressure") };
+const DENSITY: Kind = Kind::Real { unit: "kg/m3", display_unit: None, quantity: Some("Density") };
+const ACCELERATION: Kind = Kind::Real { unit: "m/s2", display_unit: None, quantity: Some("Acceleration") };
+const FLUX_DENSITY: Kind = Kind::Real { unit: "T", display_unit: Some("mT"), quantity: Some("MagneticFluxDensity") };
 
 const fn input(
     name: &'static str,
@@ -181,7 +191,7 @@ pub const SHAPE_POINTS: usize = 21;
 pub const VARIABLES: &[Variable] = &[
     input("v", "v", 0, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, "0", ("0", "20"),
         "Dimensionless flow velocity v = sqrt(M/EI) U L (U in m/s = v / (L sqrt(M/EI))); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step"),
-    input("Ba", "ba", 1, Kind::Real { unit: "T", display_unit: Some("mT"), quantity: Some("MagneticFluxDensity") }, "0", ("-0.0829", "0.0829"),
+    input("Ba", "ba", 1, FLUX_DENSITY, "0", ("-0.0829", "0.0829"),
         "Magnitude of the applied uniform magnetic field B^a; the dimensionless magnetic load is P = P_per_Ba * Ba"),
     input("alpha", "alpha", 2, ANGLE, "0", ("-1000", "1000"),
         "Angle between the applied field and the undeformed pipe axis x0 (gravity points along +x0)"),
@@ -195,9 +205,9 @@ pub const VARIABLES: &[Variable] = &[
         "Number of equal segments with alternating magnetisation (the paper's; used when magnetisation_segments = 0)"),
     parameter("N", "modes", 21, Kind::Integer, "@MODES", (Some("1"), Some("32")),
         "Number of Galerkin modes (structural: fixes the size of the state; set before initialisation)"),
-    parameter("P_per_Ba", "p_per_ba", 13, Kind::Real { unit: "1/T", display_unit: None, quantity: None }, "241.358611401", (None, None),
+    parameter("P_per_Ba", "p_per_ba", 13, PER_TESLA, "241.358611401", (None, None),
         "Magnetic load per tesla of applied field, A L^2 B^r / (EI mu_0); default from the elastomer pipe carrying water (docs/fmu.md)"),
-    parameter("T0", "t0", 14, Kind::Real { unit: "s", display_unit: None, quantity: Some("Time") }, "0.951601166276", (Some("1e-9"), None),
+    parameter("T0", "t0", 14, TIME, "0.951601166276", (Some("1e-9"), None),
         "Time scale T0 = L^2 sqrt((m+M)/EI): FMU time t = T0 tau; default from the elastomer pipe carrying water (docs/fmu.md)"),
     parameter("L", "length", 15, LENGTH, "0.47", (Some("0"), None),
         "Pipe length (scales tip_x, tip_y, shape_x, shape_y to metres)"),
@@ -259,6 +269,116 @@ pub const VARIABLES: &[Variable] = &[
     parameter_array("magnetisation_angle", "magnetisation_angle", 440, ANGLE, "0", (Some("-1000"), Some("1000")), 16, 1,
         "Direction of the magnetisation of segment {k} from the pipe's tangent, counted as theta (0 = along the tangent, as in the paper)"),
 ];
+
+/// Which FMU a model description is for; one library serves both (and FMI 2.0 and 3.0 alike).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Variant {
+    /// MagPipe.fmu: the dimensionless groups as parameters, the dimensionless flow velocity v.
+    Regular,
+    /// MagPipePhysical.fmu: a physical pipe in SI units ([`physical_variables`]).
+    Physical,
+}
+
+impl Variant {
+    /// Both variants.
+    pub const ALL: [Variant; 2] = [Variant::Regular, Variant::Physical];
+
+    /// The variables of this FMU, in the order of ModelVariables.
+    pub fn variables(self) -> Vec<Variable> {
+        match self {
+            Variant::Regular => VARIABLES.to_vec(),
+            Variant::Physical => physical_variables(),
+        }
+    }
+
+    /// The FMI 2.0 modelIdentifier (the library's name in the FMU).
+    pub fn model_identifier(self) -> &'static str {
+        match self {
+            Variant::Regular => "MagPipe",
+            Variant::Physical => "MagPipePhysical",
+        }
+    }
+
+    /// The FMI 3.0 modelIdentifier.
+    pub fn model_identifier_fmi3(self) -> &'static str {
+        match self {
+            Variant::Regular => "MagPipe3",
+            Variant::Physical => "MagPipePhysical3",
+        }
+    }
+}
+
+/// A calculated parameter of MagPipePhysical: no start, no bounds (the pipe's properties have them).
+const fn calculated(name: &'static str, field: &'static str, vr: u32, kind: Kind, description: &'static str) -> Variable {
+    Variable { causality: Causality::CalculatedParameter, start: None, ..parameter(name, field, vr, kind, "0", (None, None), description) }
+}
+
+/// The flow speed input of MagPipePhysical (validated up to v = 20 through the pipe's scale, so no max here).
+const FLOW_SPEED: Variable = Variable {
+    min: Some("0"),
+    max: None,
+    ..input("U", "u", 3, VELOCITY, "0", ("0", "0"),
+        "Mean flow speed U of the fluid (m/s); the model's v = U L sqrt(M/EI) (paper eq. 20). Validated up to v = 20 (26.2 m/s for the default pipe; fmi2Warning beyond, with a message); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step")
+};
+
+/// The variables of MagPipePhysical.fmu: [`VARIABLES`] with the rows whose `field` is named here
+/// replaced, in place, by the rows beside it (docs/fmu.md, "MagPipePhysical.fmu"): the flow speed
+/// U for v, the pipe's properties after L (the groups follow from them by paper eq. 20, 35, 36:
+/// `PhysicalPipe::derive` in src/model/params.rs), the groups and scales as calculated
+/// parameters at the value references of MagPipe's parameters, and the critical flow speed in
+/// m/s for the dimensionless critical velocity. Defaults: `PhysicalPipe::ELASTOMER_WATER`.
+pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
+    ("v", &[FLOW_SPEED]),
+    ("beta", &[calculated("beta", "beta", 10, DIMENSIONLESS,
+        "Mass ratio beta = M/(m+M) of fluid to pipe plus fluid (eq. 20), calculated: m = rho pi (outer_diameter^2 - inner_diameter^2)/4 with rho = (1 - psi) matrix_density + psi particle_density (eq. 36), M = fluid_density pi inner_diameter^2/4")]),
+    ("gamma", &[calculated("gamma", "gamma", 11, DIMENSIONLESS,
+        "Gravity group gamma = (m+M) L^3 gravity / EI (eq. 20), calculated: E = matrix_youngs_modulus exp(2.5 psi / (1 - 1.35 psi)) (eq. 35), I = pi (outer_diameter^4 - inner_diameter^4)/64")]),
+    ("mu", &[calculated("mu", "mu", 12, DIMENSIONLESS,
+        "Kelvin-Voigt damping group mu = sqrt(EI/(m+M)) a / L^2 = kelvin_voigt_coefficient / T0 (eq. 20), calculated")]),
+    ("p_per_ba", &[calculated("P_per_Ba", "p_per_ba", 13, PER_TESLA,
+        "Magnetic load per tesla of applied field, P / Ba = A L^2 remanence / (EI mu_0) (eq. 20), calculated")]),
+    ("t0", &[calculated("T0", "t0", 14, TIME,
+        "Time scale T0 = L^2 sqrt((m+M)/EI), calculated: FMU time t = T0 tau")]),
+    ("length", &[
+        parameter("L", "length", 15, LENGTH, "0.47", (Some("1e-6"), Some("1e4")),
+            "Pipe length L: gamma grows as L^3, T0 and P_per_Ba as L^2, v as L and mu as 1/L^2 (beta does not depend on it); scales tip_x, tip_y, shape_x, shape_y to metres"),
+        parameter("outer_diameter", "outer_diameter", 500, LENGTH, "0.0157", (Some("1e-9"), Some("1e3")),
+            "Outer diameter Do of the pipe (above inner_diameter, checked at initialisation)"),
+        parameter("inner_diameter", "inner_diameter", 501, LENGTH, "0.0063", (Some("0"), Some("1e3")),
+            "Inner diameter Di, the bore the fluid flows in (> 0: the pipe conveys fluid; below outer_diameter, checked at initialisation)"),
+        parameter("matrix_youngs_modulus", "matrix_youngs_modulus", 502, PRESSURE, "3868000", (Some("1"), Some("1e13")),
+            "Young's modulus E0 of the pure rubber matrix; the filled rubber's E = E0 exp(2.5 psi / (1 - 1.35 psi)) (eq. 35)"),
+        parameter("particle_volume_fraction", "particle_volume_fraction", 503, DIMENSIONLESS, "0.02", (Some("0"), Some("0.7")),
+            "Volume fraction psi of the hard-magnetic particles, in [0, 0.7] (eq. 35 has its pole at psi = 1/1.35 = 0.74)"),
+        parameter("matrix_density", "matrix_density", 504, DENSITY, "1030.26", (Some("0"), Some("1e5")),
+            "Density rho_m of the rubber matrix (> 0); the filled rubber's rho = (1 - psi) rho_m + psi rho_p (eq. 36)"),
+        parameter("particle_density", "particle_density", 505, DENSITY, "7500", (Some("0"), Some("1e5")),
+            "Density rho_p of the hard-magnetic particles (> 0; eq. 36)"),
+        parameter("remanence", "remanence", 506, FLUX_DENSITY, "0.1", (Some("-10"), Some("10")),
+            "Residual magnetic flux density B^r of the magnetised rubber (the paper's magnetisation of strength 1); enters P_per_Ba"),
+        parameter("kelvin_voigt_coefficient", "kelvin_voigt_coefficient", 507, TIME, "0.004758", (Some("0"), Some("1e3")),
+            "Kelvin-Voigt coefficient a of the rubber (viscous stress a dE/dt per unit of E); mu = a / T0"),
+        parameter("fluid_density", "fluid_density", 508, DENSITY, "1000", (Some("0"), Some("1e5")),
+            "Density of the conveyed fluid (> 0: the pipe conveys fluid)"),
+        parameter("gravity", "gravity", 509, ACCELERATION, "9.81", (Some("-1e3"), Some("1e3")),
+            "Gravitational acceleration g along +x0, the undeformed pipe axis (negative: the pipe stands upright); enters gamma"),
+    ]),
+    ("critical_velocity", &[output("critical_flow_speed", "critical_flow_speed", 112, VELOCITY, Dependencies::Field, 1,
+        "Critical flow speed U_cr = v_cr / (L sqrt(M/EI)) in m/s at the current Ba and alpha: loss of stability of the static equilibrium (v_cr is MagPipe.fmu's critical_velocity); 30 / (L sqrt(M/EI)) (the end of the scan) if stable up to v = 30")]),
+    ("critical_velocity_error", &[output("critical_flow_speed_error", "critical_flow_speed_error", 113, VELOCITY, Dependencies::Field, 1,
+        "Estimated discretisation error of critical_flow_speed at the N in use, in m/s (critical_velocity_error of MagPipe.fmu over L sqrt(M/EI); docs/accuracy.md)")]),
+];
+
+/// MagPipePhysical's variables: [`VARIABLES`] with [`PHYSICAL_REPLACEMENTS`] applied.
+pub fn physical_variables() -> Vec<Variable> {
+    VARIABLES
+        .iter()
+        .flat_map(|v| match PHYSICAL_REPLACEMENTS.iter().find(|(field, _)| *field == v.field) {
+            Some((_, rows)) => rows.to_vec(),
+            None => vec![*v],
+        })
+        .collect()
+}
 
 /// The continuous states of Model Exchange, after [`VARIABLES`]: q[i] = `Q_VR_FIRST` + i - 1,
 /// then p, der(q), der(p) at +1000 each (i = 1..N).

@@ -22,7 +22,7 @@ use ffi::*;
 use crate::abi::{self, c_str, out_ptr, slice, slice_mut, state_handle, state_id, to_cstring};
 use crate::fmu::logging::{Category, Level, Logger, Sink};
 use crate::fmu::variables;
-use crate::fmu::{FmuError, FmuResult, Instance, Interface, Outcome};
+use crate::fmu::{FmuError, FmuResult, Instance, Interface, Outcome, Variant};
 
 /// Marks a live FMI 2.0 instance (checked on every call; cleared by fmi2FreeInstance).
 const MAGIC: u64 = 0x4d61_6750_6970_6532; // "MagPipe2"
@@ -148,11 +148,19 @@ pub unsafe extern "C" fn fmi2Instantiate(
             t => return refuse(format!("fmuType {t}: must be fmi2ModelExchange (0) or fmi2CoSimulation (1)")),
         };
         // SAFETY: as above.
-        match unsafe { c_str(fmuGUID) } {
-            Some(g) if g == variables::GUID => {}
-            g => return refuse(format!("GUID {g:?} does not match this FMU's {}", variables::GUID)),
-        }
-        let inst = Instance::new(logger, interface, "fmi2");
+        // The GUID says which FMU the library serves: MagPipe or MagPipePhysical.
+        let variant = match unsafe { c_str(fmuGUID) } {
+            Some(g) if g == variables::GUID => Variant::Regular,
+            Some(g) if g == variables::PHYSICAL_GUID => Variant::Physical,
+            g => {
+                return refuse(format!(
+                    "GUID {g:?} does not match this FMU's {} (MagPipePhysical: {})",
+                    variables::GUID,
+                    variables::PHYSICAL_GUID
+                ))
+            }
+        };
+        let inst = Instance::new(logger, interface, "fmi2", variant);
         trace(&inst, || format!("fmi2Instantiate({:?}): instantiated", inst.logger.instance_name()));
         abi::new_component(inst, MAGIC)
     }));

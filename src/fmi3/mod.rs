@@ -13,8 +13,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crate::abi::{self, c_str, out_ptr, slice, slice_mut, state_handle, state_id, to_cstring, ERROR};
 use crate::fmu::logging::{Category, Level, Logger, Sink};
-use crate::fmu::variables::{fmi3_scalars, Fmi3Type, INSTANTIATION_TOKEN, ME_MODES};
-use crate::fmu::{FmuError, FmuResult, Instance, Interface, Outcome};
+use crate::fmu::variables::{fmi3_scalars, Fmi3Type, INSTANTIATION_TOKEN, ME_MODES, PHYSICAL_INSTANTIATION_TOKEN};
+use crate::fmu::{FmuError, FmuResult, Instance, Interface, Outcome, Variant};
 
 type Status = i32;
 type LogMessage = Option<unsafe extern "C" fn(*mut c_void, Status, *const c_char, *const c_char)>;
@@ -91,10 +91,14 @@ unsafe fn instantiate(
         match (name, token) {
             _ if refusal.is_some() => refuse(refusal.unwrap_or_default().to_string()),
             (None, _) => refuse("instanceName is NULL or not UTF-8".into()),
-            (_, t) if t != Some(INSTANTIATION_TOKEN) => {
-                refuse(format!("instantiationToken {t:?} does not match this FMU's {INSTANTIATION_TOKEN}"))
+            // The token says which FMU the library serves: MagPipe or MagPipePhysical.
+            (_, Some(INSTANTIATION_TOKEN)) => abi::new_component(Instance::new(logger, interface, "fmi3", Variant::Regular), MAGIC),
+            (_, Some(PHYSICAL_INSTANTIATION_TOKEN)) => {
+                abi::new_component(Instance::new(logger, interface, "fmi3", Variant::Physical), MAGIC)
             }
-            _ => abi::new_component(Instance::new(logger, interface, "fmi3"), MAGIC),
+            (_, t) => refuse(format!(
+                "instantiationToken {t:?} does not match this FMU's {INSTANTIATION_TOKEN} (MagPipePhysical: {PHYSICAL_INSTANTIATION_TOKEN})"
+            )),
         }
     }))
     .unwrap_or(std::ptr::null_mut())

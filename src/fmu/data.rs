@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::variables::list::Variant;
 pub use super::variables::{Inputs, Parameters};
 
 /// The states of the FMI state machine an instance can be in (FMI 2.0.4, sections 3.2.3 and

@@ -36,6 +36,9 @@ pub enum FmuError {
     Unsupported(&'static str),
     #[error("{function} is not part of the interface this instance was instantiated for ({interface:?})")]
     WrongInterface { function: String, interface: Interface },
+    /// MagPipePhysical: the pipe's properties, each acceptable, do not make a pipe the model can simulate.
+    #[error("{0}")]
+    PhysicalPipe(String),
 }
 
 impl FmuError {

@@ -7,9 +7,10 @@ use std::collections::HashMap;
 
 use super::calls::Call;
 use super::config::{check_model_exchange, config_of};
-use super::data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase};
+use super::data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase, Variant};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::logging::{Category, Level, Logger};
+use super::physical::PhysicalSide;
 use super::state::Snapshot;
 use super::validation;
 use super::variables::SHAPE_POINTS;
@@ -73,13 +74,16 @@ pub struct Instance {
     pub(super) derivatives: Option<(Loads, Vec<f64>)>,
     /// The discretisation error estimate for these loads (derived data, not in FMU states).
     pub(super) error_cache: Option<(Loads, ErrorEstimate, Outcome)>,
+    /// MagPipePhysical: the pipe and the flow speed that `params` and `inputs` are mapped from
+    /// (src/fmu/physical.rs); None for MagPipe.
+    pub(super) physical: Option<PhysicalSide>,
 }
 
 impl Instance {
-    /// A fresh instance (state Instantiated, start values everywhere); `prefix` names the FMI
-    /// version's functions in messages (`"fmi2"`).
-    pub fn new(logger: Logger, interface: Interface, prefix: &'static str) -> Instance {
-        Instance {
+    /// A fresh instance of `variant` (state Instantiated, start values everywhere); `prefix`
+    /// names the FMI version's functions in messages (`"fmi2"`).
+    pub fn new(logger: Logger, interface: Interface, prefix: &'static str, variant: Variant) -> Instance {
+        let mut inst = Instance {
             logger,
             prefix,
             phase: Phase::Instantiated,
@@ -102,6 +106,19 @@ impl Instance {
             interface,
             derivatives: None,
             error_cache: None,
+            physical: (variant == Variant::Physical).then(PhysicalSide::default),
+        };
+        // MagPipePhysical's groups are those of its default pipe from the start.
+        inst.sync_physical();
+        inst
+    }
+
+    /// The FMU this instance is (MagPipe or MagPipePhysical).
+    pub fn variant(&self) -> Variant {
+        if self.physical.is_some() {
+            Variant::Physical
+        } else {
+            Variant::Regular
         }
     }
 
@@ -248,7 +265,7 @@ impl Instance {
         let states = std::mem::take(&mut self.states);
         let next_state_id = self.next_state_id;
         let logger = std::mem::replace(&mut self.logger, Logger::silent(""));
-        *self = Instance { states, next_state_id, ..Instance::new(logger, self.interface, self.prefix) };
+        *self = Instance { states, next_state_id, ..Instance::new(logger, self.interface, self.prefix, self.variant()) };
         self.logger.reset();
         Ok(Outcome::Ok)
     }
@@ -258,6 +275,8 @@ impl Instance {
         if self.sim.is_some() && !self.sim_dirty {
             return Ok(());
         }
+        // MagPipePhysical: the groups of the pipe, checked as a whole (src/fmu/physical.rs).
+        self.apply_physical()?;
         let mut config = config_of(&self.params, &self.experiment)?;
         if self.interface == Interface::ModelExchange {
             check_model_exchange(&self.params)?;

@@ -8,6 +8,7 @@
 //! - [`validation`]: which values are accepted; [`values`]: getting and setting them;
 //! - [`stepping`]: co-simulation steps; [`model_exchange`]: Model Exchange;
 //! - [`snapshots`] and [`state`]: FMU states and their byte format;
+//! - [`physical`]: MagPipePhysical.fmu's pipe in SI units mapped onto the dimensionless groups;
 //! - [`logging`]: log categories and the hand-over to the importer's logger.
 //!
 //! Physics lives in [`crate::simulation`] and [`crate::model`]; this layer maps calls onto them.
@@ -19,6 +20,7 @@ pub mod error;
 pub mod instance;
 pub mod logging;
 pub mod model_exchange;
+pub mod physical;
 pub mod snapshots;
 pub mod state;
 pub mod stepping;
@@ -26,6 +28,6 @@ pub mod validation;
 pub mod values;
 pub mod variables;
 
-pub use data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase};
+pub use data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase, Variant};
 pub use error::{FmuError, FmuResult, Outcome};
 pub use instance::Instance;

@@ -8,7 +8,8 @@ use super::calls::Call;
 use super::data::Phase;
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::Instance;
-use super::variables::{RealInput, RealOutput, RealVariable, ME_MODES};
+use super::physical::PhysicalReal;
+use super::variables::{PhysicalInput, RealInput, RealOutput, RealVariable, ME_MODES};
 use crate::model::Loads;
 use crate::simulation::Simulation;
 
@@ -178,13 +179,17 @@ impl Instance {
 
     fn seed(&self, r: u32) -> Result<Seed, FmuError> {
         let n2 = self.n_states();
+        // MagPipePhysical's flow input is U (its column is scaled by dv/dU), v it has not.
+        let physical = self.physical.is_some();
         match RealVariable::from_vr(r) {
-            Some(RealVariable::Input(RealInput::V)) => Ok(Seed::Input(0)),
+            _ if physical && PhysicalReal::from_vr(r) == Some(PhysicalReal::Input(PhysicalInput::U)) => Ok(Seed::Input(0)),
+            Some(RealVariable::Input(RealInput::V)) if !physical => Ok(Seed::Input(0)),
             Some(RealVariable::Input(RealInput::Ba)) => Ok(Seed::Input(1)),
             Some(RealVariable::Input(RealInput::Alpha)) => Ok(Seed::Input(2)),
             Some(RealVariable::State(k)) if k < n2 => Ok(Seed::State(k)),
             _ => Err(FmuError::BadArgument(format!(
-                "value reference {r}: directional derivatives are taken with respect to the states q, p and the inputs v, Ba, alpha"
+                "value reference {r}: directional derivatives are taken with respect to the states q, p and the inputs {}, Ba, alpha",
+                if physical { "U" } else { "v" }
             ))),
         }
     }
@@ -256,14 +261,16 @@ impl Instance {
     }
 
     /// d(dx/dt)/d(x, v, Ba, alpha): 2N x (2N + 3), per second ([`Simulation::jacobian`] with
-    /// dP/dBa = P_per_Ba and dtau/dt = 1/T0).
+    /// dP/dBa = P_per_Ba and dtau/dt = 1/T0); MagPipePhysical's is d/dU = (dv/dU) d/dv in place of d/dv.
     fn derivative_jacobian(&mut self) -> Result<nalgebra::DMatrix<f64>, FmuError> {
         self.rhs_loads()?;
+        let v_per_flow = 1.0 / self.flow_speed_per_v()?;
         let (t0, p_per_ba, time) = (self.params.t0, self.params.p_per_ba, self.time);
         let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
         let n = sim.modes();
         let mut j = sim.jacobian().map_err(|e| FmuError::BadArgument(format!("Jacobian at t = {time} s: {e}")))?;
         j.column_mut(2 * n + 1).scale_mut(p_per_ba);
+        j.column_mut(2 * n).scale_mut(v_per_flow);
         Ok(j / t0)
     }
 }

@@ -8,6 +8,7 @@ use super::data::{Interface, Phase};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::{Instance, OutputCache};
 use super::state::{self, Snapshot, StateError};
+use super::physical::check_physical;
 use super::validation::check_all;
 use super::variables::SHAPE_POINTS;
 use crate::model::kinematics::ShapeSampler;
@@ -25,6 +26,7 @@ impl Instance {
             last_successful_time: self.last_successful_time,
             terminated: self.terminated,
             sim: if self.phase.initialised() { self.sim.as_ref().map(|s| s.state().clone()) } else { None },
+            physical: self.physical,
         }
     }
 
@@ -88,7 +90,14 @@ impl Instance {
         if s.phase == Phase::Error {
             return Err(bad("a state cannot be in the error phase".into()));
         }
+        if s.physical.is_some() != self.physical.is_some() {
+            let (state, this) = if s.physical.is_some() { ("MagPipePhysical", "MagPipe") } else { ("MagPipe", "MagPipePhysical") };
+            return Err(bad(format!("a state of {state} cannot be set in an instance of {this}")));
+        }
         check_all(&s.params, &s.inputs, &s.rates).map_err(|e| bad(e.to_string()))?;
+        if let Some(side) = &s.physical {
+            check_physical(side, s).map_err(|e| bad(e.to_string()))?;
+        }
         if !(s.time.is_finite() && s.last_successful_time.is_finite() && s.experiment.start_time.is_finite()) {
             return Err(bad("non-finite time".into()));
         }
@@ -149,6 +158,7 @@ impl Instance {
                 self.sim_dirty = false;
             }
         }
+        self.physical = snap.physical;
         self.phase = snap.phase;
         self.params = snap.params;
         self.inputs = snap.inputs;
@@ -157,6 +167,10 @@ impl Instance {
         self.time = snap.time;
         self.last_successful_time = snap.last_successful_time;
         self.terminated = snap.terminated;
+        if !self.phase.initialised() {
+            // The pipe may have changed since the groups were last mapped (src/fmu/physical.rs).
+            self.sync_physical();
+        }
         self.cache = OutputCache::default();
         self.derivatives = None;
         self.analysis_failed_for = None;

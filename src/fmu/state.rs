@@ -12,7 +12,10 @@
 //! | 8..12 | format version (u32), currently [`VERSION`] |
 //! | 12..20 | payload length (u64) |
 //! | 20..28 | FNV-1a 64 checksum of the payload |
-//! | 28.. | payload: postcard encoding of `(GUID, Snapshot)` |
+//! | 28.. | payload: postcard encoding of `(GUID, Snapshot)`, for MagPipePhysical `(PHYSICAL_GUID, Snapshot, PhysicalSide)` |
+//!
+//! MagPipe's states are the same bytes as before MagPipePhysical existed: its physical side is
+//! no field of the encoded `Snapshot` but follows it, after MagPipePhysical's GUID.
 //!
 //! Decoding checks each of these before it looks at the payload, so a corrupt, truncated or
 //! foreign buffer is an error, never undefined behaviour; a single changed byte always changes
@@ -22,7 +25,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::data::{Experiment, InputRates, Inputs, Parameters, Phase};
-use super::variables::GUID;
+use super::physical::PhysicalSide;
+use super::variables::{GUID, PHYSICAL_GUID};
 use crate::simulation::SimState;
 
 /// The first bytes of every serialized MagPipe state.
@@ -50,6 +54,9 @@ pub struct Snapshot {
     pub terminated: bool,
     /// The simulation state (None before the end of initialisation).
     pub sim: Option<SimState>,
+    /// MagPipePhysical's pipe and flow speed (None for MagPipe); encoded after the rest.
+    #[serde(skip)]
+    pub physical: Option<PhysicalSide>,
 }
 
 /// Why a serialized state was rejected.
@@ -80,7 +87,11 @@ pub fn checksum(bytes: &[u8]) -> u64 {
 
 /// Serialize a state.
 pub fn encode(snapshot: &Snapshot) -> Result<Vec<u8>, StateError> {
-    let payload = postcard::to_stdvec(&(GUID, snapshot)).map_err(|e| StateError::Malformed(e.to_string()))?;
+    let malformed = |e: postcard::Error| StateError::Malformed(e.to_string());
+    let payload = match &snapshot.physical {
+        None => postcard::to_stdvec(&(GUID, snapshot)).map_err(malformed)?,
+        Some(side) => postcard::to_stdvec(&(PHYSICAL_GUID, snapshot, side)).map_err(malformed)?,
+    };
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
@@ -115,10 +126,15 @@ pub fn decode(bytes: &[u8]) -> Result<Snapshot, StateError> {
     }
     // The GUID first: a state of another description may not even decode as this one's.
     let (guid, rest): (String, &[u8]) = postcard::take_from_bytes(payload).map_err(|e| StateError::Malformed(e.to_string()))?;
-    if guid != GUID {
+    if guid != GUID && guid != PHYSICAL_GUID {
         return Err(StateError::OtherModel(guid));
     }
-    let (snapshot, rest): (Snapshot, &[u8]) = postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
+    let (mut snapshot, mut rest): (Snapshot, &[u8]) =
+        postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
+    if guid == PHYSICAL_GUID {
+        let (side, after): (PhysicalSide, &[u8]) = postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
+        (snapshot.physical, rest) = (Some(side), after);
+    }
     if !rest.is_empty() {
         return Err(StateError::Malformed(format!("{} trailing bytes", rest.len())));
     }
@@ -140,6 +156,7 @@ mod tests {
             last_successful_time: 1.25,
             terminated: false,
             sim: None,
+            physical: None,
         }
     }
 
@@ -149,6 +166,24 @@ mod tests {
         let bytes = encode(&s).unwrap();
         assert_eq!(&bytes[..8], b"MAGPIPE\0");
         assert_eq!(decode(&bytes).unwrap(), s);
+    }
+
+    /// MagPipePhysical's states carry the pipe after MagPipe's fields, under their own GUID.
+    #[test]
+    fn physical_round_trip_is_exact() {
+        let mut side = PhysicalSide { u: 7.5, du_dt: 0.25, ..PhysicalSide::default() };
+        side.pipe.length = 0.6;
+        let s = Snapshot { physical: Some(side), ..sample() };
+        let bytes = encode(&s).unwrap();
+        assert_eq!(decode(&bytes).unwrap(), s);
+        // MagPipe's part is MagPipe's encoding: the physical side follows it.
+        let regular = encode(&sample()).unwrap();
+        let (guid_len, physical_guid_len) = (GUID.len() + 1, PHYSICAL_GUID.len() + 1);
+        let body = &regular[HEADER_LEN + guid_len..];
+        assert_eq!(&bytes[HEADER_LEN + physical_guid_len..HEADER_LEN + physical_guid_len + body.len()], body);
+        for n in 0..bytes.len() {
+            assert!(decode(&bytes[..n]).is_err(), "truncation to {n} bytes accepted");
+        }
     }
 
     #[test]

@@ -5,7 +5,9 @@ use super::calls::Call;
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::Instance;
 use super::validation::loads_of;
-use super::variables::{RealInput, RealVariable};
+use super::data::Phase;
+use super::physical::{has_variable, PhysicalReal};
+use super::variables::{PhysicalInput, RealInput, RealVariable, VarType};
 use crate::model::Loads;
 use crate::simulation::{QuasistaticNote, Reduction, SimError};
 
@@ -15,29 +17,46 @@ impl Instance {
     /// the warm integrator goes on from the communication point (`Simulation::set_field_rate`).
     pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> FmuResult {
         self.begin(Call::SetRealInputDerivatives)?;
-        let mut rates = self.rates;
+        let (mut rates, mut physical) = (self.rates, self.physical);
         for ((&r, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            // MagPipePhysical: dU/dt for its flow speed, which it maps below; v it has not.
+            if let Some(side) = physical.as_mut() {
+                match PhysicalReal::from_vr(r) {
+                    Some(PhysicalReal::Input(PhysicalInput::U)) => {
+                        check_rate(order, "U", x)?;
+                        side.du_dt = x;
+                        continue;
+                    }
+                    Some(_) => {}
+                    None if !has_variable(r, VarType::Real) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
+                    None => {}
+                }
+            }
             let var = match RealVariable::from_vr(r) {
                 Some(RealVariable::Input(var)) => var,
                 Some(other) => {
                     return Err(FmuError::NotSettable { name: other.name(), why: "with fmi2SetRealInputDerivatives (not an input)" })
                 }
-                None => return Err(FmuError::UnknownVariable { vr: r, ty: super::variables::VarType::Real }),
+                None => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
             };
-            if order != 1 {
-                return Err(FmuError::bad("order", order, "only first derivatives are used (order 1)"));
-            }
-            if !x.is_finite() {
-                return Err(FmuError::bad(var.name(), x, "the derivative must be finite"));
-            }
+            check_rate(order, var.name(), x)?;
             match var {
                 RealInput::V => rates.dv_dt = x,
                 RealInput::Ba => rates.dba_dt = x,
                 RealInput::Alpha => rates.dalpha_dt = x,
             }
         }
+        if let Some(side) = &physical {
+            // The pipe's U per unit of v; while the parameters may still change, a pipe that does
+            // not map yet is no error here (the first call that needs it says why).
+            match super::physical::map(side, &self.params, &self.inputs, &rates) {
+                Ok(m) => rates = m.rates,
+                Err(e) if self.phase != Phase::Instantiated && self.phase != Phase::InitializationMode => return Err(e),
+                Err(_) => {}
+            }
+        }
         loads_of(&self.inputs, &rates, &self.params).validate().map_err(|e| FmuError::bad("input derivative", rates.dv_dt, e))?;
-        self.rates = rates;
+        (self.rates, self.physical) = (rates, physical);
         Ok(Outcome::Ok)
     }
 
@@ -62,6 +81,8 @@ impl Instance {
             }
         }
         let dtau = h / self.params.t0;
+        // MagPipePhysical: U per unit of v, for U at the end of a ramp.
+        let u_per_v = self.flow_speed_per_v()?;
         let result = self
             .push_inputs()
             .and_then(|()| self.sim.as_mut().ok_or_else(|| SimError::InvalidState("no simulation".into()))?.advance(dtau));
@@ -70,14 +91,21 @@ impl Instance {
                 self.time = current + h;
                 self.last_successful_time = self.time;
                 if let Some(sim) = &self.sim {
-                    // v moved along its ramp; the derivatives were for this step only.
-                    // v, Ba and alpha moved along their ramps.
+                    // v, Ba and alpha moved along their ramps; the derivatives were for this step only.
                     let l = sim.state().loads;
                     self.inputs.v = l.v;
                     if self.rates.dba_dt != 0.0 {
                         self.inputs.ba = l.p / self.params.p_per_ba;
                     }
                     self.inputs.alpha = l.alpha;
+                }
+                if let Some(mut side) = self.physical {
+                    // MagPipePhysical's U where its ramp ended (v in m/s).
+                    if side.du_dt != 0.0 {
+                        side.u = self.inputs.v * u_per_v;
+                    }
+                    side.du_dt = 0.0;
+                    self.physical = Some(side);
                 }
                 self.rates = Default::default();
                 self.invalidate_outputs();
@@ -187,4 +215,15 @@ impl Instance {
         });
         Ok(Outcome::Discard)
     }
+}
+
+/// A first derivative (per second) of an input: order 1, finite.
+fn check_rate(order: i32, name: &'static str, x: f64) -> Result<(), FmuError> {
+    if order != 1 {
+        return Err(FmuError::bad("order", order, "only first derivatives are used (order 1)"));
+    }
+    if !x.is_finite() {
+        return Err(FmuError::bad(name, x, "the derivative must be finite"));
+    }
+    Ok(())
 }

@@ -21,8 +21,13 @@ impl Instance {
     /// Set Real variables.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
         self.begin(Call::SetReal)?;
-        let (mut params, mut inputs) = (self.params, self.inputs);
+        let (mut params, mut inputs, mut physical, mut rates) = (self.params, self.inputs, self.physical, self.rates);
         for (&r, &x) in vrs.iter().zip(values) {
+            if let Some(side) = physical.as_mut() {
+                if self.set_physical_real(side, r, x)? {
+                    continue;
+                }
+            }
             match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
                 RealVariable::Input(var) => {
                     inputs.set_real(var, x);
@@ -37,7 +42,22 @@ impl Instance {
                 other => return Err(FmuError::NotSettable { name: other.name(), why: "at all (it is an output)" }),
             }
         }
+        if let Some(side) = &physical {
+            // MagPipePhysical: the groups and v of the pipe and U. While the parameters may still
+            // change, a pipe that does not map yet is no error: the first call that needs it says why.
+            match super::physical::map(side, &params, &inputs, &rates) {
+                Ok(m) => (params, inputs, rates) = (m.params, m.inputs, m.rates),
+                Err(e) if !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) => return Err(e),
+                Err(_) => {}
+            }
+        }
         self.commit(params, inputs);
+        if physical != self.physical || rates != self.rates {
+            (self.physical, self.rates) = (physical, rates);
+            if matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) {
+                self.sim_dirty = true;
+            }
+        }
         Ok(self.check_validated_range())
     }
 
@@ -52,8 +72,10 @@ impl Instance {
         let v_out = !(v_min..=v_max).contains(&v);
         if v_out && !self.warned.range.0 {
             let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
+            // MagPipePhysical names its input U.
+            let flow = self.physical.map_or(String::new(), |side| format!("U = {} m/s gives ", Num(side.u)));
             self.warn(&format!(
-                "v = {} is outside the validated range [{v_min}, {v_max}]{why}; the results are computed but not verified there",
+                "{flow}v = {} is outside the validated range [{v_min}, {v_max}]{why}; the results are computed but not verified there",
                 Num(v)
             ));
             outcome = Outcome::Warning;
@@ -116,7 +138,7 @@ impl Instance {
         }
     }
 
-    fn check_parameter_settable(&self, name: &'static str) -> Result<(), FmuError> {
+    pub(super) fn check_parameter_settable(&self, name: &'static str) -> Result<(), FmuError> {
         match self.phase {
             Phase::Instantiated | Phase::InitializationMode => Ok(()),
             _ => Err(FmuError::NotSettable { name, why: "after initialisation (variability fixed)" }),
@@ -137,6 +159,11 @@ impl Instance {
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmuResult {
         let mut outcome = Outcome::Ok;
         for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            if let Some((x, oc)) = self.get_physical_real(r)? {
+                *o = x;
+                outcome = outcome.worst(oc);
+                continue;
+            }
             let (x, oc) = match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
                 RealVariable::Input(var) => (self.inputs.real(var), Outcome::Ok),
                 RealVariable::Parameter(var) => (self.params.real(var), Outcome::Ok),
@@ -151,7 +178,7 @@ impl Instance {
         Ok(outcome)
     }
 
-    fn output(&mut self, var: RealOutput) -> Result<(f64, Outcome), FmuError> {
+    pub(super) fn output(&mut self, var: RealOutput) -> Result<(f64, Outcome), FmuError> {
         self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
         let length = self.params.length;
         match var {

@@ -56,6 +56,11 @@ pub fn fmi3_scalars(vr: u32) -> Option<(Fmi3Type, u32, usize)> {
     if vr == list::TIME_VR {
         return Some((Fmi3Type::Float64, vr, 1));
     }
+    // MagPipePhysical's own variables are Float64 scalars (build.rs checks it); the instance
+    // refuses those of the other FMU.
+    if crate::fmu::physical::PhysicalReal::from_vr(vr).is_some() {
+        return Some((Fmi3Type::Float64, vr, 1));
+    }
     let v = list::VARIABLES.iter().find(|v| v.vr == vr)?;
     let ty = match v.kind {
         list::Kind::Real { .. } => Fmi3Type::Float64,
