@@ -298,7 +298,7 @@ pub(super) fn check_physical(side: &PhysicalSide, s: &Snapshot) -> Result<(), Fm
 
 /// `[lo, hi]` for a message, large and small bounds in exponent form (1e13, 1e-6).
 fn range((lo, hi): (Option<f64>, Option<f64>)) -> String {
-    let short = |x: f64| if x != 0.0 && x.is_finite() && !(1e-3..1e6).contains(&x.abs()) { format!("{x:e}") } else { Num(x).to_string() };
+    let short = |x: f64| if x != 0.0 && x.is_finite() && !(1e-3..1e5).contains(&x.abs()) { format!("{x:e}") } else { Num(x).to_string() };
     format!("[{}, {}]", short(lo.unwrap_or(f64::NEG_INFINITY)), short(hi.unwrap_or(f64::INFINITY)))
 }
 

@@ -3,7 +3,9 @@
 //!
 //! - `fmu`   release build, then `target/fmu/MagPipe.fmu` (modelDescription.xml + the library);
 //!   `fmu --modes N` builds for N modes (Model Exchange with 2N states) into target/fmu/N<N>/;
-//!   `fmu --fmi3` builds the FMI 3.0 FMU target/fmu/MagPipe3.fmu from the same library
+//!   `fmu --fmi3` builds the FMI 3.0 FMU target/fmu/MagPipe3.fmu from the same library;
+//!   `fmu --physical` the physical-units FMU target/fmu/MagPipePhysical.fmu (with `--fmi3`:
+//!   MagPipePhysical3.fmu), the same library again under its own modelIdentifier
 //! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
 //! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and out/demo_*.png
 //! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
@@ -46,10 +48,14 @@ mod fmi2;
 #[allow(dead_code)]
 mod fmi3;
 
+use variables::Variant;
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("fmu") => fmu_options(&args[1..]).and_then(|(modes, version)| fmu_for(modes, version)).map(|p| println!("xtask: wrote {}", p.display())),
+        Some("fmu") => fmu_options(&args[1..])
+            .and_then(|(modes, version, variant)| fmu_of(variant, modes, version))
+            .map(|p| println!("xtask: wrote {}", p.display())),
         Some("test") => test(&args[1..]),
         Some("demo") => demo(&args[1..]),
         Some("bench") => bench(),
@@ -59,7 +65,7 @@ fn main() -> ExitCode {
         Some("fuzz") => fuzz::run_fuzz(&args[1..]),
         Some("dist") => dist::run_dist(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
+            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
                 .into())
         }
     };
@@ -108,14 +114,13 @@ enum Version {
 }
 
 /// The host's binaries/<platform> folder for `version`, cargo's output name and the library's
-/// name in the FMU (its modelIdentifier).
-fn platform(version: Version) -> Result<(&'static str, &'static str, &'static str)> {
+/// name in the FMU (the modelIdentifier of `variant`).
+fn platform(version: Version, variant: Variant) -> Result<(&'static str, &'static str, String)> {
     let fmi3 = version == Version::Fmi3;
+    let id = if fmi3 { variant.model_identifier_fmi3() } else { variant.model_identifier() };
     match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86_64") => {
-            Ok((if fmi3 { "x86_64-linux" } else { "linux64" }, "libmagpipe.so", if fmi3 { "MagPipe3.so" } else { "MagPipe.so" }))
-        }
-        ("linux", "aarch64") if fmi3 => Ok(("aarch64-linux", "libmagpipe.so", "MagPipe3.so")),
+        ("linux", "x86_64") => Ok((if fmi3 { "x86_64-linux" } else { "linux64" }, "libmagpipe.so", format!("{id}.so"))),
+        ("linux", "aarch64") if fmi3 => Ok(("aarch64-linux", "libmagpipe.so", format!("{id}.so"))),
         ("macos", arch @ ("x86_64" | "aarch64")) => Ok((
             if !fmi3 {
                 "darwin64"
@@ -125,30 +130,29 @@ fn platform(version: Version) -> Result<(&'static str, &'static str, &'static st
                 "aarch64-darwin"
             },
             "libmagpipe.dylib",
-            if fmi3 { "MagPipe3.dylib" } else { "MagPipe.dylib" },
+            format!("{id}.dylib"),
         )),
-        ("windows", "x86_64") => {
-            Ok((if fmi3 { "x86_64-windows" } else { "win64" }, "magpipe.dll", if fmi3 { "MagPipe3.dll" } else { "MagPipe.dll" }))
-        }
+        ("windows", "x86_64") => Ok((if fmi3 { "x86_64-windows" } else { "win64" }, "magpipe.dll", format!("{id}.dll"))),
         (os, arch) => Err(format!("no {version:?} platform name for {os}/{arch}")),
     }
 }
 
-/// `[--modes N] [--fmi3]` of `cargo xtask fmu` (default N = 3, FMI 2.0).
-fn fmu_options(args: &[String]) -> Result<(usize, Version)> {
-    let (mut modes, mut version) = (variables::DEFAULT_MODES, Version::Fmi2);
+/// `[--modes N] [--fmi3] [--physical]` of `cargo xtask fmu` (default N = 3, FMI 2.0, MagPipe).
+fn fmu_options(args: &[String]) -> Result<(usize, Version, Variant)> {
+    let (mut modes, mut version, mut variant) = (variables::DEFAULT_MODES, Version::Fmi2, Variant::Regular);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--fmi3" => version = Version::Fmi3,
+            "--physical" => variant = Variant::Physical,
             "--modes" => {
                 let n = it.next().ok_or("--modes needs a number")?;
                 modes = n.parse().map_err(|e| format!("--modes {n}: {e}"))?;
             }
-            _ => return Err("usage: cargo xtask fmu [--modes N] [--fmi3]".into()),
+            _ => return Err("usage: cargo xtask fmu [--modes N] [--fmi3] [--physical]".into()),
         }
     }
-    Ok((modes, version))
+    Ok((modes, version, variant))
 }
 
 /// The default FMU (N = 3): target/fmu/MagPipe.fmu.
@@ -156,11 +160,16 @@ fn fmu() -> Result<PathBuf> {
     fmu_for(variables::DEFAULT_MODES, Version::Fmi2)
 }
 
-/// Release build of the library for N modes (MAGPIPE_MODES; Model Exchange has 2N states),
-/// zipped with the model description emitted for N (modelDescription/fmi2.rs or fmi3.rs):
-/// target/fmu/MagPipe.fmu (MagPipe3.fmu for FMI 3.0) for the default N = 3,
-/// target/fmu/N<N>/ otherwise.
+/// MagPipe for N modes and an FMI version ([`fmu_of`]).
 fn fmu_for(modes: usize, version: Version) -> Result<PathBuf> {
+    fmu_of(Variant::Regular, modes, version)
+}
+
+/// Release build of the library for N modes (MAGPIPE_MODES; Model Exchange has 2N states),
+/// zipped with the model description of `variant` emitted for N (modelDescription/fmi2.rs or
+/// fmi3.rs): target/fmu/MagPipe.fmu (MagPipe3.fmu for FMI 3.0; MagPipePhysical.fmu and
+/// MagPipePhysical3.fmu for the physical variant) for the default N = 3, target/fmu/N<N>/ otherwise.
+fn fmu_of(variant: Variant, modes: usize, version: Version) -> Result<PathBuf> {
     let mut build = cargo();
     build.args(["build", "--release", "-p", "magpipe", "--lib"]);
     if modes == variables::DEFAULT_MODES {
@@ -168,12 +177,14 @@ fn fmu_for(modes: usize, version: Version) -> Result<PathBuf> {
     } else {
         build.env("MAGPIPE_MODES", modes.to_string());
     }
-    let (xml_text, file_name) = match version {
-        Version::Fmi2 => (fmi2::model_description(modes)?, "MagPipe.fmu"),
-        Version::Fmi3 => (fmi3::model_description(modes)?, "MagPipe3.fmu"),
+    let (xml_text, id) = match version {
+        Version::Fmi2 => (fmi2::model_description_of(variant, modes)?, variant.model_identifier()),
+        Version::Fmi3 => (fmi3::model_description_of(variant, modes)?, variant.model_identifier_fmi3()),
     };
+    let file_name = format!("{id}.fmu");
+    let file_name = file_name.as_str();
     run(&mut build)?;
-    let (plat, built, name) = platform(version)?;
+    let (plat, built, name) = platform(version, variant)?;
     let lib = target_dir().join("release").join(built);
     let out_dir =
         if modes == variables::DEFAULT_MODES { target_dir().join("fmu") } else { target_dir().join("fmu").join(format!("N{modes}")) };
