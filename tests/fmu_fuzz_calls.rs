@@ -46,6 +46,100 @@ fn thousands_of_random_call_sequences_keep_every_invariant() {
     assert!(stats.resets_checked >= sequences, "{stats:?}");
 }
 
+/// MagPipePhysical: random pipes (each property the default, a value within two decades of it,
+/// or an arbitrary number, set in a random order, with a random U): either a property is refused
+/// when it is set, or the combination at fmi2ExitInitializationMode, each with fmi2Error and a
+/// message, or the pipe initialises with the groups of `PhysicalPipe::derive` (within MagPipe's
+/// ranges) and steps with finite outputs; after each, fmi2Reset gives a usable instance.
+#[test]
+fn random_pipes_are_refused_with_a_message_or_simulated() {
+    use magpipe::fmu::variables::{start, PipeParameter, PipeParameters};
+    install_panic_counter();
+    let p0 = panics();
+    let mut rng = Rng::new(env_or("MAGPIPE_FUZZ_SEED", 0x7069_7065_u64));
+    let mut f = Fmu::logged_physical("pipes");
+    let (mut refused_when_set, mut refused_at_init, mut simulated) = (0, 0, 0);
+    let outputs = [vr::TIP_X, vr::TIP_Y, vr::ETA1, vr::STABILITY_MARGIN, vr::CRITICAL_FLOW_SPEED];
+    for k in 0..env_or("MAGPIPE_FUZZ_PIPES", 300usize) {
+        assert_eq!(f.reset(), OK);
+        let default = PipeParameters::default();
+        let mut values: Vec<(PipeParameter, f64)> = PipeParameter::ALL
+            .iter()
+            .map(|&var| {
+                let d = default.real(var);
+                let x = match rng.below(12) {
+                    0 => weird_real(&mut rng),
+                    1..=3 => d,
+                    _ => match var {
+                        PipeParameter::ParticleVolumeFraction => rng.uniform(0.0, 0.75),
+                        PipeParameter::Gravity => rng.uniform(-20.0, 20.0),
+                        PipeParameter::Remanence => rng.uniform(-0.5, 0.5),
+                        _ => d * 10f64.powf(rng.uniform(-2.0, 2.0)),
+                    },
+                };
+                (var, x)
+            })
+            .collect();
+        // A random order (each value is checked alone when it is set, whatever the others).
+        for i in (1..values.len()).rev() {
+            values.swap(i, rng.below(i + 1));
+        }
+        let u = if rng.chance(10) { weird_real(&mut rng) } else { rng.uniform(0.0, 20.0) };
+        let mut refused = None;
+        for &(var, x) in &values {
+            let s = f.set_real(&[var.vr()], &[x]);
+            assert!(s == OK || s == ERROR, "pipe {k}: {} = {x}: status {s}", var.name());
+            if s == ERROR {
+                refused = Some(var.name());
+                break;
+            }
+        }
+        if refused.is_none() && f.set_real(&[vr::U], &[u]) == ERROR {
+            refused = Some("U");
+        }
+        let message = |f: &mut Fmu| f.take_messages().last().map(|(_, m)| m.clone()).unwrap_or_default();
+        if let Some(name) = refused {
+            let m = message(&mut f);
+            assert!(m.contains(&format!("{name} = ")) && m.contains("rejected"), "pipe {k}: {m}");
+            refused_when_set += 1;
+        } else {
+            assert_eq!((f.setup(), f.enter_init()), (OK, OK));
+            let s = f.exit_init();
+            assert!(s == OK || s == ERROR, "pipe {k}: fmi2ExitInitializationMode returned {s}");
+            let mut pipe = PipeParameters::default();
+            values.iter().for_each(|&(var, x)| pipe.set_real(var, x));
+            let derived = pipe.pipe().derive();
+            if s == ERROR {
+                let m = message(&mut f);
+                assert!(m.starts_with("fmi2ExitInitializationMode: ") && m.len() > 40, "pipe {k}: {m}");
+                refused_at_init += 1;
+            } else {
+                // The groups are derive()'s, bit for bit, within MagPipe's ranges.
+                let d = derived.unwrap_or_else(|e| panic!("pipe {k} initialised but derive() refuses it: {e}"));
+                let (gs, g) = f.get_real(&[vr::BETA, vr::GAMMA, vr::MU, vr::P_PER_BA, vr::T0]);
+                assert_eq!(gs, OK);
+                assert_eq!(g, [d.beta, d.gamma, d.mu, d.p_per_tesla, d.t0], "pipe {k}");
+                assert!((0.0..=1.0).contains(&g[0]) && g[1].abs() <= 1e4 && (0.0..=10.0).contains(&g[2]) && g[4] >= 1e-9, "pipe {k}: {g:?}");
+                let st = f.step(1e-3 * d.t0);
+                assert!(st == OK || st == WARNING || st == DISCARD, "pipe {k}: fmi2DoStep returned {st}");
+                let (os, out) = f.get_real(&outputs);
+                if os == OK || os == WARNING {
+                    assert!(out.iter().all(|x| x.is_finite()), "pipe {k}: {out:?}");
+                }
+                simulated += 1;
+            }
+        }
+        assert_eq!(panics(), p0, "pipe {k}: a panic inside the FMU");
+    }
+    // And the instance is as good as new: the default pipe gives the defaults.
+    assert_eq!(f.reset(), OK);
+    f.init();
+    assert_eq!(f.real(vr::T0), magpipe::model::PhysicalPipe::ELASTOMER_WATER.derive().unwrap().t0);
+    assert!((f.real(vr::T0) - start::T0).abs() < 1e-12);
+    eprintln!("pipes: {refused_when_set} refused when set, {refused_at_init} at initialisation, {simulated} simulated");
+    assert!(refused_when_set > 20 && refused_at_init > 20 && simulated > 20, "{refused_when_set} {refused_at_init} {simulated}");
+}
+
 // ----- fixed regression cases ------------------------------------------------------------------
 
 /// Crafted (well-formed, correctly checksummed) states with extreme values: each is refused
@@ -410,7 +504,138 @@ fn bad_input_table() -> Vec<(String, String, String)> {
     unsafe { fmi2FreeInstance(c) };
     c = ptr::null_mut();
     let _ = c;
+    rows.extend(physical_bad_inputs(&good));
     rows.extend(fmi3_bad_inputs());
+    rows
+}
+
+/// MagPipePhysical.fmu (the same library under its GUID): each property alone when it is set,
+/// the combinations when the groups are needed, and states of the other FMU.
+fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
+    let mut f = Fmu::logged_physical("physical");
+    let physical_state = {
+        f.init();
+        assert_eq!(f.step(0.01), OK);
+        let (s, h) = f.get_state();
+        assert_eq!(s, OK);
+        let bytes = f.serialize(h);
+        assert_eq!(f.free_state(h), OK);
+        bytes
+    };
+    let nan = f64::NAN;
+    let set = |r: u32, x: f64| move |f: &mut Fmu| f.set_real(&[r], &[x]);
+    // Set values (all fmi2OK), then initialise: the status of fmi2ExitInitializationMode.
+    let init_with = |values: &'static [(u32, f64)]| {
+        move |f: &mut Fmu| {
+            for &(r, x) in values {
+                assert_eq!(f.set_real(&[r], &[x]), OK);
+            }
+            assert_eq!(f.setup(), OK);
+            assert_eq!(f.enter_init(), OK);
+            f.exit_init()
+        }
+    };
+    type Case<'a> = (&'static str, bool, Box<dyn Fn(&mut Fmu) -> fmi2Status + 'a>);
+    let cases: Vec<Case> = vec![
+        ("MagPipePhysical: fmi2SetReal(inner_diameter = NaN)", false, Box::new(set(vr::INNER_DIAMETER, nan))),
+        ("MagPipePhysical: fmi2SetReal(inner_diameter = 0, no bore)", false, Box::new(set(vr::INNER_DIAMETER, 0.0))),
+        ("MagPipePhysical: fmi2SetReal(inner_diameter = -1 mm)", false, Box::new(set(vr::INNER_DIAMETER, -1e-3))),
+        ("MagPipePhysical: fmi2SetReal(outer_diameter = 0)", false, Box::new(set(vr::OUTER_DIAMETER, 0.0))),
+        ("MagPipePhysical: fmi2SetReal(outer_diameter = +inf)", false, Box::new(set(vr::OUTER_DIAMETER, f64::INFINITY))),
+        ("MagPipePhysical: fmi2SetReal(matrix_youngs_modulus = -3.9 MPa)", false, Box::new(set(vr::MATRIX_YOUNGS_MODULUS, -3.9e6))),
+        ("MagPipePhysical: fmi2SetReal(matrix_youngs_modulus = 1e300)", false, Box::new(set(vr::MATRIX_YOUNGS_MODULUS, 1e300))),
+        ("MagPipePhysical: fmi2SetReal(particle_volume_fraction = 0.8)", false, Box::new(set(vr::PARTICLE_VOLUME_FRACTION, 0.8))),
+        ("MagPipePhysical: fmi2SetReal(particle_volume_fraction = 1)", false, Box::new(set(vr::PARTICLE_VOLUME_FRACTION, 1.0))),
+        ("MagPipePhysical: fmi2SetReal(particle_volume_fraction = -0.1)", false, Box::new(set(vr::PARTICLE_VOLUME_FRACTION, -0.1))),
+        ("MagPipePhysical: fmi2SetReal(matrix_density = -1030)", false, Box::new(set(vr::MATRIX_DENSITY, -1030.0))),
+        ("MagPipePhysical: fmi2SetReal(particle_density = 0)", false, Box::new(set(vr::PARTICLE_DENSITY, 0.0))),
+        ("MagPipePhysical: fmi2SetReal(fluid_density = 0, an empty pipe)", false, Box::new(set(vr::FLUID_DENSITY, 0.0))),
+        ("MagPipePhysical: fmi2SetReal(fluid_density = NaN)", false, Box::new(set(vr::FLUID_DENSITY, nan))),
+        ("MagPipePhysical: fmi2SetReal(remanence = 11 T)", false, Box::new(set(vr::REMANENCE, 11.0))),
+        ("MagPipePhysical: fmi2SetReal(kelvin_voigt_coefficient = -1 ms)", false, Box::new(set(vr::KELVIN_VOIGT_COEFFICIENT, -1e-3))),
+        ("MagPipePhysical: fmi2SetReal(gravity = NaN)", false, Box::new(set(vr::GRAVITY, nan))),
+        ("MagPipePhysical: fmi2SetReal(L = 0)", false, Box::new(set(vr::L, 0.0))),
+        ("MagPipePhysical: fmi2SetReal(L = 1e5 m)", false, Box::new(set(vr::L, 1e5))),
+        ("MagPipePhysical: fmi2SetReal(U = NaN)", false, Box::new(set(vr::U, nan))),
+        ("MagPipePhysical: fmi2SetReal(U = 500 m/s) after initialisation", true, Box::new(set(vr::U, 500.0))),
+        ("MagPipePhysical: fmi2SetReal(Ba = 50 T)", false, Box::new(set(vr::BA, 50.0))),
+        ("MagPipePhysical: fmi2SetReal(calculated parameter gamma)", false, Box::new(set(vr::GAMMA, 20.0))),
+        ("MagPipePhysical: fmi2SetReal(output critical_flow_speed)", false, Box::new(set(vr::CRITICAL_FLOW_SPEED, 1.0))),
+        ("MagPipePhysical: fmi2SetReal(v, MagPipe's input)", false, Box::new(set(vr::V, 1.0))),
+        ("MagPipePhysical: fmi2SetReal(outer_diameter after initialisation)", true, Box::new(set(vr::OUTER_DIAMETER, 0.02))),
+        (
+            "MagPipePhysical: fmi2GetReal(critical_velocity, MagPipe's output)",
+            true,
+            Box::new(|f| f.get_real(&[vr::CRITICAL_VELOCITY]).0),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(inner_diameter = 20 mm, outer 15.7 mm)",
+            false,
+            Box::new(init_with(&[(vr::INNER_DIAMETER, 0.02)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(inner_diameter = outer_diameter)",
+            false,
+            Box::new(init_with(&[(vr::INNER_DIAMETER, 0.0157)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(L = 10 m: gamma beyond 1e4)",
+            false,
+            Box::new(init_with(&[(vr::L, 10.0)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(kelvin_voigt_coefficient = 20 s: mu beyond 10)",
+            false,
+            Box::new(init_with(&[(vr::KELVIN_VOIGT_COEFFICIENT, 20.0)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(L = 1 mm, a = 0, coil_time_constant = 10 s: beyond 1e6 T0)",
+            false,
+            Box::new(init_with(&[(vr::COIL_TIME_CONSTANT, 10.0), (vr::KELVIN_VOIGT_COEFFICIENT, 0.0), (vr::L, 1e-3)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(U = 200 m/s: v beyond 100)",
+            false,
+            Box::new(init_with(&[(vr::U, 200.0)])),
+        ),
+        (
+            "MagPipePhysical: fmi2GetReal(gamma) in initialisation mode, inner_diameter = 20 mm",
+            false,
+            Box::new(|f| {
+                assert_eq!(f.set_real(&[vr::INNER_DIAMETER], &[0.02]), OK);
+                assert_eq!(f.enter_init(), OK);
+                f.get_real(&[vr::GAMMA]).0
+            }),
+        ),
+        ("MagPipePhysical: fmi2SetRealInputDerivatives(U, order 2)", true, Box::new(|f| unsafe { fmi2SetRealInputDerivatives(f.c, &vr::U, 1, &2, &1.0) })),
+        (
+            "MagPipePhysical: fmi2SetRealInputDerivatives(dU/dt = 1e9 m/s^2)",
+            true,
+            Box::new(|f| f.set_input_derivative(vr::U, 1e9)),
+        ),
+        (
+            "MagPipePhysical: fmi2DeSerializeFMUstate(a MagPipe state)",
+            true,
+            Box::new(move |f| f.deserialize(regular_state).0),
+        ),
+    ];
+    let mut rows = Vec::new();
+    for (input, initialised, case) in &cases {
+        assert_eq!(f.reset(), OK);
+        if *initialised {
+            f.init();
+        }
+        f.take_messages();
+        let s = case(&mut f);
+        let message = f.take_messages().last().map(|(_, m)| m.replace('|', "\\|")).unwrap_or_else(|| "(none)".into());
+        rows.push((input.to_string(), status_name(s).to_string(), message));
+    }
+    // And the other way round: a MagPipePhysical state in a MagPipe instance.
+    let mut g = Fmu::logged("regular");
+    g.init();
+    let s = g.deserialize(&physical_state).0;
+    let message = g.take_messages().last().map(|(_, m)| m.replace('|', "\\|")).unwrap_or_else(|| "(none)".into());
+    rows.push(("fmi2DeSerializeFMUstate(a MagPipePhysical state in a MagPipe instance)".into(), status_name(s).into(), message));
     rows
 }
 
@@ -537,6 +762,34 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
         let message = log.messages.borrow().last().map(|(_, m)| m.replace('|', "\\|")).unwrap_or_else(|| "(none)".into());
         rows.push((input.to_string(), fmi3_status_name(s).to_string(), message));
     }
+    // MagPipePhysical3.fmu: the same checks of the pipe through the FMI 3.0 functions.
+    let p = instantiate3(magpipe::fmu::variables::PHYSICAL_INSTANTIATION_TOKEN, false);
+    assert!(!p.is_null());
+    let physical: Vec<Case> = vec![
+        (
+            "MagPipePhysical3: fmi3SetFloat64(particle_volume_fraction = 0.9)",
+            false,
+            Box::new(|c| unsafe { fmi3SetFloat64(c, &vr::PARTICLE_VOLUME_FRACTION, 1, &0.9, 1) }),
+        ),
+        (
+            "MagPipePhysical3: fmi3ExitInitializationMode(inner_diameter = 20 mm, outer 15.7 mm)",
+            false,
+            Box::new(|c| unsafe {
+                assert_eq!(fmi3SetFloat64(c, &vr::INNER_DIAMETER, 1, &0.02, 1), 0);
+                assert_eq!(fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0), 0);
+                fmi3ExitInitializationMode(c)
+            }),
+        ),
+        ("MagPipePhysical3: fmi3GetFloat64(v, MagPipe's input)", false, Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::V, 1, &mut 0.0, 1) })),
+    ];
+    for (input, _, mut f) in physical {
+        unsafe { assert_eq!(fmi3Reset(p), 0) };
+        log.messages.borrow_mut().clear();
+        let s = f(p);
+        let message = log.messages.borrow().last().map(|(_, m)| m.replace('|', "\\|")).unwrap_or_else(|| "(none)".into());
+        rows.push((input.to_string(), fmi3_status_name(s).to_string(), message));
+    }
+    unsafe { fmi3FreeInstance(p) };
     for (input, token, event_mode) in [
         ("fmi3InstantiateCoSimulation(wrong token)", "{00000000-0000-0000-0000-000000000000}", false),
         ("fmi3InstantiateCoSimulation(eventModeUsed)", INSTANTIATION_TOKEN, true),

@@ -448,3 +448,18 @@ fn linear_rung_reference_follows_the_inputs_through_the_fold_and_restores_bit_id
     }
     assert_eq!(replay, after_save);
 }
+
+/// An aspirating pipe (v < 0): the branch rule walks v from 0 down to the target, so a Hopf
+/// crossing on the way is bracketed from above. The bracket used to be taken as increasing
+/// (a panic of `clamp`, found by tests/fmu_fuzz_calls.rs through MagPipePhysical.fmu with a
+/// random pipe and U = -8.3 m/s; MagPipe.fmu with these groups and v gave the same panic).
+#[test]
+fn a_hopf_crossing_at_negative_flow_velocity_is_located() {
+    let params = Params { beta: 0.318_642_173_025_231_1, gamma: 4.755_381_849_102_481_5, mu: 5.235_923_346_293_818e-4, ..Params::PAPER };
+    let mut m = Model::new(params, Discretisation::for_modes(3), Fidelity::Exact).unwrap();
+    let v = -8.309_733_834_450_647;
+    let e = m.path_equilibrium(&Loads::steady(v, 0.0, 0.0), &opts(), &mut DynamicSettle::default()).unwrap();
+    // Past the crossing the straight pipe is unstable (flutter of the aspirating pipe).
+    assert!(!e.stable);
+    assert!(e.q.iter().all(|x| x.abs() < 1e-9), "{:?}", e.q);
+}

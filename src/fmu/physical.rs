@@ -101,20 +101,18 @@ pub(super) fn check_pipe_parameter(var: PipeParameter, x: f64) -> Result<(), Fmu
     if !x.is_finite() {
         return Err(bad("not a finite number".into()));
     }
+    match var {
+        PipeParameter::InnerDiameter | PipeParameter::FluidDensity if x <= 0.0 => {
+            return Err(bad("must be > 0: the pipe conveys fluid (for an empty pipe use MagPipe.fmu with beta = 0)".into()))
+        }
+        PipeParameter::MatrixDensity | PipeParameter::ParticleDensity if x <= 0.0 => return Err(bad("must be > 0: a density".into())),
+        _ => {}
+    }
     let (lo, hi) = var.bounds();
     if lo.is_some_and(|lo| x < lo) || hi.is_some_and(|hi| x > hi) {
         return Err(bad(format!("must be in {} (the modelDescription's range)", range((lo, hi)))));
     }
-    match var {
-        PipeParameter::InnerDiameter if x <= 0.0 => {
-            Err(bad("must be > 0: the pipe conveys fluid (for an empty pipe use MagPipe.fmu with beta = 0)".into()))
-        }
-        PipeParameter::FluidDensity if x <= 0.0 => {
-            Err(bad("must be > 0: the pipe conveys fluid (for an empty pipe use MagPipe.fmu with beta = 0)".into()))
-        }
-        PipeParameter::MatrixDensity | PipeParameter::ParticleDensity if x <= 0.0 => Err(bad("must be > 0: a density".into())),
-        _ => Ok(()),
-    }
+    Ok(())
 }
 
 /// The dimensionless side of a MagPipePhysical instance: MagPipe's parameters, inputs and rates
@@ -165,19 +163,31 @@ pub(super) fn map(side: &PhysicalSide, params: &Parameters, inputs: &Inputs, rat
         }
     }
     check_real_parameter(RealParameter::CoilTimeConstant, p.coil_time_constant, &p)?;
+    // Finite with the bounds of the properties (at least 1e-3 kg/m3 of fluid in a bore of at
+    // least 1 nm: U per v below 1e29 m/s); checked all the same, outputs are never infinite.
     let u_per_v = d.u_per_v;
+    for (what, x) in [("U per v = 1 / (L sqrt(M/EI))", u_per_v), ("P_per_Ba = A L^2 B^r / (EI mu_0)", p.p_per_ba)] {
+        if !(x.is_finite() && x.abs() < 1e200) {
+            return Err(FmuError::PhysicalPipe(format!("this pipe gives {what} = {}, which the model cannot use", Num(x))));
+        }
+    }
     let i = Inputs { v: side.u / u_per_v, ..*inputs };
     let r = InputRates { dv_dt: side.du_dt / u_per_v, ..*rates };
     loads_of(&i, &r, &p).validate().map_err(|e| {
-        let name = match &e {
-            ParamError::OutOfRange { name, .. } | ParamError::NotFinite { name, .. } => *name,
-            ParamError::Segment { .. } => "",
+        let (name, value, range) = match &e {
+            ParamError::OutOfRange { name, value, range } => (*name, *value, *range),
+            ParamError::NotFinite { name, value } => (*name, *value, "(-inf, inf)"),
+            ParamError::Segment { .. } => ("", 0.0, ""),
         };
+        let (per_v, value) = (Num(six(u_per_v)), Num(six(value)));
         match name {
-            "v" => FmuError::bad("U", side.u, format!("{e} (v = U / {} m/s for this pipe)", Num(u_per_v))),
-            "dv/dtau" => FmuError::bad("dU/dt", side.du_dt, format!("{e} (dv/dtau = T0 dU/dt / {} m/s for this pipe)", Num(u_per_v))),
-            "alpha" | "dalpha/dtau" => FmuError::bad("alpha", i.alpha, e),
-            _ => FmuError::bad("Ba", i.ba, format!("{e} (P = P_per_Ba Ba, P_per_Ba = {} per tesla for this pipe)", Num(p.p_per_ba))),
+            "v" => FmuError::bad("U", side.u, format!("v = U / ({per_v} m/s) = {value} of this pipe is outside {range}")),
+            "dv/dtau" => FmuError::bad("dU/dt", side.du_dt, format!("dv/dtau = T0 dU/dt / ({per_v} m/s) = {value} of this pipe is outside {range}")),
+            "P" | "dP/dtau" => {
+                let what = if name == "P" { "P = P_per_Ba Ba" } else { "dP/dtau = T0 P_per_Ba dBa/dt" };
+                FmuError::bad("Ba", i.ba, format!("{what} = {value} of this pipe (P_per_Ba = {} per tesla) is outside {range}", Num(six(p.p_per_ba))))
+            }
+            _ => FmuError::bad("alpha", i.alpha, e),
         }
     })?;
     Ok(Mapping { params: p, inputs: i, rates: r, u_per_v })
@@ -296,6 +306,11 @@ pub(super) fn check_physical(side: &PhysicalSide, s: &Snapshot) -> Result<(), Fm
     Ok(())
 }
 
+/// `x` to six significant digits, for a message.
+fn six(x: f64) -> f64 {
+    format!("{x:.5e}").parse().unwrap_or(x)
+}
+
 /// `[lo, hi]` for a message, large and small bounds in exponent form (1e13, 1e-6).
 fn range((lo, hi): (Option<f64>, Option<f64>)) -> String {
     let short = |x: f64| if x != 0.0 && x.is_finite() && !(1e-3..1e5).contains(&x.abs()) { format!("{x:e}") } else { Num(x).to_string() };
@@ -313,12 +328,12 @@ fn out_of_range(
 ) -> FmuError {
     FmuError::PhysicalPipe(format!(
         "this pipe gives {name} = {formula} = {}, outside the range {} the model accepts (L = {} m, EI = {} N m^2, m + M = {} kg/m, T0 = {} s)",
-        Num(x),
+        Num(six(x)),
         range((lo, hi)),
         Num(pipe.length),
-        Num(d.bending_stiffness),
-        Num(d.mass_per_length),
-        Num(d.t0)
+        Num(six(d.bending_stiffness)),
+        Num(six(d.mass_per_length)),
+        Num(six(d.t0))
     ))
 }
 
@@ -419,10 +434,10 @@ mod tests {
         assert!(with(&|s| s.pipe.kelvin_voigt_coefficient = 20.0).contains("this pipe gives mu = kelvin_voigt_coefficient / T0"));
         // U beyond |v| <= 100 and Ba beyond |P| <= 1e4.
         let fast = with(&|s| s.u = 200.0);
-        assert!(fast.starts_with("U = 200 rejected: v = 152.") && fast.contains("for this pipe"), "{fast}");
+        assert_eq!(fast, "U = 200 rejected: v = U / (1.31069 m/s) = 152.592 of this pipe is outside [-100, 100]");
         let side = PhysicalSide::default();
         let e = map(&side, &Parameters::default(), &Inputs { ba: 50.0, ..Inputs::default() }, &InputRates::default()).unwrap_err();
-        assert!(e.to_string().starts_with("Ba = 50 rejected: P = 12067"), "{e}");
+        assert!(e.to_string().starts_with("Ba = 50 rejected: P = P_per_Ba Ba = 12067.9 of this pipe (P_per_Ba = 241.359 per tesla)"), "{e}");
         // A coil lag of more than 1e6 T0.
         let p = Parameters { coil_time_constant: 2e6, ..Parameters::default() };
         let e = map(&side, &p, &Inputs::default(), &InputRates::default()).unwrap_err();

@@ -97,8 +97,20 @@ impl Fmu {
 
     /// Instantiate with these callbacks (NULL if None); `log` is kept alive with the instance.
     pub fn with_callbacks(name: &str, callbacks: Option<&fmi2CallbackFunctions>, log: Option<Box<Log>>) -> Fmu {
+        Fmu::with_guid(name, GUID, callbacks, log)
+    }
+
+    /// A MagPipePhysical instance (the same library, its GUID) with a logger like [`Fmu::logged`].
+    pub fn logged_physical(name: &str) -> Fmu {
+        let log = Box::new(Log::default());
+        let cb = callbacks(&log);
+        Fmu::with_guid(name, magpipe::fmu::variables::PHYSICAL_GUID, Some(&cb), Some(log))
+    }
+
+    /// Instantiate the FMU of `guid` with these callbacks (NULL if None).
+    pub fn with_guid(name: &str, guid: &str, callbacks: Option<&fmi2CallbackFunctions>, log: Option<Box<Log>>) -> Fmu {
         let name = CString::new(name).unwrap();
-        let guid = CString::new(GUID).unwrap();
+        let guid = CString::new(guid).unwrap();
         let cb = callbacks.map_or(ptr::null(), |c| c as *const _);
         let c = unsafe { fmi2Instantiate(name.as_ptr(), fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), cb, 0, 0) };
         assert!(!c.is_null(), "fmi2Instantiate returned NULL");

@@ -251,7 +251,7 @@ def test_bad_properties_are_refused_when_set(pslave, name, value, words):
         ({"inner_diameter": 0.0157}, "must be below outer_diameter"),
         ({"L": 10.0}, "this pipe gives gamma = (m+M) L^3 g / EI = 18"),
         ({"kelvin_voigt_coefficient": 20.0}, "this pipe gives mu = kelvin_voigt_coefficient / T0 = 21"),
-        ({"U": 200.0}, "U = 200 rejected: v = 152."),
+        ({"U": 200.0}, "U = 200 rejected: v = U / (1.31069 m/s) = 152.592 of this pipe is outside [-100, 100]"),
     ],
 )
 def test_pipes_that_cannot_exist_are_refused_at_initialisation(pslave, values, words):
@@ -300,7 +300,7 @@ def test_after_initialisation_a_bad_flow_speed_is_refused_at_once(pslave):
     s.init(U=5.0)
     s.step(0.01)
     expect_error(lambda: s.set(U=500.0))
-    assert "U = 500 rejected: v = 381." in s.text(), s.text()
+    assert "U = 500 rejected: v = U / (1.31069 m/s) = 381.48 of this pipe" in s.text(), s.text()
     assert s.get("U")[0] == 5.0
     usable(s)
     # Parameters are fixed after initialisation, the pipe's properties too.

@@ -324,10 +324,12 @@ impl Tracer<'_> {
                 break;
             }
             let mut m = if gb > ga { b - gb * (b - a) / (gb - ga) } else { 0.5 * (a + b) };
-            if !m.is_finite() || m <= a || m >= b {
+            // The bracket decreases where the path goes to negative lambda (an aspirating pipe).
+            let (lo, hi) = (a.min(b), a.max(b));
+            if !m.is_finite() || m <= lo || m >= hi {
                 m = 0.5 * (a + b);
             }
-            m = m.clamp(a + 0.5 * tol, b - 0.5 * tol);
+            m = m.clamp(lo + 0.5 * tol, hi - 0.5 * tol);
             let q0 = pa.as_slice()[..n].to_vec();
             let sol = self.model.newton_static(&self.loads(m), &q0, NewtonOptions::default())?;
             let pm = self.point(&sol.q, m);
