@@ -290,8 +290,9 @@ impl Instance {
         if self.params.initial_state == 1 && !sim.start_at_equilibrium().map_err(init)? {
             self.initial_unstable = true;
             let l = sim.state().loads;
+            let below = if self.physical.is_some() { "critical_flow_speed is below U" } else { "critical_velocity is below v" };
             self.warn(&format!(
-                "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} (critical_velocity is below v); the pipe starts at rest in the unstable one",
+                "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} ({below}); the pipe starts at rest in the unstable one",
                 l.v, l.p, l.alpha
             ));
         }

@@ -402,7 +402,8 @@ mod tests {
         let msg = |var: PipeParameter, x: f64| check_pipe_parameter(var, x).unwrap_err().to_string();
         assert_eq!(msg(PipeParameter::InnerDiameter, f64::NAN), "inner_diameter = NaN rejected: not a finite number");
         assert!(msg(PipeParameter::InnerDiameter, 0.0).contains("must be > 0: the pipe conveys fluid"));
-        assert!(msg(PipeParameter::MatrixDensity, -1.0).contains("must be in [0, 1e5]"));
+        assert!(msg(PipeParameter::MatrixDensity, 2e5).contains("must be in [0, 1e5]"));
+        assert!(msg(PipeParameter::MatrixDensity, -1.0).contains("must be > 0: a density"));
         assert!(msg(PipeParameter::ParticleDensity, 0.0).contains("must be > 0: a density"));
         assert!(msg(PipeParameter::ParticleVolumeFraction, 0.75).contains("must be in [0, 0.7]"));
         assert!(msg(PipeParameter::MatrixYoungsModulus, -5.0).contains("must be in [1, 1e13]"));

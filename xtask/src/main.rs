@@ -6,7 +6,8 @@
 //!   `fmu --fmi3` builds the FMI 3.0 FMU target/fmu/MagPipe3.fmu from the same library;
 //!   `fmu --physical` the physical-units FMU target/fmu/MagPipePhysical.fmu (with `--fmi3`:
 //!   MagPipePhysical3.fmu), the same library again under its own modelIdentifier
-//! - `test`  `cargo test --workspace`, the FMU, a pinned Python venv in `.venv`, pytest on tests/python
+//! - `test`  `cargo test --workspace`, the FMUs (MagPipe, MagPipe3, MagPipePhysical, MagPipePhysical3), a pinned
+//!   Python venv in `.venv`, pytest on tests/python
 //! - `demo`  the FMU, then examples/demo.py through FMPy: out/demo.csv and out/demo_*.png
 //! - `bench` `cargo bench --workspace`, the FMI-layer timings of tests/fmu_timing.rs and the same
 //!   limit cycle through FMPy (examples/bench_fmpy.py), Model Exchange with CVODE against
@@ -234,6 +235,8 @@ fn test(pytest_args: &[String]) -> Result<()> {
     run(cargo().args(["test", "--workspace"]))?;
     let fmu = fmu()?;
     let fmu3 = fmu_for(variables::DEFAULT_MODES, Version::Fmi3)?;
+    let physical = fmu_of(Variant::Physical, variables::DEFAULT_MODES, Version::Fmi2)?;
+    let physical3 = fmu_of(Variant::Physical, variables::DEFAULT_MODES, Version::Fmi3)?;
     // The distribution FMU and its checks (SKIPPED, with what is missing, where tools lack).
     let dist = dist::for_test()?;
     let python = venv()?;
@@ -242,7 +245,9 @@ fn test(pytest_args: &[String]) -> Result<()> {
         .args(["-m", "pytest", "tests/python", "-q", "-rs", "-p", "no:cacheprovider"])
         .args(pytest_args)
         .env("MAGPIPE_FMU", &fmu)
-        .env("MAGPIPE_FMU3", &fmu3);
+        .env("MAGPIPE_FMU3", &fmu3)
+        .env("MAGPIPE_PHYSICAL_FMU", &physical)
+        .env("MAGPIPE_PHYSICAL_FMU3", &physical3);
     match dist {
         Ok(path) => cmd.env("MAGPIPE_DIST_FMU", path).env_remove("MAGPIPE_DIST_SKIPPED"),
         Err(why) => cmd.env("MAGPIPE_DIST_SKIPPED", why).env_remove("MAGPIPE_DIST_FMU"),
