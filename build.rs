@@ -518,7 +518,10 @@ fn emit(frame: &Frame, text: &str, modes: usize) -> String {
         frame.guid
     );
     let id = Variant::Regular.model_identifier();
-    let _ = writeln!(w, "/// The modelIdentifier: the shared library is binaries/<platform>/{id}.so.\npub const MODEL_IDENTIFIER: &str = {id:?};");
+    let _ = writeln!(
+        w,
+        "/// The modelIdentifier: the shared library is binaries/<platform>/{id}.so.\npub const MODEL_IDENTIFIER: &str = {id:?};"
+    );
     let _ = writeln!(
         w,
         "/// The log categories of the model description, in order.\npub const LOG_CATEGORIES: [&str; {}] = {LOG_CATEGORIES:?};",
@@ -549,7 +552,8 @@ fn emit(frame: &Frame, text: &str, modes: usize) -> String {
     ] {
         let _ = writeln!(w, "    /// Value reference of the first of the N variables {name} (the others follow).\n    pub const {name}_FIRST: u32 = {first};");
     }
-    let _ = writeln!(w, "}}\n/// Start values of the inputs and parameters, typed (MagPipePhysical's own after MagPipe's).\npub mod start {{");
+    let _ =
+        writeln!(w, "}}\n/// Start values of the inputs and parameters, typed (MagPipePhysical's own after MagPipe's).\npub mod start {{");
     for v in VARIABLES.iter().chain(&extra).filter(|v| v.start.is_some()) {
         let _ = writeln!(w, "    pub const {}: {} = {};", upper(v.name), rust_type(v.kind), literal(v, modes));
     }
@@ -586,8 +590,17 @@ fn emit_physical(frame: &Frame, text: &str, modes: usize) -> String {
     );
     let id = Variant::Physical.model_identifier();
     let _ = writeln!(w, "/// MagPipePhysical's modelIdentifier (the same library, named binaries/<platform>/{id}.so).\npub const PHYSICAL_MODEL_IDENTIFIER: &str = {id:?};");
-    let _ = writeln!(w, "/// MagPipePhysical's FMI 2.0 model description of this build.\npub const PHYSICAL_MODEL_DESCRIPTION: &str = {text:?};");
-    emit_table(w, "PHYSICAL_VARIABLES", "Every scalar of MagPipePhysical's ModelVariables, in order.", &variables::physical_variables(), modes);
+    let _ = writeln!(
+        w,
+        "/// MagPipePhysical's FMI 2.0 model description of this build.\npub const PHYSICAL_MODEL_DESCRIPTION: &str = {text:?};"
+    );
+    emit_table(
+        w,
+        "PHYSICAL_VARIABLES",
+        "Every scalar of MagPipePhysical's ModelVariables, in order.",
+        &variables::physical_variables(),
+        modes,
+    );
     let own = physical_rows();
     let of = |causality: Causality| -> Vec<&Variable> { own.iter().filter(|v| v.causality == causality).collect() };
     for (name, doc, causality) in [

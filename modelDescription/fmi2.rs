@@ -9,8 +9,7 @@
 //! of another description are refused.
 
 use super::variables::{
-    Causality, Dependencies, Kind, Variable, Variant, DER_P_VR_FIRST, DER_Q_VR_FIRST, MAX_BUILD_MODES, P_VR_FIRST, Q_VR_FIRST,
-    VARIABLES,
+    Causality, Dependencies, Kind, Variable, Variant, DER_P_VR_FIRST, DER_Q_VR_FIRST, MAX_BUILD_MODES, P_VR_FIRST, Q_VR_FIRST, VARIABLES,
 };
 
 /// The frame of the FMI 2.0 model description.
@@ -195,7 +194,9 @@ pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, St
                 "causality=\"output\" variability=\"discrete\" initial=\"calculated\"".to_string()
             }
             (Causality::Output, Kind::Real { .. }) => "causality=\"output\" variability=\"continuous\" initial=\"calculated\"".to_string(),
-            (Causality::CalculatedParameter, _) => "causality=\"calculatedParameter\" variability=\"fixed\" initial=\"calculated\"".to_string(),
+            (Causality::CalculatedParameter, _) => {
+                "causality=\"calculatedParameter\" variability=\"fixed\" initial=\"calculated\"".to_string()
+            }
         };
         vars.push_str(&scalar_variable(s.index, &s.name, s.vr, &attributes, &s.description, &type_element(&v, modes)));
     }

@@ -97,9 +97,11 @@ pub fn model_description(modes: usize) -> Result<String, String> {
 pub fn frame(variant: Variant) -> Result<String, String> {
     match variant {
         Variant::Regular => Ok(FRAME.to_string()),
-        Variant::Physical => {
-            physical_frame(FRAME, ("instantiationToken=\"{9c2d4e71-3a5b-4f0e-", "instantiationToken=\"{9c2d4e71-3a5b-5b3d-"), Variant::Regular.model_identifier_fmi3())
-        }
+        Variant::Physical => physical_frame(
+            FRAME,
+            ("instantiationToken=\"{9c2d4e71-3a5b-4f0e-", "instantiationToken=\"{9c2d4e71-3a5b-5b3d-"),
+            Variant::Regular.model_identifier_fmi3(),
+        ),
     }
 }
 

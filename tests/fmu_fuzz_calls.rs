@@ -119,7 +119,10 @@ fn random_pipes_are_refused_with_a_message_or_simulated() {
                 let (gs, g) = f.get_real(&[vr::BETA, vr::GAMMA, vr::MU, vr::P_PER_BA, vr::T0]);
                 assert_eq!(gs, OK);
                 assert_eq!(g, [d.beta, d.gamma, d.mu, d.p_per_tesla, d.t0], "pipe {k}");
-                assert!((0.0..=1.0).contains(&g[0]) && g[1].abs() <= 1e4 && (0.0..=10.0).contains(&g[2]) && g[4] >= 1e-9, "pipe {k}: {g:?}");
+                assert!(
+                    (0.0..=1.0).contains(&g[0]) && g[1].abs() <= 1e4 && (0.0..=10.0).contains(&g[2]) && g[4] >= 1e-9,
+                    "pipe {k}: {g:?}"
+                );
                 let st = f.step(1e-3 * d.t0);
                 assert!(st == OK || st == WARNING || st == DISCARD, "pipe {k}: fmi2DoStep returned {st}");
                 let (os, out) = f.get_real(&outputs);
@@ -563,11 +566,7 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ("MagPipePhysical: fmi2SetReal(output critical_flow_speed)", false, Box::new(set(vr::CRITICAL_FLOW_SPEED, 1.0))),
         ("MagPipePhysical: fmi2SetReal(v, MagPipe's input)", false, Box::new(set(vr::V, 1.0))),
         ("MagPipePhysical: fmi2SetReal(outer_diameter after initialisation)", true, Box::new(set(vr::OUTER_DIAMETER, 0.02))),
-        (
-            "MagPipePhysical: fmi2GetReal(critical_velocity, MagPipe's output)",
-            true,
-            Box::new(|f| f.get_real(&[vr::CRITICAL_VELOCITY]).0),
-        ),
+        ("MagPipePhysical: fmi2GetReal(critical_velocity, MagPipe's output)", true, Box::new(|f| f.get_real(&[vr::CRITICAL_VELOCITY]).0)),
         (
             "MagPipePhysical: fmi2ExitInitializationMode(inner_diameter = 20 mm, outer 15.7 mm)",
             false,
@@ -578,11 +577,7 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
             false,
             Box::new(init_with(&[(vr::INNER_DIAMETER, 0.0157)])),
         ),
-        (
-            "MagPipePhysical: fmi2ExitInitializationMode(L = 10 m: gamma beyond 1e4)",
-            false,
-            Box::new(init_with(&[(vr::L, 10.0)])),
-        ),
+        ("MagPipePhysical: fmi2ExitInitializationMode(L = 10 m: gamma beyond 1e4)", false, Box::new(init_with(&[(vr::L, 10.0)]))),
         (
             "MagPipePhysical: fmi2ExitInitializationMode(kelvin_voigt_coefficient = 20 s: mu beyond 10)",
             false,
@@ -593,11 +588,7 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
             false,
             Box::new(init_with(&[(vr::COIL_TIME_CONSTANT, 10.0), (vr::KELVIN_VOIGT_COEFFICIENT, 0.0), (vr::L, 1e-3)])),
         ),
-        (
-            "MagPipePhysical: fmi2ExitInitializationMode(U = 200 m/s: v beyond 100)",
-            false,
-            Box::new(init_with(&[(vr::U, 200.0)])),
-        ),
+        ("MagPipePhysical: fmi2ExitInitializationMode(U = 200 m/s: v beyond 100)", false, Box::new(init_with(&[(vr::U, 200.0)]))),
         (
             "MagPipePhysical: fmi2GetReal(gamma) in initialisation mode, inner_diameter = 20 mm",
             false,
@@ -607,17 +598,13 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
                 f.get_real(&[vr::GAMMA]).0
             }),
         ),
-        ("MagPipePhysical: fmi2SetRealInputDerivatives(U, order 2)", true, Box::new(|f| unsafe { fmi2SetRealInputDerivatives(f.c, &vr::U, 1, &2, &1.0) })),
         (
-            "MagPipePhysical: fmi2SetRealInputDerivatives(dU/dt = 1e9 m/s^2)",
+            "MagPipePhysical: fmi2SetRealInputDerivatives(U, order 2)",
             true,
-            Box::new(|f| f.set_input_derivative(vr::U, 1e9)),
+            Box::new(|f| unsafe { fmi2SetRealInputDerivatives(f.c, &vr::U, 1, &2, &1.0) }),
         ),
-        (
-            "MagPipePhysical: fmi2DeSerializeFMUstate(a MagPipe state)",
-            true,
-            Box::new(move |f| f.deserialize(regular_state).0),
-        ),
+        ("MagPipePhysical: fmi2SetRealInputDerivatives(dU/dt = 1e9 m/s^2)", true, Box::new(|f| f.set_input_derivative(vr::U, 1e9))),
+        ("MagPipePhysical: fmi2DeSerializeFMUstate(a MagPipe state)", true, Box::new(move |f| f.deserialize(regular_state).0)),
     ];
     let mut rows = Vec::new();
     for (input, initialised, case) in &cases {

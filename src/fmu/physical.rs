@@ -182,10 +182,16 @@ pub(super) fn map(side: &PhysicalSide, params: &Parameters, inputs: &Inputs, rat
         let (per_v, value) = (Num(six(u_per_v)), Num(six(value)));
         match name {
             "v" => FmuError::bad("U", side.u, format!("v = U / ({per_v} m/s) = {value} of this pipe is outside {range}")),
-            "dv/dtau" => FmuError::bad("dU/dt", side.du_dt, format!("dv/dtau = T0 dU/dt / ({per_v} m/s) = {value} of this pipe is outside {range}")),
+            "dv/dtau" => {
+                FmuError::bad("dU/dt", side.du_dt, format!("dv/dtau = T0 dU/dt / ({per_v} m/s) = {value} of this pipe is outside {range}"))
+            }
             "P" | "dP/dtau" => {
                 let what = if name == "P" { "P = P_per_Ba Ba" } else { "dP/dtau = T0 P_per_Ba dBa/dt" };
-                FmuError::bad("Ba", i.ba, format!("{what} = {value} of this pipe (P_per_Ba = {} per tesla) is outside {range}", Num(six(p.p_per_ba))))
+                FmuError::bad(
+                    "Ba",
+                    i.ba,
+                    format!("{what} = {value} of this pipe (P_per_Ba = {} per tesla) is outside {range}", Num(six(p.p_per_ba))),
+                )
             }
             _ => FmuError::bad("alpha", i.alpha, e),
         }
@@ -438,7 +444,10 @@ mod tests {
         assert_eq!(fast, "U = 200 rejected: v = U / (1.31069 m/s) = 152.592 of this pipe is outside [-100, 100]");
         let side = PhysicalSide::default();
         let e = map(&side, &Parameters::default(), &Inputs { ba: 50.0, ..Inputs::default() }, &InputRates::default()).unwrap_err();
-        assert!(e.to_string().starts_with("Ba = 50 rejected: P = P_per_Ba Ba = 12067.9 of this pipe (P_per_Ba = 241.359 per tesla)"), "{e}");
+        assert!(
+            e.to_string().starts_with("Ba = 50 rejected: P = P_per_Ba Ba = 12067.9 of this pipe (P_per_Ba = 241.359 per tesla)"),
+            "{e}"
+        );
         // A coil lag of more than 1e6 T0.
         let p = Parameters { coil_time_constant: 2e6, ..Parameters::default() };
         let e = map(&side, &p, &Inputs::default(), &InputRates::default()).unwrap_err();

@@ -129,8 +129,7 @@ pub fn decode(bytes: &[u8]) -> Result<Snapshot, StateError> {
     if guid != GUID && guid != PHYSICAL_GUID {
         return Err(StateError::OtherModel(guid));
     }
-    let (mut snapshot, mut rest): (Snapshot, &[u8]) =
-        postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
+    let (mut snapshot, mut rest): (Snapshot, &[u8]) = postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
     if guid == PHYSICAL_GUID {
         let (side, after): (PhysicalSide, &[u8]) = postcard::take_from_bytes(rest).map_err(|e| StateError::Malformed(e.to_string()))?;
         (snapshot.physical, rest) = (Some(side), after);

@@ -2,11 +2,11 @@
 //! along it, and the status queries.
 
 use super::calls::Call;
+use super::data::Phase;
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::Instance;
-use super::validation::loads_of;
-use super::data::Phase;
 use super::physical::{has_variable, PhysicalReal};
+use super::validation::loads_of;
 use super::variables::{PhysicalInput, RealInput, RealVariable, VarType};
 use crate::model::Loads;
 use crate::simulation::{QuasistaticNote, Reduction, SimError};
