@@ -69,12 +69,17 @@ def Ba10(start):
     return P_FIELD / start["P_per_Ba"]
 
 
-@pytest.fixture(scope="session")
-def unzipped(fmu_path, tmp_path_factory):
-    d = tmp_path_factory.mktemp("MagPipe")
+def unzip(fmu_path, tmp_path_factory, name):
+    """The FMU unpacked into a fresh temporary folder."""
+    d = tmp_path_factory.mktemp(name)
     with zipfile.ZipFile(fmu_path) as z:
         z.extractall(d)
     return str(d)
+
+
+@pytest.fixture(scope="session")
+def unzipped(fmu_path, tmp_path_factory):
+    return unzip(fmu_path, tmp_path_factory, "MagPipe")
 
 
 # FMPy's logger proxy (which formats the variadic message) keeps ONE Python callback for the
@@ -161,8 +166,8 @@ class Slave:
         self.fmu.freeInstance()
 
 
-@pytest.fixture
-def slave(md, unzipped):
+def slaves(md, unzipped):
+    """The generator of a fixture that makes Slaves of one unpacked FMU and frees them after the test."""
     made = []
 
     def make(**kw):
@@ -176,3 +181,8 @@ def slave(md, unzipped):
             s.free()
         except Exception:
             pass
+
+
+@pytest.fixture
+def slave(md, unzipped):
+    yield from slaves(md, unzipped)

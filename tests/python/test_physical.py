@@ -11,12 +11,12 @@ from ctypes import c_double
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
 from fmpy.validation import validate_fmu
 
-from conftest import ALPHA, Slave
+from conftest import ALPHA, slaves, unzip
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PHYSICAL = pathlib.Path(os.environ.get("MAGPIPE_PHYSICAL_FMU", ROOT / "target" / "fmu" / "MagPipePhysical.fmu"))
@@ -73,27 +73,12 @@ def default_pipe(phys_md):
 
 @pytest.fixture(scope="module")
 def phys_unzipped(phys_path, tmp_path_factory):
-    d = tmp_path_factory.mktemp("MagPipePhysical")
-    with zipfile.ZipFile(phys_path) as z:
-        z.extractall(d)
-    return str(d)
+    return unzip(phys_path, tmp_path_factory, "MagPipePhysical")
 
 
 @pytest.fixture
 def pslave(phys_md, phys_unzipped):
-    made = []
-
-    def make(**kw):
-        s = Slave(phys_md, phys_unzipped, **kw)
-        made.append(s)
-        return s
-
-    yield make
-    for s in made:
-        try:
-            s.free()
-        except Exception:
-            pass
+    yield from slaves(phys_md, phys_unzipped)
 
 
 def expect_error(call):
