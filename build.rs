@@ -601,6 +601,18 @@ fn emit_physical(frame: &Frame, text: &str, modes: usize) -> String {
         &variables::physical_variables(),
         modes,
     );
+    let physical = fmi2::scalars_of(&variables::physical_variables());
+    let magpipe_only: Vec<String> = fmi2::scalars()
+        .iter()
+        .filter(|s| !physical.iter().any(|p| p.vr == s.vr && access_type(p.variable.kind) == access_type(s.variable.kind)))
+        .map(|s| s.vr.to_string())
+        .collect();
+    let _ = writeln!(
+        w,
+        "/// MagPipe's value references that MagPipePhysical does not have (v, critical_velocity, ...).\npub const MAGPIPE_ONLY: [u32; {}] = [{}];",
+        magpipe_only.len(),
+        magpipe_only.join(", ")
+    );
     let own = physical_rows();
     let of = |causality: Causality| -> Vec<&Variable> { own.iter().filter(|v| v.causality == causality).collect() };
     for (name, doc, causality) in [

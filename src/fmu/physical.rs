@@ -21,8 +21,7 @@ use super::instance::Instance;
 use super::state::Snapshot;
 use super::validation::{check_real_parameter, loads_of};
 use super::variables::{
-    CalculatedParameter, PhysicalInput, PhysicalOutput, PipeParameter, PipeParameters, RealOutput, RealParameter, VarType,
-    PHYSICAL_VARIABLES,
+    CalculatedParameter, PhysicalInput, PhysicalOutput, PipeParameter, PipeParameters, RealOutput, RealParameter, VarType, MAGPIPE_ONLY,
 };
 use crate::model::params::{DerivedScales, Num};
 use crate::model::{ParamError, PhysicalPipe};
@@ -88,10 +87,10 @@ impl PhysicalReal {
     }
 }
 
-/// Whether MagPipePhysical has a variable of this value reference and type (MagPipe's v,
-/// critical_velocity and critical_velocity_error it has not).
-pub fn has_variable(vr: u32, ty: VarType) -> bool {
-    PHYSICAL_VARIABLES.iter().any(|v| v.vr == vr && v.ty == ty)
+/// Whether a value reference is one of MagPipe's that MagPipePhysical does not have (v,
+/// critical_velocity, critical_velocity_error).
+pub fn magpipe_only(vr: u32) -> bool {
+    MAGPIPE_ONLY.contains(&vr)
 }
 
 /// A property on its own, as it is set: finite, within the model description's bounds, and
@@ -248,7 +247,7 @@ impl Instance {
                 return Err(FmuError::NotSettable { name: var.name(), why: "at all (a calculated parameter: set the pipe's properties)" })
             }
             Some(PhysicalReal::Output(var)) => return Err(FmuError::NotSettable { name: var.name(), why: "at all (it is an output)" }),
-            None if !has_variable(r, VarType::Real) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
+            None if magpipe_only(r) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
             None => return Ok(false),
         }
         Ok(true)
@@ -275,7 +274,7 @@ impl Instance {
                 let (x, outcome) = self.output(regular)?;
                 return Ok(Some((x * u_per_v, outcome)));
             }
-            None if !has_variable(r, VarType::Real) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
+            None if magpipe_only(r) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
             None => return Ok(None),
         };
         Ok(Some((value, Outcome::Ok)))
@@ -400,6 +399,18 @@ mod tests {
         assert!(close(m.params.mu, 0.01 / t0));
         assert!(close(m.params.p_per_ba, a * 0.64 * 0.12 / (e * i * 1.256_637_062_12e-6)));
         assert!(close(m.u_per_v, 1.0 / (0.8 * (mf / (e * i)).sqrt())));
+    }
+
+    /// MagPipePhysical's variables are its own or MagPipe's; MagPipe's v and critical velocity it lacks.
+    #[test]
+    fn every_variable_is_mapped() {
+        use crate::fmu::variables::{RealVariable, PHYSICAL_VARIABLES};
+        assert_eq!(MAGPIPE_ONLY, [vr::V, vr::CRITICAL_VELOCITY, vr::CRITICAL_VELOCITY_ERROR]);
+        for v in PHYSICAL_VARIABLES.iter().filter(|v| v.ty == VarType::Real) {
+            assert!(PhysicalReal::from_vr(v.vr).is_some() || RealVariable::from_vr(v.vr).is_some(), "{}", v.name);
+        }
+        assert_eq!(PipeParameter::ALL.len(), 11);
+        assert_eq!(CalculatedParameter::ALL.map(|c| c.name()), ["beta", "gamma", "mu", "P_per_Ba", "T0"]);
     }
 
     /// Each property alone: finite, within its bounds, positive where a pipe needs it.

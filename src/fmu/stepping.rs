@@ -5,7 +5,7 @@ use super::calls::Call;
 use super::data::Phase;
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::Instance;
-use super::physical::{has_variable, PhysicalReal};
+use super::physical::{magpipe_only, PhysicalReal};
 use super::validation::loads_of;
 use super::variables::{PhysicalInput, RealInput, RealVariable, VarType};
 use crate::model::Loads;
@@ -28,7 +28,7 @@ impl Instance {
                         continue;
                     }
                     Some(_) => {}
-                    None if !has_variable(r, VarType::Real) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
+                    None if magpipe_only(r) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
                     None => {}
                 }
             }
