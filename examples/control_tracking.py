@@ -15,6 +15,7 @@ design model includes that lag (--coil-tau sets it; 0 means none).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import pathlib
 import sys
@@ -46,10 +47,24 @@ def reference(t: float) -> float:
     return r
 
 
+@dataclasses.dataclass(frozen=True)
+class Weights:
+    """Scales of the LQI's quadratic cost (Bryson's rule, each term divided by its scale
+    squared): eta1 error, its integral (s), Ba (T), alpha (rad); `states` weighs every state
+    of the design model mildly."""
+
+    eta1: float = 0.01
+    integral: float = 0.004
+    Ba: float = 0.01
+    alpha: float = 0.3
+    states: float = 1e-2
+
+
 class LQITracker:
     """u = u_s - K [x_hat; z], z the integral of (r - eta1), x_hat from a Kalman filter."""
 
-    def __init__(self, lin: ml.LinearModel, h: float, coil_tau: float = 0.0):
+    def __init__(self, lin: ml.LinearModel, h: float, coil_tau: float = 0.0, weights: Weights | None = None, x0=None):
+        weights = weights or Weights()
         self.lin = lin
         self.h = h
         cols = [lin.input_index("Ba"), lin.input_index("alpha")]
@@ -62,13 +77,13 @@ class LQITracker:
         # Integrator z[k+1] = z[k] + h (r - eta1[k]).
         Aa = np.block([[Ad, np.zeros((n, 1))], [-h * ce[None, :], np.ones((1, 1))]])
         Ba = np.vstack([Bd, np.zeros((1, m))])
-        # Weights: eta1 errors of 0.01, its integral 0.004 s, mode excursions mildly;
-        # inputs in units of 10 mT and 0.3 rad.
-        Qx = (C.T @ np.diag([0.0, 1.0 / 0.01**2, 0.0]) @ C) + 1e-2 * np.eye(n)
+        # Bryson weights: the eta1 error, its integral, the inputs in their scales; mode
+        # excursions mildly.
+        Qx = (C.T @ np.diag([0.0, 1.0 / weights.eta1**2, 0.0]) @ C) + weights.states * np.eye(n)
         Q = np.zeros((n + 1, n + 1))
         Q[:n, :n] = Qx
-        Q[n, n] = 1.0 / 0.004**2
-        R = np.diag([1.0 / 0.01**2, 1.0 / 0.3**2])
+        Q[n, n] = 1.0 / weights.integral**2
+        R = np.diag([1.0 / weights.Ba**2, 1.0 / weights.alpha**2])
         P = solve_discrete_are(Aa, Ba, Q, R)
         self.K = np.linalg.solve(R + Ba.T @ P @ Ba, Ba.T @ P @ Aa)
         # Kalman filter (predictor form) on the plant model: process noise through the inputs
@@ -78,7 +93,10 @@ class LQITracker:
         Pf = solve_discrete_are(Ad.T, C.T, W, V)
         self.L = Ad @ Pf @ C.T @ np.linalg.inv(C @ Pf @ C.T + V)
         self.Ad, self.Bd, self.C = Ad, Bd, C
+        # The estimate starts at x0 (the deviation from the equilibrium; lag states at 0).
         self.x = np.zeros(n)
+        if x0 is not None:
+            self.x[: len(x0)] = x0
         self.z = 0.0
         self.du = np.zeros(m)
         self.closed_loop_poles = np.linalg.eigvals(Aa - Ba @ self.K)
@@ -117,6 +135,32 @@ def settling_time(t, y, target, t0, band):
     return float(tt[outside[-1] + 1] - t0)
 
 
+def closed_loop(pipe: Pipe, ctrl: LQITracker, reference, t_end: float, limits, before_step=None, emulator=None, h: float = H):
+    """Step `pipe` for t_end seconds under `ctrl` tracking reference(t) with the commands
+    clipped to limits = (lower, upper) of (Ba, alpha); before_step(t, pipe) may change other
+    inputs first. Time series: t, eta1, ref, Ba, alpha (the commands held over the step from
+    t), v, theta1; the last sample repeats the last commands."""
+    rows = []
+    y = np.array(pipe.get("zeta1", "eta1", "theta1"))
+    n_steps = int(round(t_end / h))
+    for k in range(n_steps):
+        t = k * h
+        if before_step is not None:
+            before_step(t, pipe)
+        r = reference(t)
+        ba, alpha = ctrl.update(y, r, limits)
+        if emulator is not None:
+            pipe.set(**dict(zip(("Ba", "alpha"), emulator(ba, alpha, h))))
+        else:
+            pipe.set(Ba=ba, alpha=alpha)
+        rows.append((t, y[1], r, ba, alpha, pipe.inputs["v"], y[2]))
+        pipe.step(h)
+        y = np.array(pipe.get("zeta1", "eta1", "theta1"))
+    rows.append((n_steps * h, y[1], reference(n_steps * h), ba, alpha, pipe.inputs["v"], y[2]))
+    a = np.array(rows)
+    return dict(t=a[:, 0], eta1=a[:, 1], ref=a[:, 2], Ba=a[:, 3], alpha=a[:, 4], v=a[:, 5], theta1=a[:, 6])
+
+
 def run(fmu: str | None = None, coil_tau: float = 0.0, t_end: float = T_END, lin=None, lag: str = "auto"):
     """Closed-loop run; returns a dict of time series and the measured settling metrics.
     coil_tau (s) > 0 adds a coil lag: the FMU's own (lag = 'fmu'), one emulated between the
@@ -126,26 +170,13 @@ def run(fmu: str | None = None, coil_tau: float = 0.0, t_end: float = T_END, lin
     pipe = Pipe(fmu, S=S, initial_state=1, **coil_start, **OP)
     ctrl = LQITracker(lin, H, coil_tau)
     limits = (np.array([0.0, -ALPHA_MAX]), np.array([BA_MAX, ALPHA_MAX]))
-    rows = []
-    y = np.array(pipe.get("zeta1", "eta1", "theta1"))
-    n_steps = int(round(t_end / H))
-    for k in range(n_steps):
-        t = k * H
+
+    def disturb(t, pipe):
         if t >= T_DISTURB - 1e-12 and pipe.inputs["v"] != V_DISTURB:
             pipe.set(v=V_DISTURB)
-        r = reference(t)
-        ba, alpha = ctrl.update(y, r, limits)
-        if emulator is not None:
-            pipe.set(**dict(zip(("Ba", "alpha"), emulator(ba, alpha, H))))
-        else:
-            pipe.set(Ba=ba, alpha=alpha)
-        rows.append((t, y[1], r, ba, alpha, pipe.inputs["v"], y[2]))
-        pipe.step(H)
-        y = np.array(pipe.get("zeta1", "eta1", "theta1"))
-    rows.append((n_steps * H, y[1], reference(n_steps * H), ba, alpha, pipe.inputs["v"], y[2]))
+
+    res = closed_loop(pipe, ctrl, reference, t_end, limits, before_step=disturb, emulator=emulator)
     pipe.free()
-    a = np.array(rows)
-    res = dict(t=a[:, 0], eta1=a[:, 1], ref=a[:, 2], Ba=a[:, 3], alpha=a[:, 4], v=a[:, 5], theta1=a[:, 6])
     res["poles"] = ctrl.closed_loop_poles
     res["observer_poles"] = ctrl.observer_poles
     events = [(t0, x) for t0, x in REFERENCE] + [(T_DISTURB, REFERENCE[-1][1])]

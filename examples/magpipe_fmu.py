@@ -118,6 +118,21 @@ class Pipe:
     def get1(self, name):
         return self.get(name)[0]
 
+    def get_integer(self, *names):
+        """Integer (and Enumeration) values by name, as a list in the order given."""
+        return list(self.fmu.getInteger([self.vars[n].valueReference for n in names]))
+
+    def reinitialise(self, **start):
+        """fmi2Reset, then initialise again with these start values (as the constructor's
+        keyword arguments); cheaper than a new instance when only parameters change."""
+        self.fmu.reset()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.set(**start)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.time = 0.0
+        self.inputs = {k: float(start.get(k, self.start.get(k, 0.0))) for k in self.INPUTS}
+
     def shape(self):
         """Centreline (x, y) at xi = k/20 in units of L (the FMU gives metres)."""
         import numpy as np

@@ -113,6 +113,50 @@ def linearise(v: float, Ba: float, alpha: float, S: int | None = None, N: int | 
         return load(out)
 
 
+def from_fmu(pipe) -> LinearModel:
+    """The linear model about the current state of an initialised `magpipe_fmu.Pipe` (at rest
+    in the equilibrium of its inputs: start it with initial_state = 1), from the FMU's analytic
+    directional derivatives of der(q), der(p) and of (zeta1, eta1, theta1) with respect to the
+    states q, p and the inputs, converted to the convention above (the FMU's p = dq/dtau
+    becomes dq/dt = p / T0). Any parameter of the pipe (a magnetisation pattern, say) is used,
+    which `linearise` (the xtask) cannot take. E (the dv/dt column) is not among the FMU's
+    directional derivatives: it is NaN."""
+    n = pipe.get_integer("modes_used")[0]
+    q = [f"q[{i}]" for i in range(1, n + 1)]
+    p = [f"p[{i}]" for i in range(1, n + 1)]
+    ders = [f"der({x})" for x in q + p]
+    outputs, inputs = ["zeta1", "eta1", "theta1"], ["v", "Ba", "alpha"]
+    vr = lambda names: [pipe.vars[k].valueReference for k in names]  # noqa: E731
+
+    def jacobian(unknowns, knowns):
+        return np.array([pipe.fmu.getDirectionalDerivative(vr(unknowns), vr([k]), [1.0]) for k in knowns]).T
+
+    # x = T (q, p) with T = diag(I, I / T0).
+    scale = np.concatenate([np.ones(n), np.full(n, 1.0 / pipe.T0)])
+    A = scale[:, None] * jacobian(ders, q + p) / scale[None, :]
+    B = scale[:, None] * jacobian(ders, inputs)
+    C = jacobian(outputs, q + p) / scale[None, :]
+    u_s = np.array([pipe.inputs[k] for k in inputs])
+    return LinearModel(
+        A=A,
+        B=B,
+        C=C,
+        D=np.zeros((3, 3)),
+        E=np.full(2 * n, np.nan),
+        u_s=u_s,
+        y_s=np.array(pipe.get(*outputs)),
+        q_s=np.array(pipe.get(*q)),
+        T0=pipe.T0,
+        P_per_Ba=pipe.P_per_Ba,
+        parameters={"T0": pipe.T0, "P_per_Ba": pipe.P_per_Ba, "N": n, "source": "FMU directional derivatives"},
+        inputs=inputs,
+        outputs=outputs,
+        states=[f"{x} - {x}_s" for x in q] + [f"d{x}/dt" for x in q],
+        eigenvalues=np.linalg.eigvals(A),
+        raw={},
+    )
+
+
 def discretise(A: np.ndarray, B: np.ndarray, h: float):
     """Zero-order-hold discretisation (inputs held over each step of h seconds, as the FMU
     holds its inputs over a communication step): x[k+1] = Ad x[k] + Bd u[k]."""
