@@ -182,16 +182,17 @@ class Evaluator:
 class CriticalDesign:
     """max critical_velocity over x = (pattern variables, Ba) at alpha = 0."""
 
-    def __init__(self, ev: Evaluator, budget: float = BA_BUDGET):
+    def __init__(self, ev: Evaluator, budget: float = BA_BUDGET, extra=None):
         self.ev = ev
         self.budget = budget
+        self.extra = extra or {}  # more start values (N, say)
         self.capped = False  # a stable-to-the-cap evaluation was seen
         self.cache = {}
 
     def vcr(self, x) -> float:
         key = tuple(np.round(x, 14))
         if key not in self.cache:
-            out = self.ev.critical(Pattern.from_vector(x[:-1]).start_values(), float(x[-1]))
+            out = self.ev.critical({**Pattern.from_vector(x[:-1]).start_values(), **self.extra}, float(x[-1]))
             self.capped |= out["instability"] == 0
             self.cache[key] = out
         return self.cache[key]["vcr"]
@@ -256,11 +257,11 @@ def start_points(rng, n_random: int):
     return [np.append(p.vector(), BA_BUDGET) for p in starts]
 
 
-def paper_baseline(ev: Evaluator, S: int, budget: float = BA_BUDGET, n_ba: int = 11, n_alpha: int = 73) -> dict:
+def paper_baseline(ev: Evaluator, S: int, budget: float = BA_BUDGET, n_ba: int = 11, n_alpha: int = 73, from_point=None, extra=None) -> dict:
     """The best (Ba, alpha) of the paper's S alternating segments (the FMU's S parameter): a
-    grid, then SLSQP from its best point (gradients: the FMU's dvcr_dBa, dvcr_dalpha if present,
-    else central differences)."""
-    start = {"S": S}
+    grid (or from_point = (Ba, alpha)), then SLSQP from its best point (gradients: the FMU's
+    dvcr_dBa, dvcr_dalpha if present, else central differences); `extra` start values (N, say)."""
+    start = {"S": S, **(extra or {})}
     n0 = ev.evaluations
     cache = {}
 
@@ -270,7 +271,10 @@ def paper_baseline(ev: Evaluator, S: int, budget: float = BA_BUDGET, n_ba: int =
             cache[key] = ev.critical(start, float(z[0]), float(z[1]))
         return cache[key]
 
-    grid = [(crit((b, a))["vcr"], b, a) for b in np.linspace(0.0, budget, n_ba) for a in np.linspace(-math.pi, math.pi, n_alpha)]
+    if from_point is None:
+        grid = [(crit((b, a))["vcr"], b, a) for b in np.linspace(0.0, budget, n_ba) for a in np.linspace(-math.pi, math.pi, n_alpha)]
+    else:
+        grid = [(crit(from_point)["vcr"], *from_point)]
     v0, b0, a0 = max(grid)
 
     def grad(z):
@@ -292,7 +296,8 @@ def paper_baseline(ev: Evaluator, S: int, budget: float = BA_BUDGET, n_ba: int =
     if best["vcr"] < v0:  # the polish did not improve on the grid point
         b, a, best = b0, a0, crit((b0, a0))
     # Through the regular S parameter (as the FMU's users set it): the identity checked by the test.
-    return {"S": S, "Ba": b, "alpha": a, "vcr": best["vcr"], "instability": best["instability"], "grid_best": v0, "evaluations": ev.evaluations - n0}
+    return {"S": S, "Ba": b, "alpha": a, "vcr": best["vcr"], "instability": best["instability"], "capped": best["instability"] == 0, "grid_best": v0,
+            "evaluations": ev.evaluations - n0}
 
 
 def design_critical(ev: Evaluator, quick: bool, seed: int = 1) -> dict:
@@ -339,7 +344,7 @@ def design_critical(ev: Evaluator, quick: bool, seed: int = 1) -> dict:
         "gradients": "FMU dvcr_dBa (field), central differences (pattern)" if ev.has_field_derivatives else "central differences of critical_velocity (pattern and field)",
         "baselines": [{**b, "flow_speed_m_s": speed(b["vcr"])} for b in baselines],
         "best_paper": {**best_paper, "flow_speed_m_s": speed(best_paper["vcr"])},
-        "codesign": {"pattern": pattern.as_dict(), "Ba": float(x[-1]), "vcr": out["vcr"], "instability": out["instability"], "flow_speed_m_s": speed(out["vcr"])},
+        "codesign": {"pattern": pattern.as_dict(), "Ba": float(x[-1]), "x": x.tolist(), "vcr": out["vcr"], "instability": out["instability"], "flow_speed_m_s": speed(out["vcr"])},
         "capped": bool(design.capped),
         "gain": out["vcr"] / best_paper["vcr"],
         "slsqp_runs": runs,
@@ -353,6 +358,42 @@ def design_critical(ev: Evaluator, quick: bool, seed: int = 1) -> dict:
             "evolution_polish": {"evaluations": n_dep, "seconds": t_dep},
             "nelder_mead_check": {"evaluations": n_nm, "seconds": t_nm},
         },
+    }
+
+
+MODES_FINE = 8  # Galerkin modes of the refinement (N = 3 -> 12 moves the designs' v_cr by 1.2 %, N = 8 -> 12 by 0.07 %)
+
+
+def refine_critical(ev: Evaluator, a: dict, quick: bool, modes: int = MODES_FINE) -> dict:
+    """Part (a) again with `modes` Galerkin modes, from the N = 3 results: each paper pattern's
+    field polished, the co-design polished by SLSQP from the N = 3 optimum and from the
+    differential-evolution point, then a Nelder-Mead check from the better."""
+    t0, n0 = time.perf_counter(), ev.evaluations
+    extra = {"N": modes}
+    baselines = [paper_baseline(ev, b["S"], from_point=(b["Ba"], b["alpha"]), extra=extra) for b in a["baselines"]]
+    best_paper = max(baselines, key=lambda b: b["vcr"])
+    design = CriticalDesign(ev, extra=extra)
+    runs = []
+    for x0 in (a["codesign"]["x"], a["evolution_polished"]["x"]):
+        x, r = design.slsqp(np.array(x0), maxiter=3 if quick else 25)
+        runs.append((design.vcr(x), x))
+    v, x = max(runs, key=lambda r: r[0])
+    nm = nelder_mead(lambda z: -design.vcr(z) if np.all(np.diff(z[: SEGMENTS - 1]) >= MIN_SEGMENT) else 0.0, x, np.append(PATTERN_STEPS * 20, 1e-4),
+                     maxfev=10 if quick else 100, bounds=design.bounds())
+    if -nm.fun > v:
+        v, x = -float(nm.fun), np.array(nm.x)
+    speed = lambda v: flow_speed(v, ev.pipe)  # noqa: E731
+    return {
+        "N": modes,
+        "baselines": [{**b, "flow_speed_m_s": speed(b["vcr"])} for b in baselines],
+        "best_paper": {**best_paper, "flow_speed_m_s": speed(best_paper["vcr"])},
+        "codesign": {"pattern": Pattern.from_vector(x[:-1]).as_dict(), "Ba": float(x[-1]), "x": x.tolist(), "vcr": v, "flow_speed_m_s": speed(v)},
+        "n3_design_vcr": design.vcr(np.array(a["codesign"]["x"])),
+        "slsqp_vcr": [r[0] for r in runs],
+        "nelder_mead_check": {"vcr": -float(nm.fun), "improved": bool(-nm.fun > max(r[0] for r in runs))},
+        "capped": bool(design.capped),
+        "gain": v / best_paper["vcr"],
+        "cost": {"evaluations": ev.evaluations - n0, "seconds": time.perf_counter() - t0},
     }
 
 
@@ -396,14 +437,15 @@ class HoldScenario:
     def set_point(self, start: dict, alpha: float):
         return set_point(self.ev, start, alpha)
 
-    def run(self, start: dict, alpha_s: float, Ba_s: float, weights: ct.Weights, keep: bool = False) -> dict:
+    def run(self, start: dict, alpha_s: float, Ba_s: float, weights: ct.Weights, keep: bool = False, plant_extra=None) -> dict:
         """The scene: LQI + Kalman designed at (Ba_s, alpha_s) on the FMU's linearisation there,
-        the plant from the straight pipe at rest (Ba = 0). Energy = integral of Ba^2 dt (the
-        commands are held over each step, so the sum is exact)."""
+        the plant from the straight pipe at rest (Ba = 0), with `plant_extra` start values on
+        the plant only (N, say: a model the controller was not designed on). Energy = integral
+        of Ba^2 dt (the commands are held over each step, so the sum is exact)."""
         v, h = HOLD["v"], HOLD["h"]
         self.design.reinitialise(initial_state=1, v=v, Ba=Ba_s, alpha=alpha_s, **start)
         lin = ml.from_fmu(self.design)
-        self.plant.reinitialise(initial_state=0, v=v, Ba=0.0, alpha=alpha_s, **start)
+        self.plant.reinitialise(initial_state=0, v=v, Ba=0.0, alpha=alpha_s, **start, **(plant_extra or {}))
         n = len(lin.q_s)
         ctrl = ct.LQITracker(lin, h, weights=weights, x0=np.concatenate([-lin.q_s, np.zeros(n)]))
         limits = (np.array([0.0, alpha_s - math.pi / 2]), np.array([HOLD["Ba_max"], alpha_s + math.pi / 2]))
@@ -584,20 +626,20 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
     }
 
 
-def finer_check(ev: Evaluator, a: dict, b: dict, modes: int = 8) -> dict:
-    """The designs' numbers again with N = `modes` Galerkin modes instead of the FMU's default 3:
-    (a) v_cr of the best paper pattern and of the co-design in their fields, (b) the holding
-    field of the baseline and of the co-design at their set-point directions."""
-    bp, co = a["best_paper"], a["codesign"]
-    v_paper = ev.critical({"S": bp["S"], "N": modes}, bp["Ba"], bp["alpha"])["vcr"]
-    v_co = ev.critical({**Pattern.from_dict(co["pattern"]).start_values(), "N": modes}, co["Ba"])["vcr"]
-    ba_base = set_point(ev, {"S": 1, "N": modes}, b["baseline"]["alpha_s"])
-    ba_co = set_point(ev, {**Pattern.from_dict(b["codesign"]["pattern"]).start_values(), "N": modes}, b["codesign"]["alpha_s"])
-    return {
-        "N": modes,
-        "critical": {"best_paper_vcr": v_paper, "codesign_vcr": v_co, "gain": v_co / v_paper},
-        "hold": {"baseline_Ba_s": ba_base, "codesign_Ba_s": ba_co, "holding_energy_ratio": (ba_base / ba_co) ** 2 if ba_base and ba_co else None},
-    }
+def finer_hold(ev: Evaluator, b: dict, modes: int = MODES_FINE) -> dict:
+    """Part (b)'s two controllers (designed on the N = 3 model) on a plant of `modes` Galerkin
+    modes (the co-simulation FMU takes any N; its linearisation has the build's 3): the closed
+    loop's energy and error, and the holding field of that plant (the same rule, for reference:
+    the integral action finds it)."""
+    hold = HoldScenario(ev)
+    out = {"N": modes}
+    for key in ("baseline", "codesign"):
+        r = b[key]
+        start = {"S": 1} if key == "baseline" else Pattern.from_dict(r["pattern"]).start_values()
+        run = hold.run(start, r["alpha_s"], r["Ba_s"], weights_of(r["log_weights"]), plant_extra={"N": modes})
+        out[key] = {"Ba_s": hold.set_point({**start, "N": modes}, r["alpha_s"]), **run}
+    out["energy_ratio"] = out["baseline"]["energy_T2s"] / out["codesign"]["energy_T2s"]
+    return out
 
 
 # ----- figures -----------------------------------------------------------------------------
@@ -729,6 +771,11 @@ def main(argv=None):
     print(f"(a) gain over S = {bp['S']}: {a['gain']:.5f}; differential evolution: v_cr = {a['evolution']['vcr']:.5f}, polished {a['evolution_polished']['vcr']:.5f}; "
           f"Nelder-Mead from the optimum: {a['nelder_mead_check']['vcr']:.5f}; stable to the cap seen: {a['capped']}")
     print(f"(a) cost: {json.dumps(a['cost'])}")
+    fine = refine_critical(ev, a, args.quick)
+    print(f"(a) with N = {fine['N']}: best paper S = {fine['best_paper']['S']} v_cr = {fine['best_paper']['vcr']:.5f} ({fine['best_paper']['flow_speed_m_s']:.3f} m/s); "
+          f"co-design v_cr = {fine['codesign']['vcr']:.5f} ({fine['codesign']['flow_speed_m_s']:.3f} m/s), gain {fine['gain']:.5f}; the N = 3 design there: {fine['n3_design_vcr']:.5f}; "
+          f"{fine['cost']['evaluations']} evaluations, {fine['cost']['seconds']:.1f} s")
+    a["fine"] = fine
     b = design_hold(ev, args.quick)
     for key in ("baseline_default_weights", "baseline", "codesign"):
         r = b[key]
@@ -736,11 +783,13 @@ def main(argv=None):
               f"max deviation after {HOLD['t_settle']} s: {r['max_deviation_after_settle']:.4f}, settling {r['settling_time_s']}")
     print(f"(b) static optimum: Ba_s = {1e3 * b['static']['Ba']:.2f} mT; energy with the baseline's weights {1e6 * b['static']['closed_loop_with_baseline_weights']['energy_T2s']:.1f} mT^2 s")
     print(f"(b) energy ratio baseline / co-design: {b['energy_ratio']:.3f}; cost: {json.dumps(b['cost'])}")
+    b["fine"] = finer_hold(ev, b)
+    f = b["fine"]
+    print(f"(b) with N = {f['N']}: holding field {1e3 * f['baseline']['Ba_s']:.2f} -> {1e3 * f['codesign']['Ba_s']:.2f} mT, energy {1e6 * f['baseline']['energy_T2s']:.1f} -> "
+          f"{1e6 * f['codesign']['energy_T2s']:.1f} mT^2 s (ratio {f['energy_ratio']:.3f}), max deviation after {HOLD['t_settle']} s "
+          f"{f['baseline']['max_deviation_after_settle']:.4f} / {f['codesign']['max_deviation_after_settle']:.4f}")
     wall = time.perf_counter() - t0
-    finer = finer_check(ev, a, b)
-    print(f"with N = {finer['N']} modes: (a) gain {finer['critical']['gain']:.5f} (v_cr {finer['critical']['best_paper_vcr']:.5f} -> {finer['critical']['codesign_vcr']:.5f}); "
-          f"(b) holding field {1e3 * finer['hold']['baseline_Ba_s']:.2f} -> {1e3 * finer['hold']['codesign_Ba_s']:.2f} mT")
-    res = {"fmu_evaluations": ev.evaluations, "wall_seconds": wall, "quick": args.quick, "critical": a, "hold": b, "finer_discretisation": finer}
+    res = {"fmu_evaluations": ev.evaluations, "wall_seconds": wall, "quick": args.quick, "critical": a, "hold": b}
     # The closed-loop series for the figure (recomputed: the numbers above are from the same runs).
     hold = HoldScenario(ev)
     series = {}
