@@ -333,7 +333,7 @@ def design_critical(ev: Evaluator, quick: bool, seed: int = 1) -> dict:
                      maxfev=40 if quick else 400, bounds=design.bounds())
     v_nm = -float(nm.fun)
     t_nm, n_nm = time.perf_counter() - t3, ev.evaluations - n3
-    if v_nm > best["vcr"]:
+    if v_nm > best["vcr"] + 1e-7:  # above the bisection tolerance of v_cr
         x = np.array(nm.x)
     pattern = Pattern.from_vector(x[:-1])
     out = ev.critical(pattern.start_values(), float(x[-1]))
@@ -350,7 +350,7 @@ def design_critical(ev: Evaluator, quick: bool, seed: int = 1) -> dict:
         "slsqp_runs": runs,
         "evolution": {"x": x_de.tolist(), "vcr": v_de, "pattern": Pattern.from_vector(x_de[:-1]).as_dict(), "Ba": float(x_de[-1]), "generations": int(r_de.nit)},
         "evolution_polished": {"x": x_dep.tolist(), "vcr": v_dep, "pattern": Pattern.from_vector(x_dep[:-1]).as_dict(), "Ba": float(x_dep[-1])},
-        "nelder_mead_check": {"vcr": v_nm, "slsqp_vcr": best["vcr"], "improved": bool(v_nm > best["vcr"])},
+        "nelder_mead_check": {"vcr": v_nm, "slsqp_vcr": best["vcr"], "improved": bool(v_nm > best["vcr"] + 1e-7)},
         "cost": {
             "baselines": {"evaluations": n_base, "seconds": t_base},
             "slsqp": {"evaluations": n_slsqp, "seconds": t_slsqp, "starts": len(runs)},
@@ -370,7 +370,12 @@ def refine_critical(ev: Evaluator, a: dict, quick: bool, modes: int = MODES_FINE
     differential-evolution point, then a Nelder-Mead check from the better."""
     t0, n0 = time.perf_counter(), ev.evaluations
     extra = {"N": modes}
-    baselines = [paper_baseline(ev, b["S"], from_point=(b["Ba"], b["alpha"]), extra=extra) for b in a["baselines"]]
+    # Each paper pattern from a coarse grid and from its N = 3 optimum, the better kept.
+    baselines = [
+        max(paper_baseline(ev, b["S"], n_ba=3 if quick else 6, n_alpha=9 if quick else 25, extra=extra), paper_baseline(ev, b["S"], from_point=(b["Ba"], b["alpha"]), extra=extra),
+            key=lambda r: r["vcr"])
+        for b in a["baselines"]
+    ]
     best_paper = max(baselines, key=lambda b: b["vcr"])
     design = CriticalDesign(ev, extra=extra)
     runs = []
@@ -380,8 +385,20 @@ def refine_critical(ev: Evaluator, a: dict, quick: bool, modes: int = MODES_FINE
     v, x = max(runs, key=lambda r: r[0])
     nm = nelder_mead(lambda z: -design.vcr(z) if np.all(np.diff(z[: SEGMENTS - 1]) >= MIN_SEGMENT) else 0.0, x, np.append(PATTERN_STEPS * 20, 1e-4),
                      maxfev=10 if quick else 100, bounds=design.bounds())
+    v_slsqp = v
     if -nm.fun > v:
         v, x = -float(nm.fun), np.array(nm.x)
+    # Convergence in N of the designs (and the FMU's own error estimate of the N = 3 design).
+    bp = best_paper
+    pat3, pat = Pattern.from_dict(a["codesign"]["pattern"]).start_values(), Pattern.from_vector(x[:-1]).start_values()
+    ev.critical(pat3, a["codesign"]["Ba"])
+    convergence = {"n3_design_error_estimate_at_N3": ev.pipe.get1("critical_velocity_error")}
+    for n in (3, modes, 12, 16):
+        convergence[str(n)] = {
+            "best_paper": ev.critical({"S": bp["S"], "N": n}, bp["Ba"], bp["alpha"])["vcr"],
+            "codesign": ev.critical({**pat, "N": n}, float(x[-1]))["vcr"],
+            "n3_design": ev.critical({**pat3, "N": n}, a["codesign"]["Ba"])["vcr"],
+        }
     speed = lambda v: flow_speed(v, ev.pipe)  # noqa: E731
     return {
         "N": modes,
@@ -390,7 +407,8 @@ def refine_critical(ev: Evaluator, a: dict, quick: bool, modes: int = MODES_FINE
         "codesign": {"pattern": Pattern.from_vector(x[:-1]).as_dict(), "Ba": float(x[-1]), "x": x.tolist(), "vcr": v, "flow_speed_m_s": speed(v)},
         "n3_design_vcr": design.vcr(np.array(a["codesign"]["x"])),
         "slsqp_vcr": [r[0] for r in runs],
-        "nelder_mead_check": {"vcr": -float(nm.fun), "improved": bool(-nm.fun > max(r[0] for r in runs))},
+        "nelder_mead_check": {"vcr": -float(nm.fun), "improved": bool(-nm.fun > v_slsqp + 1e-7)},
+        "convergence": convergence,
         "capped": bool(design.capped),
         "gain": v / best_paper["vcr"],
         "cost": {"evaluations": ev.evaluations - n0, "seconds": time.perf_counter() - t0},
@@ -676,7 +694,7 @@ def draw_pattern(ax, pipe: Pipe, pattern: Pattern, title: str, field_angle: floa
     ax.annotate("", xy=(0.42 + 0.12 * math.sin(field_angle), -0.1 - 0.12 * math.cos(field_angle)), xytext=(0.42, -0.1), arrowprops=dict(arrowstyle="->", color="C2", lw=2))
     ax.text(0.44, -0.04, "Ba", color="C2", fontsize=8)
     ax.set_aspect("equal")
-    ax.set_xlim(-0.55, 0.6)
+    ax.set_xlim(-0.4, 0.6)
     ax.set_ylim(-1.08, 0.05)
     ax.set_xticks([])
     ax.set_yticks([])
@@ -690,21 +708,23 @@ def plot_pattern(res: dict, fmu: str, out: pathlib.Path):
     import matplotlib.pyplot as plt
 
     a, b = res["critical"], res["hold"]
-    fig, ax = plt.subplots(1, 4, figsize=(12, 4.2))
+    fine = a["fine"]
+    fig, ax = plt.subplots(1, 5, figsize=(14, 4.4))
     bp = a["best_paper"]
-    co = a["codesign"]
     with Pipe(fmu, initial_state=1, v=0.0, Ba=bp["Ba"], alpha=bp["alpha"], **Pattern.alternating(bp["S"]).start_values()) as p:
-        draw_pattern(ax[0], p, Pattern.alternating(bp["S"]), f"(a) best paper pattern S = {bp['S']}\nBa = {1e3 * bp['Ba']:.1f} mT, alpha = {bp['alpha']:.2f}: v_cr = {bp['vcr']:.4f}", bp["alpha"])
-    pat = Pattern.from_dict(co["pattern"])
-    with Pipe(fmu, initial_state=1, v=0.0, Ba=co["Ba"], alpha=0.0, **pat.start_values()) as p:
-        draw_pattern(ax[1], p, pat, f"(a) co-designed, 4 segments\nBa = {1e3 * co['Ba']:.1f} mT, alpha = 0: v_cr = {co['vcr']:.4f} ({100 * (a['gain'] - 1):+.2f} %)", 0.0)
+        draw_pattern(ax[0], p, Pattern.alternating(bp["S"]), f"(a) best paper pattern S = {bp['S']}, {1e3 * bp['Ba']:.0f} mT, alpha = {bp['alpha']:.2f}\n"
+                     f"v_cr = {bp['vcr']:.4f} (N = 3), {fine['best_paper']['vcr']:.4f} (N = {fine['N']})", bp["alpha"])
+    for i, (co, gain, n) in enumerate(((a["codesign"], a["gain"], 3), (fine["codesign"], fine["gain"], fine["N"])), start=1):
+        pat = Pattern.from_dict(co["pattern"])
+        with Pipe(fmu, initial_state=1, v=0.0, Ba=co["Ba"], alpha=0.0, **pat.start_values()) as p:
+            draw_pattern(ax[i], p, pat, f"(a) co-designed with N = {n}, Ba = {1e3 * co['Ba']:.0f} mT\nalpha = 0: v_cr = {co['vcr']:.4f} ({100 * (gain - 1):+.2f} %)", 0.0)
     base, cd = b["baseline"], b["codesign"]
     v = b["scenario"]["v"]
     with Pipe(fmu, initial_state=1, v=v, Ba=base["Ba_s"], alpha=base["alpha_s"], S=1) as p:
-        draw_pattern(ax[2], p, Pattern.alternating(1), f"(b) S = 1 at the target (v = {v:g})\nBa_s = {1e3 * base['Ba_s']:.1f} mT, alpha = {base['alpha_s']:.2f}", base["alpha_s"])
+        draw_pattern(ax[3], p, Pattern.alternating(1), f"(b) S = 1 holding eta1 = {b['scenario']['target']} (v = {v:g})\nBa_s = {1e3 * base['Ba_s']:.1f} mT, alpha = {base['alpha_s']:.2f}", base["alpha_s"])
     pat = Pattern.from_dict(cd["pattern"])
     with Pipe(fmu, initial_state=1, v=v, Ba=cd["Ba_s"], alpha=cd["alpha_s"], **pat.start_values()) as p:
-        draw_pattern(ax[3], p, pat, f"(b) co-designed at the target\nBa_s = {1e3 * cd['Ba_s']:.1f} mT, alpha = {cd['alpha_s']:.2f}", cd["alpha_s"])
+        draw_pattern(ax[4], p, pat, f"(b) co-designed, holding the same\nBa_s = {1e3 * cd['Ba_s']:.1f} mT, alpha = {cd['alpha_s']:.2f}", cd["alpha_s"])
     fig.text(0.5, 0.01, "arrows: magnetisation (direction from the tangent, length and colour = signed strength; red +, blue -); "
              "bars: segment ends; green: field direction; gravity down the page. (a) at rest in the field, (b) the static shape at the target.", ha="center", fontsize=7)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
@@ -722,16 +742,24 @@ def plot_gain(res: dict, series: dict, out: pathlib.Path):
     fig = plt.figure(figsize=(11, 6.5))
     g = fig.add_gridspec(2, 2, width_ratios=[1, 1.6])
     ax = fig.add_subplot(g[:, 0])
+    fine = a["fine"]
     labels = [f"S = {x['S']}" for x in a["baselines"]] + ["co-design"]
-    vals = [x["vcr"] for x in a["baselines"]] + [a["codesign"]["vcr"]]
-    bars = ax.bar(labels, vals, color=["C0"] * 4 + ["C3"])
-    for bar, x in zip(bars, vals):
-        ax.text(bar.get_x() + bar.get_width() / 2, x + 0.01, f"{x:.3f}", ha="center", fontsize=8)
-    ax.set_ylim(min(vals) - 0.3, max(vals) + 0.2)
+    pos = np.arange(len(labels))
+    vals = []
+    for k, (r, n) in enumerate(((a, 3), (fine, fine["N"]))):
+        vs = [x["vcr"] for x in r["baselines"]] + [r["codesign"]["vcr"]]
+        vals += vs
+        bars = ax.bar(pos + (k - 0.5) * 0.4, vs, 0.4, color=[("C0", "C9")[k]] * 4 + [("C3", "C1")[k]], label=f"N = {n}: {100 * (r['gain'] - 1):+.2f} %")
+        for bar, x in zip(bars, vs):
+            ax.text(bar.get_x() + bar.get_width() / 2, x + 0.01, f"{x:.3f}", ha="center", fontsize=6, rotation=90, va="bottom")
+    ax.set_xticks(pos, labels)
+    ax.set_ylim(min(vals) - 0.3, max(vals) + 0.25)
     ax.set_ylabel("critical flow velocity v_cr")
-    sec = ax.secondary_yaxis("right", functions=(lambda v: v * a["codesign"]["flow_speed_m_s"] / a["codesign"]["vcr"], lambda u: u * a["codesign"]["vcr"] / a["codesign"]["flow_speed_m_s"]))
+    ratio = a["codesign"]["flow_speed_m_s"] / a["codesign"]["vcr"]
+    sec = ax.secondary_yaxis("right", functions=(lambda v: v * ratio, lambda u: u / ratio))
     sec.set_ylabel("water speed (m/s)")
-    ax.set_title(f"(a) |Ba| <= {1e3 * a['budget_T']:.0f} mT, each with its best field:\nco-design {100 * (a['gain'] - 1):+.2f} % over S = {a['best_paper']['S']}", fontsize=9)
+    ax.legend(fontsize=8, loc="upper right", title="co-design over the best paper pattern", title_fontsize=7)
+    ax.set_title(f"(a) |Ba| <= {1e3 * a['budget_T']:.0f} mT, each pattern with its best field", fontsize=9)
     ax1 = fig.add_subplot(g[0, 1])
     ax2 = fig.add_subplot(g[1, 1], sharex=ax1)
     for key, label, c in (("baseline", "S = 1, controller tuned", "C0"), ("codesign", "co-designed", "C3")):
