@@ -486,15 +486,19 @@ class HoldScenario:
             out["series"] = res
         return out
 
-    def cost(self, start: dict, alpha_s: float, logw) -> tuple[float, dict | None]:
-        """Energy in mT^2 s, plus a penalty where the requirement (within the band from t_settle)
-        is missed; 1e6 where no set point exists."""
+    def cost(self, start: dict, alpha_s: float, logw, ise_max: float | None = None) -> tuple[float, dict | None]:
+        """Energy in mT^2 s, plus a penalty where the requirement is missed (within the band
+        from t_settle; and, given ise_max, an integral of the squared error at most that);
+        1e6 where no set point exists."""
         ba = self.set_point(start, alpha_s)
         if ba is None:
             return 1e6, None
         r = self.run(start, alpha_s, ba, weights_of(logw))
         r.update(Ba_s=ba, alpha_s=alpha_s, log_weights=list(map(float, logw)))
         miss = max(0.0, r["max_deviation_after_settle"] / HOLD["band"] - 1.0)
+        if ise_max is not None:
+            miss += max(0.0, r["ise"] / ise_max - 1.0)
+        r["meets_requirement"] = miss == 0.0
         return 1e6 * r["energy_T2s"] * (1.0 + 10.0 * miss) + (1e4 * miss if miss > 0 else 0.0), r
 
 
@@ -587,6 +591,8 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
 
     nelder_mead(j_base, np.concatenate([[alpha1], LOG_WEIGHTS0]), [0.1, 0.3, 0.3, 0.3], maxfev=12 if quick else 80, bounds=Bounds(*SET_POINT_BOUNDS))
     baseline = best["r"]
+    # The co-design must track at least as well as the tuned baseline.
+    ise_max = baseline["ise"]
     cost_base = {"evaluations": ev.evaluations - n0, "closed_loop_runs": hold.runs - r0, "seconds": time.perf_counter() - t0}
 
     # Co-design, 1: the pattern and set point that hold the target with the least field.
@@ -614,7 +620,7 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
     def j_joint(z):
         if np.any(np.diff(z[: SEGMENTS - 1]) < MIN_SEGMENT):  # keep the segment order (Nelder-Mead has bounds only)
             return 1e6
-        J, r = hold.cost(Pattern.from_vector(z[:PATTERN_VARIABLES]).start_values(), z[PATTERN_VARIABLES], z[PATTERN_VARIABLES + 1 :])
+        J, r = hold.cost(Pattern.from_vector(z[:PATTERN_VARIABLES]).start_values(), z[PATTERN_VARIABLES], z[PATTERN_VARIABLES + 1 :], ise_max=ise_max)
         if r is not None and J < best["J"]:
             best.update(J=J, r=r, z=z.copy())
         return J
@@ -630,6 +636,7 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
     return {
         "scenario": HOLD,
         "margin_min_per_tau": MARGIN_MIN,
+        "ise_max": ise_max,
         "baseline_default_weights": {**default, "Ba_s": ba1, "alpha_s": alpha1},
         "baseline": {**baseline, "S": 1},
         "static": {**st, "pattern": Pattern.from_vector(y[:-2]).as_dict(), "alpha_s": float(y[-2]), "closed_loop_with_baseline_weights": static_run},
@@ -753,7 +760,7 @@ def plot_gain(res: dict, series: dict, out: pathlib.Path):
         for bar, x in zip(bars, vs):
             ax.text(bar.get_x() + bar.get_width() / 2, x + 0.01, f"{x:.3f}", ha="center", fontsize=6, rotation=90, va="bottom")
     ax.set_xticks(pos, labels)
-    ax.set_ylim(min(vals) - 0.3, max(vals) + 0.25)
+    ax.set_ylim(min(vals) - 0.3, max(vals) + 0.4)
     ax.set_ylabel("critical flow velocity v_cr")
     ratio = a["codesign"]["flow_speed_m_s"] / a["codesign"]["vcr"]
     sec = ax.secondary_yaxis("right", functions=(lambda v: v * ratio, lambda u: u / ratio))
@@ -762,11 +769,12 @@ def plot_gain(res: dict, series: dict, out: pathlib.Path):
     ax.set_title(f"(a) |Ba| <= {1e3 * a['budget_T']:.0f} mT, each pattern with its best field", fontsize=9)
     ax1 = fig.add_subplot(g[0, 1])
     ax2 = fig.add_subplot(g[1, 1], sharex=ax1)
-    for key, label, c in (("baseline", "S = 1, controller tuned", "C0"), ("codesign", "co-designed", "C3")):
+    for key, label, c, ls in (("baseline_default_weights", "S = 1, control_tracking.py's weights", "0.5", "--"), ("baseline", "S = 1, controller tuned", "C0", "-"),
+                              ("codesign", "co-designed", "C3", "-")):
         s = series[key]
         e = b[key]["energy_T2s"] * 1e6
-        ax1.plot(s["t"], s["eta1"], color=c, label=f"{label}: {e:.0f} mT^2 s")
-        ax2.step(s["t"], 1e3 * s["Ba"], where="post", color=c)
+        ax1.plot(s["t"], s["eta1"], color=c, ls=ls, label=f"{label}: {e:.0f} mT^2 s, ISE {1e3 * b[key]['ise']:.2f}e-3 s")
+        ax2.step(s["t"], 1e3 * s["Ba"], where="post", color=c, ls=ls)
     sc = b["scenario"]
     ax1.axhspan(sc["target"] - sc["band"], sc["target"] + sc["band"], color="0.9", zorder=0)
     ax1.axvline(sc["t_settle"], color="k", ls=":", lw=0.8)
@@ -774,6 +782,11 @@ def plot_gain(res: dict, series: dict, out: pathlib.Path):
     ax1.legend(fontsize=8, loc="lower right")
     ax1.set_title(f"(b) hold eta1 = {sc['target']} at v = {sc['v']:g} from the straight pipe: field energy / {b['energy_ratio']:.2f}", fontsize=9)
     ax2.set_ylabel("Ba command (mT)")
+    top = 1e3 * 1.6 * max(b["baseline"]["Ba_s"], b["codesign"]["Ba_s"])
+    ax2.set_ylim(0, top)
+    peak = 1e3 * b["baseline_default_weights"]["Ba_peak"]
+    if peak > top:
+        ax2.text(0.3, 0.95 * top, f"dashed: starts at {peak:.0f} mT (off the scale)", fontsize=7, va="top")
     ax2.set_xlabel("t (s)")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -821,10 +834,11 @@ def main(argv=None):
     # The closed-loop series for the figure (recomputed: the numbers above are from the same runs).
     hold = HoldScenario(ev)
     series = {}
-    for key in ("baseline", "codesign"):
+    for key in ("baseline_default_weights", "baseline", "codesign"):
         r = b[key]
-        start = {"S": 1} if key == "baseline" else Pattern.from_dict(r["pattern"]).start_values()
-        series[key] = hold.run(start, r["alpha_s"], r["Ba_s"], weights_of(r["log_weights"]), keep=True)["series"]
+        start = Pattern.from_dict(r["pattern"]).start_values() if key == "codesign" else {"S": 1}
+        weights = weights_of(r["log_weights"]) if "log_weights" in r else ct.Weights()
+        series[key] = hold.run(start, r["alpha_s"], r["Ba_s"], weights, keep=True)["series"]
     with open(out / "codesign.json", "w", encoding="utf-8") as f:
         json.dump(res, f, indent=1, default=float)
     plot_pattern(res, args.fmu, out / "codesign_pattern.png")
