@@ -574,29 +574,36 @@ def nelder_mead(fun, x0, scales, maxfev: int, bounds=None):
     return minimize(fun, x0, method="Nelder-Mead", bounds=bounds, options=dict(maxfev=maxfev, initial_simplex=np.array(simplex), xatol=1e-4, fatol=1e-3))
 
 
+def tune_controller(hold: HoldScenario, start: dict, alpha0: float, logw0, maxfev: int, ise_max: float | None = None) -> dict:
+    """The controller alone for the pipe `start`: set-point direction and LQI weights by
+    Nelder-Mead on the closed loop (least energy meeting the requirement); the best run."""
+    best = {"J": math.inf}
+
+    def j(z):
+        J, r = hold.cost(start, z[0], z[1:], ise_max=ise_max)
+        if r is not None and J < best["J"]:
+            best.update(J=J, r=r)
+        return J
+
+    nelder_mead(j, np.concatenate([[alpha0], logw0]), [0.1, 0.3, 0.3, 0.3], maxfev=maxfev, bounds=Bounds(*SET_POINT_BOUNDS))
+    return best["r"]
+
+
 def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
-    """Part (b): the controller alone tuned on S = 1, then the co-design."""
+    """Part (b): the controller alone tuned on S = 1, then the co-design: the pattern with the
+    least holding field, the controller tuned for it, then all together."""
     hold = HoldScenario(ev)
     t0, n0, r0 = time.perf_counter(), ev.evaluations, hold.runs
     s1 = {"S": 1}
     alpha1, ba1 = best_alpha(hold, s1, 0.6, 2.6, 6 if quick else 11)
     default = hold.run(s1, alpha1, ba1, ct.Weights())
-    best = {"J": math.inf}
-
-    def j_base(z):
-        J, r = hold.cost(s1, z[0], z[1:])
-        if r is not None and J < best["J"]:
-            best.update(J=J, r=r)
-        return J
-
-    nelder_mead(j_base, np.concatenate([[alpha1], LOG_WEIGHTS0]), [0.1, 0.3, 0.3, 0.3], maxfev=12 if quick else 80, bounds=Bounds(*SET_POINT_BOUNDS))
-    baseline = best["r"]
+    baseline = tune_controller(hold, s1, alpha1, LOG_WEIGHTS0, maxfev=12 if quick else 80)
     # The co-design must track at least as well as the tuned baseline.
     ise_max = baseline["ise"]
     cost_base = {"evaluations": ev.evaluations - n0, "closed_loop_runs": hold.runs - r0, "seconds": time.perf_counter() - t0}
 
     # Co-design, 1: the pattern and set point that hold the target with the least field.
-    t1, n1, r1 = time.perf_counter(), ev.evaluations, hold.runs
+    t1, n1 = time.perf_counter(), ev.evaluations
     rng = np.random.default_rng(seed)
     starts = [np.concatenate([Pattern((0.25, 0.5, 0.75, 1.0), (1.0,) * 4, (0.0,) * 4).vector(), [alpha1, ba1]])]
     lo, hi = pattern_bounds()
@@ -607,15 +614,21 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
         if b is not None:
             starts.append(np.concatenate([p.vector(), [a, b]]))
     statics = static_pattern(hold, starts, maxiter=10 if quick else 40)
-    feasible = [s for s in statics if s["feasible"]]
-    st = min(feasible, key=lambda s: s["Ba"])
+    st = min((s for s in statics if s["feasible"]), key=lambda s: s["Ba"])
     y = np.array(st["y"])
+    static_start = Pattern.from_vector(y[:-2]).start_values()
+    # With the baseline's weights, as they are.
+    static_run = hold.run(static_start, float(y[-2]), float(y[-1]), weights_of(baseline["log_weights"]))
     t_static, n_static = time.perf_counter() - t1, ev.evaluations - n1
 
-    # Co-design, 2: magnetisation, set point and weights together on the closed loop.
+    # Co-design, 2: the controller tuned for that pattern (as the baseline's for S = 1).
     t2, n2, r2 = time.perf_counter(), ev.evaluations, hold.runs
+    tuned = tune_controller(hold, static_start, float(y[-2]), baseline["log_weights"], maxfev=12 if quick else 80, ise_max=ise_max)
+    cost_tuned = {"evaluations": ev.evaluations - n2, "closed_loop_runs": hold.runs - r2, "seconds": time.perf_counter() - t2}
+
+    # Co-design, 3: magnetisation, set point and weights together on the closed loop.
+    t3, n3, r3 = time.perf_counter(), ev.evaluations, hold.runs
     best = {"J": math.inf}
-    z0 = np.concatenate([y[:-1], baseline["log_weights"]])
 
     def j_joint(z):
         if np.any(np.diff(z[: SEGMENTS - 1]) < MIN_SEGMENT):  # keep the segment order (Nelder-Mead has bounds only)
@@ -627,12 +640,11 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
 
     jb = Bounds(lo + SET_POINT_BOUNDS[0], hi + SET_POINT_BOUNDS[1])
     scales = np.concatenate([[0.05] * (SEGMENTS - 1), [0.1] * SEGMENTS, [0.1] * SEGMENTS, [0.05, 0.3, 0.3, 0.3]])
-    nelder_mead(j_joint, z0, scales, maxfev=20 if quick else 300, bounds=jb)
+    z0 = np.concatenate([y[:-2], [tuned["alpha_s"]], tuned["log_weights"]])
+    nelder_mead(j_joint, z0, scales, maxfev=20 if quick else 200, bounds=jb)
     co = best["r"]
     pattern = Pattern.from_vector(best["z"][:PATTERN_VARIABLES])
-    # The static optimum with the baseline's weights (what the joint step added).
-    static_run = hold.run(Pattern.from_vector(y[:-2]).start_values(), float(y[-2]), float(y[-1]), weights_of(baseline["log_weights"]))
-    cost_joint = {"evaluations": ev.evaluations - n2, "closed_loop_runs": hold.runs - r2, "seconds": time.perf_counter() - t2}
+    cost_joint = {"evaluations": ev.evaluations - n3, "closed_loop_runs": hold.runs - r3, "seconds": time.perf_counter() - t3}
     return {
         "scenario": HOLD,
         "margin_min_per_tau": MARGIN_MIN,
@@ -641,11 +653,13 @@ def design_hold(ev: Evaluator, quick: bool, seed: int = 2) -> dict:
         "baseline": {**baseline, "S": 1},
         "static": {**st, "pattern": Pattern.from_vector(y[:-2]).as_dict(), "alpha_s": float(y[-2]), "closed_loop_with_baseline_weights": static_run},
         "static_runs": statics,
+        "static_tuned": {**tuned, "pattern": Pattern.from_vector(y[:-2]).as_dict()},
         "codesign": {**co, "pattern": pattern.as_dict()},
         "energy_ratio": baseline["energy_T2s"] / co["energy_T2s"],
         "cost": {
             "baseline": cost_base,
             "static": {"evaluations": n_static, "seconds": t_static, "starts": len(starts)},
+            "static_tuned": cost_tuned,
             "joint": cost_joint,
         },
     }
@@ -822,7 +836,9 @@ def main(argv=None):
         r = b[key]
         print(f"(b) {key}: energy {1e6 * r['energy_T2s']:.1f} mT^2 s (holding field {1e3 * r['Ba_s']:.2f} mT at alpha {r['alpha_s']:.3f}), "
               f"max deviation after {HOLD['t_settle']} s: {r['max_deviation_after_settle']:.4f}, settling {r['settling_time_s']}")
-    print(f"(b) static optimum: Ba_s = {1e3 * b['static']['Ba']:.2f} mT; energy with the baseline's weights {1e6 * b['static']['closed_loop_with_baseline_weights']['energy_T2s']:.1f} mT^2 s")
+    sr, tu = b["static"]["closed_loop_with_baseline_weights"], b["static_tuned"]
+    print(f"(b) static optimum: Ba_s = {1e3 * b['static']['Ba']:.2f} mT; with the baseline's weights: energy {1e6 * sr['energy_T2s']:.1f} mT^2 s, ISE {sr['ise']:.3e} s "
+          f"(at most {b['ise_max']:.3e} asked); controller tuned for it: {1e6 * tu['energy_T2s']:.1f} mT^2 s, ISE {tu['ise']:.3e} s")
     print(f"(b) energy ratio baseline / co-design: {b['energy_ratio']:.3f}; cost: {json.dumps(b['cost'])}")
     b["fine"] = finer_hold(ev, b)
     f = b["fine"]
