@@ -798,9 +798,10 @@ def plot_gain(res: dict, series: dict, out: pathlib.Path):
     ax2.set_ylabel("Ba command (mT)")
     top = 1e3 * 1.6 * max(b["baseline"]["Ba_s"], b["codesign"]["Ba_s"])
     ax2.set_ylim(0, top)
-    peak = 1e3 * b["baseline_default_weights"]["Ba_peak"]
-    if peak > top:
-        ax2.text(0.3, 0.95 * top, f"dashed: starts at {peak:.0f} mT (off the scale)", fontsize=7, va="top")
+    off = [f"{name} {1e3 * b[key]['Ba_peak']:.0f} mT" for key, name in (("baseline_default_weights", "dashed"), ("baseline", "blue"), ("codesign", "red"))
+           if 1e3 * b[key]["Ba_peak"] > top]
+    if off:
+        ax2.text(0.3, 0.95 * top, "peaks off the scale in the first 0.1 s: " + ", ".join(off), fontsize=7, va="top")
     ax2.set_xlabel("t (s)")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -812,11 +813,16 @@ def main(argv=None):
     ap.add_argument("--fmu", default=default_fmu())
     ap.add_argument("--out-dir", default=str(ROOT / "docs"))
     ap.add_argument("--quick", action="store_true", help="few starts and evaluations (a smoke test)")
+    ap.add_argument("--replot", action="store_true", help="redraw the figures from OUT_DIR/codesign.json (no optimisation)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     ev = Evaluator(args.fmu)
+    if args.replot:
+        res = json.loads((out / "codesign.json").read_text())
+        plot(res, ev, args.fmu, out)
+        return res
     print(f"gradients of critical_velocity in the field: {'the FMU outputs dvcr_dBa, dvcr_dalpha' if ev.has_field_derivatives else 'central differences'}")
     a = design_critical(ev, args.quick)
     bp, co = a["best_paper"], a["codesign"]
@@ -847,7 +853,16 @@ def main(argv=None):
           f"{f['baseline']['max_deviation_after_settle']:.4f} / {f['codesign']['max_deviation_after_settle']:.4f}")
     wall = time.perf_counter() - t0
     res = {"fmu_evaluations": ev.evaluations, "wall_seconds": wall, "quick": args.quick, "critical": a, "hold": b}
-    # The closed-loop series for the figure (recomputed: the numbers above are from the same runs).
+    with open(out / "codesign.json", "w", encoding="utf-8") as f:
+        json.dump(res, f, indent=1, default=float)
+    plot(res, ev, args.fmu, out)
+    print(f"{ev.evaluations} FMU evaluations, {wall:.1f} s; wrote {out / 'codesign.json'}, codesign_pattern.png, codesign_gain.png")
+    return res
+
+
+def plot(res: dict, ev: Evaluator, fmu: str, out: pathlib.Path):
+    """Both figures; the closed-loop series are run again (the same runs as the numbers)."""
+    b = res["hold"]
     hold = HoldScenario(ev)
     series = {}
     for key in ("baseline_default_weights", "baseline", "codesign"):
@@ -855,12 +870,8 @@ def main(argv=None):
         start = Pattern.from_dict(r["pattern"]).start_values() if key == "codesign" else {"S": 1}
         weights = weights_of(r["log_weights"]) if "log_weights" in r else ct.Weights()
         series[key] = hold.run(start, r["alpha_s"], r["Ba_s"], weights, keep=True)["series"]
-    with open(out / "codesign.json", "w", encoding="utf-8") as f:
-        json.dump(res, f, indent=1, default=float)
-    plot_pattern(res, args.fmu, out / "codesign_pattern.png")
+    plot_pattern(res, fmu, out / "codesign_pattern.png")
     plot_gain(res, series, out / "codesign_gain.png")
-    print(f"{ev.evaluations} FMU evaluations, {wall:.1f} s; wrote {out / 'codesign.json'}, codesign_pattern.png, codesign_gain.png")
-    return res
 
 
 if __name__ == "__main__":

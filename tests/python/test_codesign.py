@@ -10,8 +10,9 @@ docs/codesign.json recomputed through the FMU, and the properties they claim.
   (Ba, alpha).
 - The reported gains are the ratios of the recomputed critical velocities (1e-9 relative), above 1.
 - Holding the tip: the two committed closed loops, run again, give the committed field energies
-  (1e-6 relative) and ratio, meet the requirement (within the band from t_settle), and the
-  co-design's set point holds the target (eta1 within 1e-6) with the stability margin asked for.
+  (1e-6 relative) and ratio, meet the requirement (within the band from t_settle; the
+  co-design's integral of the squared error at most the baseline's), settle on their holding
+  field (1 %), and the set points hold the target (eta1 within 1e-6) with the margin asked for.
 - The FMU's own linearisation (directional derivatives) equals `cargo xtask linearise` (1e-9).
 - `codesign.py --quick` runs and writes its outputs.
 """
@@ -112,7 +113,7 @@ def test_flow_speed_is_the_elastomer_pipes_velocity_scale(ev):
 def test_hold_numbers_reproduce(ev, res):
     b = res["hold"]
     hold = cd.HoldScenario(ev)
-    energies = {}
+    energies, ises = {}, {}
     for key in ("baseline", "codesign"):
         r = b[key]
         start = {"S": 1} if key == "baseline" else cd.Pattern.from_dict(r["pattern"]).start_values()
@@ -129,7 +130,10 @@ def test_hold_numbers_reproduce(ev, res):
         assert np.allclose(s["Ba"][late], r["Ba_s"], rtol=1e-2), key
         assert run["energy_T2s"] >= 0.99 * r["Ba_s"] ** 2 * (cd.HOLD["t_end"] - cd.HOLD["t_settle"])
         energies[key] = run["energy_T2s"]
+        ises[key] = run["ise"]
     assert energies["baseline"] / energies["codesign"] == pytest.approx(b["energy_ratio"], rel=1e-6)
+    # The co-design tracks at least as well as the tuned baseline (the requirement it was held to).
+    assert ises["codesign"] <= ises["baseline"] * (1 + 1e-6)
     assert b["energy_ratio"] > 1.0
     # The S = 1 set point the baseline's tuning starts from holds the target with the least
     # field over alpha nearby.
