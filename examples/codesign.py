@@ -361,7 +361,7 @@ def design_critical(ev: Evaluator, quick: bool, seed: int = 1) -> dict:
     }
 
 
-MODES_FINE = 8  # Galerkin modes of the refinement (N = 3 -> 12 moves the designs' v_cr by 1.2 %, N = 8 -> 12 by 0.07 %)
+MODES_FINE = 8  # Galerkin modes of the refinement (N = 3 -> 12 moves the designs' v_cr by 1.2 %, N = 8 -> 12 by 0.05 %)
 
 
 def refine_critical(ev: Evaluator, a: dict, quick: bool, modes: int = MODES_FINE) -> dict:
