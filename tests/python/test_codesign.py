@@ -14,6 +14,8 @@ docs/codesign.json recomputed through the FMU, and the properties they claim.
   co-design's integral of the squared error at most the baseline's), settle on their holding
   field (1 %), and the set points hold the target (eta1 within 1e-6) with the margin asked for.
 - The FMU's own linearisation (directional derivatives) equals `cargo xtask linearise` (1e-9).
+- With an FMU that has the outputs dvcr_dBa, dvcr_dalpha (an analytic stand-in here), the
+  optimiser takes the field gradient from them, and from central differences without them.
 - `codesign.py --quick` runs and writes its outputs.
 """
 
@@ -159,3 +161,36 @@ def test_quick_run_writes_its_outputs(fmu_path, tmp_path):
     # Even a short search starts from S = 1 written as four segments: never worse than it.
     assert r["critical"]["gain"] >= 1.0 - 1e-9
     assert r["hold"]["energy_ratio"] > 1.0
+
+
+class _Analytic:
+    """A stand-in for Evaluator with the outputs dvcr_dBa, dvcr_dalpha (which the FMU may not
+    have yet): v_cr = 7 + 0.1 sum(m) - 1e4 (Ba - 0.012)^2 - (alpha - 0.3)^2."""
+
+    def __init__(self, derivatives: bool):
+        self.has_field_derivatives = derivatives
+        self.evaluations = 0
+        self.field_derivative_reads = 0
+
+    def critical(self, start, Ba, alpha=0.0):
+        self.evaluations += 1
+        m = sum(start.get(f"magnetisation[{k}]", 0.0) for k in range(1, 17))
+        out = {"vcr": 7.0 + 0.1 * m - 1e4 * (Ba - 0.012) ** 2 - (alpha - 0.3) ** 2, "instability": 1}
+        if self.has_field_derivatives:
+            self.field_derivative_reads += 1
+            out["dvcr_dBa"], out["dvcr_dalpha"] = -2e4 * (Ba - 0.012), -2.0 * (alpha - 0.3)
+        return out
+
+
+@pytest.mark.parametrize("derivatives", [True, False])
+def test_field_derivatives_are_used_when_the_fmu_has_them(derivatives):
+    ev = _Analytic(derivatives)
+    x = np.append(cd.Pattern((0.25, 0.5, 0.75, 1.0), (0.5, -0.2, 0.1, 0.3), (0.0,) * 4).vector(), 0.015)
+    g = cd.CriticalDesign(ev).gradient(x)
+    expected = np.zeros_like(x)
+    expected[cd.SEGMENTS - 1 : 2 * cd.SEGMENTS - 1] = 0.1
+    expected[-1] = -2e4 * (0.015 - 0.012)
+    assert np.allclose(g, expected, rtol=1e-8, atol=1e-7)
+    b = cd.paper_baseline(ev, 1, n_ba=5, n_alpha=9)
+    assert b["Ba"] == pytest.approx(0.012, abs=1e-6) and b["alpha"] == pytest.approx(0.3, abs=1e-6)
+    assert (ev.field_derivative_reads > 0) == derivatives
