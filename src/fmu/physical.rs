@@ -403,11 +403,11 @@ mod tests {
         assert!(close(m.u_per_v, 1.0 / (0.8 * (mf / (e * i)).sqrt())));
     }
 
-    /// MagPipePhysical's variables are its own or MagPipe's; MagPipe's v and critical velocity it lacks.
+    /// MagPipePhysical's variables are its own or MagPipe's; MagPipe's v, critical velocity and its derivatives it lacks.
     #[test]
     fn every_variable_is_mapped() {
         use crate::fmu::variables::{RealVariable, PHYSICAL_VARIABLES};
-        assert_eq!(MAGPIPE_ONLY, [vr::V, vr::CRITICAL_VELOCITY, vr::CRITICAL_VELOCITY_ERROR]);
+        assert_eq!(MAGPIPE_ONLY, [vr::V, vr::CRITICAL_VELOCITY, vr::CRITICAL_VELOCITY_ERROR, vr::DVCR_DBA, vr::DVCR_DALPHA]);
         for v in PHYSICAL_VARIABLES.iter().filter(|v| v.ty == VarType::Real) {
             assert!(PhysicalReal::from_vr(v.vr).is_some() || RealVariable::from_vr(v.vr).is_some(), "{}", v.name);
         }
