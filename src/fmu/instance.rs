@@ -7,9 +7,10 @@ use std::collections::HashMap;
 
 use super::calls::Call;
 use super::config::{check_model_exchange, config_of};
-use super::data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase};
+use super::data::{Experiment, InputRates, Inputs, Interface, Parameters, Phase, Variant};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::logging::{Category, Level, Logger};
+use super::physical::PhysicalSide;
 use super::state::Snapshot;
 use super::validation;
 use super::variables::SHAPE_POINTS;
@@ -26,6 +27,8 @@ pub(super) struct OutputCache {
     pub shape: Option<([f64; SHAPE_POINTS], [f64; SHAPE_POINTS])>,
     /// (critical_velocity, stability_margin, outcome) for the loads held by the simulation.
     pub analysis: Option<(f64, f64, Outcome)>,
+    /// (dv_cr/dP, dv_cr/dalpha, outcome) for the field held by the simulation.
+    pub sensitivity: Option<(f64, f64, Outcome)>,
 }
 
 /// Loads for which the stability analysis failed (not retried until they change).
@@ -63,6 +66,9 @@ pub struct Instance {
     pub(super) sampler: Option<ShapeSampler>,
     pub(super) cache: OutputCache,
     pub(super) analysis_failed_for: Option<LoadsKey>,
+    /// The field (P, alpha) whose dvcr_dBa, dvcr_dalpha were last explained in the log (where
+    /// they are 0 by definition or could not be computed), so that it is said once per field.
+    pub(super) sensitivity_noted_for: Option<(f64, f64)>,
     pub(super) states: HashMap<u64, Snapshot>,
     pub(super) next_state_id: u64,
     pub(super) warned: Warned,
@@ -73,13 +79,16 @@ pub struct Instance {
     pub(super) derivatives: Option<(Loads, Vec<f64>)>,
     /// The discretisation error estimate for these loads (derived data, not in FMU states).
     pub(super) error_cache: Option<(Loads, ErrorEstimate, Outcome)>,
+    /// MagPipePhysical: the pipe and the flow speed that `params` and `inputs` are mapped from
+    /// (src/fmu/physical.rs); None for MagPipe.
+    pub(super) physical: Option<PhysicalSide>,
 }
 
 impl Instance {
-    /// A fresh instance (state Instantiated, start values everywhere); `prefix` names the FMI
-    /// version's functions in messages (`"fmi2"`).
-    pub fn new(logger: Logger, interface: Interface, prefix: &'static str) -> Instance {
-        Instance {
+    /// A fresh instance of `variant` (state Instantiated, start values everywhere); `prefix`
+    /// names the FMI version's functions in messages (`"fmi2"`).
+    pub fn new(logger: Logger, interface: Interface, prefix: &'static str, variant: Variant) -> Instance {
+        let mut inst = Instance {
             logger,
             prefix,
             phase: Phase::Instantiated,
@@ -95,6 +104,7 @@ impl Instance {
             sampler: None,
             cache: OutputCache::default(),
             analysis_failed_for: None,
+            sensitivity_noted_for: None,
             states: HashMap::new(),
             next_state_id: 1,
             warned: Warned::default(),
@@ -102,6 +112,19 @@ impl Instance {
             interface,
             derivatives: None,
             error_cache: None,
+            physical: (variant == Variant::Physical).then(PhysicalSide::default),
+        };
+        // MagPipePhysical's groups are those of its default pipe from the start.
+        inst.sync_physical();
+        inst
+    }
+
+    /// The FMU this instance is (MagPipe or MagPipePhysical).
+    pub fn variant(&self) -> Variant {
+        if self.physical.is_some() {
+            Variant::Physical
+        } else {
+            Variant::Regular
         }
     }
 
@@ -248,7 +271,7 @@ impl Instance {
         let states = std::mem::take(&mut self.states);
         let next_state_id = self.next_state_id;
         let logger = std::mem::replace(&mut self.logger, Logger::silent(""));
-        *self = Instance { states, next_state_id, ..Instance::new(logger, self.interface, self.prefix) };
+        *self = Instance { states, next_state_id, ..Instance::new(logger, self.interface, self.prefix, self.variant()) };
         self.logger.reset();
         Ok(Outcome::Ok)
     }
@@ -258,6 +281,8 @@ impl Instance {
         if self.sim.is_some() && !self.sim_dirty {
             return Ok(());
         }
+        // MagPipePhysical: the groups of the pipe, checked as a whole (src/fmu/physical.rs).
+        self.apply_physical()?;
         let mut config = config_of(&self.params, &self.experiment)?;
         if self.interface == Interface::ModelExchange {
             check_model_exchange(&self.params)?;
@@ -271,8 +296,9 @@ impl Instance {
         if self.params.initial_state == 1 && !sim.start_at_equilibrium().map_err(init)? {
             self.initial_unstable = true;
             let l = sim.state().loads;
+            let below = if self.physical.is_some() { "critical_flow_speed is below U" } else { "critical_velocity is below v" };
             self.warn(&format!(
-                "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} (critical_velocity is below v); the pipe starts at rest in the unstable one",
+                "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} ({below}); the pipe starts at rest in the unstable one",
                 l.v, l.p, l.alpha
             ));
         }
@@ -302,6 +328,7 @@ impl Instance {
         self.derivatives = None;
         self.error_cache = None;
         self.analysis_failed_for = None;
+        self.sensitivity_noted_for = None;
         Ok(())
     }
 

@@ -6,9 +6,11 @@ use super::calls::Call;
 use super::data::{Inputs, Parameters, Phase};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::{Instance, OutputCache};
+use super::logging::{Category, Level};
 use super::validation::{check_inputs, check_integer_parameter, check_real_parameter};
 use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealInput, RealOutput, RealVariable, VarType, SHAPE_POINTS};
 use crate::accuracy::{self, ErrorEstimate};
+use crate::model::branches::Instability;
 use crate::model::params::Num;
 use crate::model::Loads;
 
@@ -21,8 +23,13 @@ impl Instance {
     /// Set Real variables.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
         self.begin(Call::SetReal)?;
-        let (mut params, mut inputs) = (self.params, self.inputs);
+        let (mut params, mut inputs, mut physical, mut rates) = (self.params, self.inputs, self.physical, self.rates);
         for (&r, &x) in vrs.iter().zip(values) {
+            if let Some(side) = physical.as_mut() {
+                if self.set_physical_real(side, r, x)? {
+                    continue;
+                }
+            }
             match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
                 RealVariable::Input(var) => {
                     inputs.set_real(var, x);
@@ -37,7 +44,22 @@ impl Instance {
                 other => return Err(FmuError::NotSettable { name: other.name(), why: "at all (it is an output)" }),
             }
         }
+        if let Some(side) = &physical {
+            // MagPipePhysical: the groups and v of the pipe and U. While the parameters may still
+            // change, a pipe that does not map yet is no error: the first call that needs it says why.
+            match super::physical::map(side, &params, &inputs, &rates) {
+                Ok(m) => (params, inputs, rates) = (m.params, m.inputs, m.rates),
+                Err(e) if !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) => return Err(e),
+                Err(_) => {}
+            }
+        }
         self.commit(params, inputs);
+        if physical != self.physical || rates != self.rates {
+            (self.physical, self.rates) = (physical, rates);
+            if matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) {
+                self.sim_dirty = true;
+            }
+        }
         Ok(self.check_validated_range())
     }
 
@@ -52,8 +74,10 @@ impl Instance {
         let v_out = !(v_min..=v_max).contains(&v);
         if v_out && !self.warned.range.0 {
             let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
+            // MagPipePhysical names its input U.
+            let flow = self.physical.map_or(String::new(), |side| format!("U = {} m/s gives ", Num(side.u)));
             self.warn(&format!(
-                "v = {} is outside the validated range [{v_min}, {v_max}]{why}; the results are computed but not verified there",
+                "{flow}v = {} is outside the validated range [{v_min}, {v_max}]{why}; the results are computed but not verified there",
                 Num(v)
             ));
             outcome = Outcome::Warning;
@@ -116,7 +140,7 @@ impl Instance {
         }
     }
 
-    fn check_parameter_settable(&self, name: &'static str) -> Result<(), FmuError> {
+    pub(super) fn check_parameter_settable(&self, name: &'static str) -> Result<(), FmuError> {
         match self.phase {
             Phase::Instantiated | Phase::InitializationMode => Ok(()),
             _ => Err(FmuError::NotSettable { name, why: "after initialisation (variability fixed)" }),
@@ -137,6 +161,11 @@ impl Instance {
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmuResult {
         let mut outcome = Outcome::Ok;
         for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+            if let Some((x, oc)) = self.get_physical_real(r)? {
+                *o = x;
+                outcome = outcome.worst(oc);
+                continue;
+            }
             let (x, oc) = match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
                 RealVariable::Input(var) => (self.inputs.real(var), Outcome::Ok),
                 RealVariable::Parameter(var) => (self.params.real(var), Outcome::Ok),
@@ -151,13 +180,16 @@ impl Instance {
         Ok(outcome)
     }
 
-    fn output(&mut self, var: RealOutput) -> Result<(f64, Outcome), FmuError> {
+    pub(super) fn output(&mut self, var: RealOutput) -> Result<(f64, Outcome), FmuError> {
         self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
         let length = self.params.length;
         match var {
             RealOutput::CriticalVelocity => self.analysis_output().map(|(vcr, _, o)| (vcr, o)),
             // The core's margin is per tau; the output per second (t = T0 tau).
             RealOutput::StabilityMargin => self.analysis_output().map(|(_, margin, o)| (margin / self.params.t0, o)),
+            // dv_cr/dBa = P_per_Ba dv_cr/dP (P = P_per_Ba Ba).
+            RealOutput::DvcrDba => self.sensitivity_output().map(|(d, _, o)| (d * self.params.p_per_ba, o)),
+            RealOutput::DvcrDalpha => self.sensitivity_output().map(|(_, d, o)| (d, o)),
             RealOutput::CriticalVelocityError => self.error_estimate().map(|(e, o)| (e.critical_velocity, o)),
             RealOutput::TipError => self.error_estimate().map(|(e, o)| (length * e.tip, o)),
             RealOutput::ShapeX(k) => Ok((length * self.shape()?.0[k], Outcome::Ok)),
@@ -259,6 +291,63 @@ impl Instance {
         }
         self.cache.analysis = Some(a);
         Ok(a)
+    }
+
+    /// `(dv_cr/dP, dv_cr/dalpha)` for the current field ([`Simulation::critical_velocity_sensitivity`],
+    /// docs/sensitivity.md), cached with the outputs. Never NaN: 0 where critical_velocity is
+    /// constant nearby (stable up to v = 30, or no stable equilibrium at rest) and at a kink of a
+    /// mirror-symmetric field (the mean of the one-sided derivatives), said once per field in the
+    /// log (logSolver); 0 with fmi2Warning and a logged reason where it has no derivative (a loss
+    /// at a branch point) or the analysis failed.
+    fn sensitivity_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
+        let (_, _, analysis) = self.analysis_output()?;
+        if let Some(s) = self.cache.sensitivity {
+            return Ok(s);
+        }
+        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
+        let (l, held) = (sim.effective_loads(), sim.state().loads);
+        let (key, loads) = ((l.p, l.alpha), (held.v, held.p, held.alpha));
+        let first = self.sensitivity_noted_for != Some(key);
+        let result = if self.analysis_failed_for == Some(loads) {
+            Err("the stability analysis failed (see the warning above)".to_string())
+        } else {
+            sim.critical_velocity_sensitivity().map_err(|e| e.to_string())
+        };
+        let where_ = format!("P = {}, alpha = {}", l.p, l.alpha);
+        let value = match result {
+            Ok(c) if c.kind == Instability::None || c.at_rest => {
+                if first {
+                    let why = if c.at_rest { "no stable equilibrium is left at rest (critical_velocity = 0)" } else { "the pipe is stable up to v = 30 (critical_velocity = 30)" };
+                    self.log(Level::Ok, Category::Solver, || format!("at {where_} {why}: dvcr_dBa and dvcr_dalpha are 0"));
+                }
+                (0.0, 0.0, analysis)
+            }
+            Ok(c) => {
+                let kinked = |k: usize| c.kink[k].then_some(c.derivatives[k]);
+                for (name, one_sided) in [("Ba", kinked(0)), ("alpha", kinked(1))] {
+                    if let (Some(d), true) = (one_sided, first) {
+                        self.log(Level::Ok, Category::Solver, || {
+                            format!(
+                                "at {where_} critical_velocity has a kink in {name}: the field is mirror-symmetric and the path took the buckling_side branch, the mirror image takes over on the other side; one-sided derivatives +-{d:e} (per unit of P or rad), dvcr_d{name} is their mean 0"
+                            )
+                        });
+                    }
+                }
+                let value = |k: usize| if c.kink[k] { 0.0 } else { c.derivatives[k] };
+                (value(0), value(1), analysis)
+            }
+            Err(e) => {
+                if first {
+                    self.warn(&format!("dvcr_dBa and dvcr_dalpha at {where_} are 0: {e}"));
+                }
+                (0.0, 0.0, Outcome::Warning)
+            }
+        };
+        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let value = (finite(value.0), finite(value.1), value.2);
+        self.sensitivity_noted_for = Some(key);
+        self.cache.sensitivity = Some(value);
+        Ok(value)
     }
 
     /// The estimated discretisation errors at the current inputs (src/accuracy.rs), computed

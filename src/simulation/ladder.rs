@@ -271,9 +271,6 @@ pub(super) struct Criterion {
     lag_jump_start: DMatrix<f64>,
     /// The tip map d(zeta1, eta1)/dy (2 x 2N; zero on p).
     c_tip: DMatrix<f64>,
-    /// E's tip effect in the linear rung, which holds y_s over a step and has no dv/dtau force:
-    /// per unit rate, `C A^-1 B dtau / 2` plus `C A^-1 E` for v (2 x 3).
-    linear_ramp: DMatrix<f64>,
     /// Modal decomposition for the amplitude of a free transient: C V (2 x 2N) and V^-1
     /// (None if the eigenvectors are ill-conditioned: then no transient counts as decayed).
     modal: Option<(DMatrix<Complex<f64>>, DMatrix<Complex<f64>>)>,
@@ -314,8 +311,6 @@ impl Criterion {
         let lag_jump_start = lu.solve(&kick).ok_or_else(singular)?;
         let lag_jump = &x * &lag_jump_start;
         let c_tip = ss.c.rows(0, 2).into_owned();
-        let mut linear_ramp = &c_tip * &aib * (0.5 * dtau);
-        linear_ramp.column_mut(0).axpy(1.0, &(&c_tip * &aie), 1.0);
         let lag_scale = (&c_tip * &lag_rate).norm();
         let modal = modal_decomposition(&ss.a, &eig, &c_tip);
         let slowest = eig.iter().map(|z| z.norm_sqr()).fold(f64::INFINITY, f64::min);
@@ -330,7 +325,6 @@ impl Criterion {
             lag_jump,
             lag_jump_start,
             c_tip,
-            linear_ramp,
             modal,
         })
     }
@@ -438,12 +432,10 @@ impl Criterion {
     }
 
     /// The tip effect of the linear rung's error over a step from the state `y` about the
-    /// equilibrium state `ys`: the
-    /// nonlinear remainder's ([`Criterion::remainder_effect`]) plus what it misses of the
-    /// loads' ramps.
+    /// equilibrium state `ys`: the nonlinear remainder's ([`Criterion::remainder_effect`]; the
+    /// rung takes the inputs' ramps at first order).
     pub fn linear_error(&self, model: &mut Model, y: &[f64], ys: &DVector<f64>, loads: &Loads) -> Result<f64, SimError> {
-        let ramp = tip_norm(&(&self.linear_ramp * Self::rates(loads)));
-        Ok(self.remainder_effect(model, y, ys, loads)? + ramp)
+        self.remainder_effect(model, y, ys, loads)
     }
 }
 
