@@ -121,7 +121,6 @@ fn run(cfg: SimConfig, schedule: &Schedule, derivatives: bool) -> Run {
         out.eta1.push(s.tip().unwrap().eta1);
         let key = s.state().auto.analysis.as_ref().map(|k| k.tau);
         if key != last_key {
-            if std::env::var_os("MIXED_SCENE_ANALYSES").is_some() { eprintln!("analysis at tau {tau:.1} rung {:?}", s.active_rung()); }
             out.analyses += 1;
             last_key = key;
         }
@@ -202,26 +201,28 @@ fn main() {
         "\n| run | max abs(d eta1) to onset | limit-cycle range error | CPU (ms) | CPU / exact 1e-6 | RHS | Newton its | steps exact / linear / quasistatic | switches | analyses |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    let mut t_exact = f64::NAN;
-    let mut auto_trace = None;
-    for (name, cfg, schedule) in &rows {
-        if only.as_ref().is_some_and(|o| !name.contains(o.as_str())) {
-            continue;
-        }
-        // Best of three: the machine is shared.
-        let mut best: Option<Run> = None;
-        for _ in 0..if only.is_some() { 1 } else { 3 } {
+    // Round robin, best of `repeats` CPU times per row: the machine is shared, and each row
+    // then samples the same stretches of its load.
+    let repeats = if only.is_some() { 1 } else { std::env::var("MIXED_SCENE_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(3) };
+    let selected: Vec<usize> = (0..rows.len()).filter(|&i| only.as_ref().is_none_or(|o| rows[i].0.contains(o.as_str()))).collect();
+    let mut best: Vec<Option<Run>> = (0..rows.len()).map(|_| None).collect();
+    for _ in 0..repeats {
+        for &i in &selected {
+            let (_, cfg, schedule) = &rows[i];
             let r = run(*cfg, schedule, derivatives);
-            if best.as_ref().is_none_or(|b| r.cpu < b.cpu) {
-                best = Some(r);
+            if best[i].as_ref().is_none_or(|b| r.cpu < b.cpu) {
+                best[i] = Some(r);
             }
         }
-        let r = best.unwrap();
-        if t_exact.is_nan() {
-            t_exact = r.cpu;
-        }
+    }
+    let t_exact = best[0].as_ref().map_or(f64::NAN, |r| r.cpu);
+    let mut summary: Vec<(String, f64, f64, f64)> = vec![];
+    for &i in &selected {
+        let (name, _, _) = &rows[i];
+        let r = best[i].as_ref().expect("ran");
         let err = r.eta1[..n_onset].iter().zip(&reference.eta1).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         let range_err = (range(&r.eta1[n_range..]) - range_ref).abs() / range_ref;
+        summary.push((name.clone(), err.max(range_err), r.cpu, 0.0));
         println!(
             "| {name} | {err:.2e} | {range_err:.2e} | {:.1} | {:.3} | {} | {} | {} / {} / {} | {} | {} |",
             r.cpu * 1e3,
@@ -234,10 +235,28 @@ fn main() {
             r.switches,
             r.analyses
         );
-        if name.starts_with("auto (1e-6") {
-            auto_trace = Some(r);
+    }
+    // Auto against the best hand-picked sequence with the same integrator tolerance, among all
+    // and among those within 1e-3 (error to the onset and of the limit cycle's range).
+    for label in ["1e-6", "1e-3"] {
+        let Some((_, auto_err, auto_cpu, _)) = summary.iter().find(|r| r.0 == format!("auto ({label})")) else { continue };
+        let hands: Vec<_> = summary.iter().filter(|r| r.0.starts_with("hand") && r.0.ends_with(&format!("({label})"))).collect();
+        let best_all = hands.iter().min_by(|a, b| a.2.total_cmp(&b.2));
+        let best_ok = hands.iter().filter(|r| r.1 <= 1e-3).min_by(|a, b| a.2.total_cmp(&b.2));
+        let exact_same = summary.iter().find(|r| r.0.starts_with("exact") && r.0.ends_with(label)).map_or(f64::NAN, |r| r.2);
+        if let (Some(all), Some(ok)) = (best_all, best_ok) {
+            println!(
+                "\nauto ({label}): error {auto_err:.2e}; CPU {:.2} x the exact model at 1e-6, {:.2} x at {label}, {:.2} x the best hand-picked sequence ({}), {:.2} x the best within 1e-3 ({})",
+                auto_cpu / t_exact,
+                auto_cpu / exact_same,
+                auto_cpu / all.2,
+                all.0,
+                auto_cpu / ok.2,
+                ok.0
+            );
         }
     }
+    let auto_trace = rows.iter().position(|r| r.0 == "auto (1e-6)").and_then(|i| best[i].take());
     println!("\nlimit-cycle range of eta1 (reference, tau {RANGE_FROM}..{END}): {range_ref:.5}");
     let Some(auto) = auto_trace else { return };
     std::fs::create_dir_all("out").unwrap();

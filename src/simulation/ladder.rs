@@ -713,6 +713,10 @@ impl Simulation {
             let d = &first - before;
             return (DVector::from_fn(2 * n, |i, _| if i < n { last[i] + d[i] } else { 0.0 }), stale);
         }
+        if loads == crit.key.loads {
+            // The analysis' own equilibrium (Newton's at these loads).
+            return (first, 0.0);
+        }
         let opts = crate::model::statics::NewtonOptions { max_iterations: NEWTON_ITERATIONS, ..Default::default() };
         match self.model.newton_static(&loads, &first.as_slice()[..n], opts) {
             Ok(sol) => {
@@ -854,6 +858,15 @@ impl Simulation {
         }
         let steady = end.held();
         let q_old = self.state.y[..n].to_vec();
+        let a = &self.state.auto;
+        if a.pinned.is_none() && a.equilibrium.len() == n && a.jump == [0.0; 3] && !self.inputs_move() && a.drive == [0.0; 6] {
+            // Held inputs, no jump, and the last step held too: the state is the equilibrium
+            // at rest (its lag is zero), which the step keeps.
+            if self.state.y[n..].iter().all(|p| *p == 0.0) && self.state.y[..n] == a.equilibrium[..] {
+                self.finish_step(dtau);
+                return Ok(Some(Stats { accepted: 1, ..Stats::default() }));
+            }
+        }
         // The last equilibrium moved to the end-of-step loads with the criterion's dq_s/du (the
         // loads before this step's jumps: `loads - jump`), else its first-order equilibrium, else
         // (a pinned rung) the path's own secant.

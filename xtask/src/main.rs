@@ -314,5 +314,11 @@ fn bench() -> Result<()> {
         .arg("--out")
         .arg(root().join("out").join("communication_steps.png")))?;
     // Model Exchange (FMPy + CVODE) against the co-simulation integrator at equal accuracy.
-    run(Command::new(&python).current_dir(root()).arg("examples/bench_me.py").arg("--fmu").arg(&fmu))
+    run(Command::new(&python).current_dir(root()).arg("examples/bench_me.py").arg("--fmu").arg(&fmu))?;
+    // model = auto on the mixed scene of issue 16 (held inputs, then with input derivatives)
+    // against the exact model and the hand-picked sequences of rungs; the chart
+    // docs/model_auto.png from the first.
+    run(cargo().args(["run", "--release", "--example", "mixed_scene"]))?;
+    run(cargo().args(["run", "--release", "--example", "mixed_scene", "--", "--derivatives"]))?;
+    run(Command::new(&python).current_dir(root()).arg("examples/plot_model_auto.py").arg("out/mixed_scene.csv").arg("docs/model_auto.png"))
 }
