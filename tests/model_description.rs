@@ -81,7 +81,7 @@ fn every_scalar_has_its_typed_variable_and_back() {
     assert_eq!(lookup(RealOutput::ShapeY(SHAPE_POINTS - 1).vr(), VarType::Real).unwrap().name, format!("shape_y[{}]", SHAPE_POINTS - 1));
     assert_eq!(IntegerOutput::from_vr(IntegerOutput::StableEquilibria.vr()), Some(IntegerOutput::StableEquilibria));
     // Enumerations are bounded by their items; parameters' bounds are the description's.
-    assert_eq!(IntegerParameter::Model.bounds(), (Some(0.0), Some(3.0)));
+    assert_eq!(IntegerParameter::Model.bounds(), (Some(0.0), Some(4.0)));
     assert_eq!(RealParameter::Beta.bounds(), (Some(0.0), Some(1.0)));
     assert_eq!(RealInput::V.bounds(), (Some(0.0), Some(20.0)));
 }

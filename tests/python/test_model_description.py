@@ -12,9 +12,11 @@ PARAMETERS = [
     "coil_time_constant", "max_rhs_per_step", "buckling_side", "target_accuracy", "magnetisation_segments",
 ]
 PARAMETERS += [f"{a}[{k}]" for a in ("segment_end", "magnetisation", "magnetisation_angle") for k in range(1, 17)]
+PARAMETERS += ["model_tolerance"]
 OUTPUTS = ["zeta1", "eta1", "theta1", "tip_x", "tip_y", "critical_velocity", "stability_margin"]
 OUTPUTS += [f"shape_x[{k}]" for k in range(21)] + [f"shape_y[{k}]" for k in range(21)]
 OUTPUTS += ["instability", "stable_equilibria", "critical_velocity_error", "tip_error", "modes_used", "dvcr_dBa", "dvcr_dalpha"]
+OUTPUTS += ["active_model"]
 
 
 def test_fmpy_validation_reports_no_problem(fmu_path):
@@ -43,7 +45,7 @@ def test_variables_causality_and_units(md):
     for name in PARAMETERS:
         assert by_name[name].causality == "parameter"
     for name in OUTPUTS:
-        integer = name in ("instability", "stable_equilibria", "modes_used")
+        integer = name in ("instability", "stable_equilibria", "modes_used", "active_model")
         assert (by_name[name].causality, by_name[name].type) == ("output", "Integer" if integer else "Real")
     for name in ["tip_x", "tip_y"] + [n for n in OUTPUTS if n.startswith("shape_")]:
         assert by_name[name].unit == "m" and by_name[name].displayUnit == "mm"
@@ -52,7 +54,7 @@ def test_variables_causality_and_units(md):
     # The choices are Enumerations with named items (read and written as Integers).
     types = {t.name: t for t in md.typeDefinitions}
     for name, declared, items in [
-        ("model", "ModelRung", ["exact", "cubic", "linear", "quasistatic"]),
+        ("model", "ModelRung", ["exact", "cubic", "linear", "quasistatic", "auto"]),
         ("solver", "Integrator", ["auto", "rk4", "dopri5", "radau5", "dop853"]),
         ("initial_state", "InitialState", ["straight", "equilibrium"]),
     ]:
@@ -94,7 +96,8 @@ def test_model_structure_and_capabilities(md):
     assert deps["critical_velocity"] == deps["dvcr_dBa"] == deps["dvcr_dalpha"] == ["Ba", "alpha"]
     assert deps["stability_margin"] == ["v", "Ba", "alpha"]
     assert deps["instability"] == ["Ba", "alpha"] and deps["stable_equilibria"] == ["v", "Ba", "alpha"]
-    for name in ("instability", "stable_equilibria"):
+    assert deps["active_model"] == ["v", "Ba", "alpha"]
+    for name in ("instability", "stable_equilibria", "active_model"):
         assert (by_name[name].type, by_name[name].variability) == ("Integer", "discrete")
     cs = md.coSimulation
     assert cs.modelIdentifier == "MagPipe"
