@@ -84,7 +84,16 @@ fn run(cfg: SimConfig, schedule: &Schedule, derivatives: bool) -> Run {
     s.set_loads(V0, 0.0, 0.0, false).unwrap();
     s.start_at_equilibrium().unwrap();
     let steps = (END / DTAU).round() as usize;
-    let mut out = Run { eta1: Vec::with_capacity(steps), rung: Vec::with_capacity(steps), cpu: 0.0, rhs: 0, newton: 0, steps: [0; 3], switches: 0, analyses: 0 };
+    let mut out = Run {
+        eta1: Vec::with_capacity(steps),
+        rung: Vec::with_capacity(steps),
+        cpu: 0.0,
+        rhs: 0,
+        newton: 0,
+        steps: [0; 3],
+        switches: 0,
+        analyses: 0,
+    };
     let mut last_key = None;
     let mut next = 0;
     let start = cpu_now();
@@ -192,8 +201,16 @@ fn main() {
         let cfg = SimConfig { method, ..auto };
         rows.push((format!("hand: quasistatic sweep, exact ({label})"), cfg, vec![(0.0, qs), (SWEEP_END, ex)]));
         rows.push((format!("hand: quasistatic to v = 4, exact ({label})"), cfg, vec![(0.0, qs), (v_at(4.0), ex)]));
-        rows.push((format!("hand: quasistatic sweep, linear to v = 5, exact ({label})"), cfg, vec![(0.0, qs), (SWEEP_END, lin), (v_at(5.0), ex)]));
-        rows.push((format!("hand: quasistatic sweep, linear to v_cr, exact ({label})"), cfg, vec![(0.0, qs), (SWEEP_END, lin), (onset, ex)]));
+        rows.push((
+            format!("hand: quasistatic sweep, linear to v = 5, exact ({label})"),
+            cfg,
+            vec![(0.0, qs), (SWEEP_END, lin), (v_at(5.0), ex)],
+        ));
+        rows.push((
+            format!("hand: quasistatic sweep, linear to v_cr, exact ({label})"),
+            cfg,
+            vec![(0.0, qs), (SWEEP_END, lin), (onset, ex)],
+        ));
         rows.push((format!("hand: linear to v = 5, exact ({label})"), cfg, vec![(0.0, lin), (v_at(5.0), ex)]));
         rows.push((format!("auto ({label})"), cfg, vec![]));
     }

@@ -15,7 +15,10 @@ use crate::model::{Discretisation, Fidelity, Loads, Model, ModelError, Params};
 use crate::solver::{Integrator, IntegratorState, Method, OdeSystem, SolverError, Stats, SystemError};
 
 mod ladder;
-pub use ladder::{AnalysisKey, AutoState, Estimates, Reason, Switch, ADIABATIC, DEFAULT_MODEL_TOLERANCE, ENTRY_SHARE, REUSE_CHANGE, REUSE_DISTANCE};
+pub use ladder::{
+    AnalysisKey, AutoState, Estimates, NonlinearMemo, Reason, Switch, ADIABATIC, DEFAULT_MODEL_TOLERANCE, ENTRY_SHARE, REUSE_CHANGE,
+    REUSE_DISTANCE, STALE_PER_DISTANCE,
+};
 
 /// The rung of the model ladder: how much of the dynamics a scene pays for (issue 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

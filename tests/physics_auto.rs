@@ -169,7 +169,12 @@ fn the_predicted_lag_is_the_plain_quasistatic_error() {
 #[test]
 fn auto_snaps_through_a_fold_with_the_exact_model() {
     let (v, p) = (1.0, 15.0);
-    let mut m = magpipe::model::Model::new(Params { segments: 1, ..Params::PAPER }, magpipe::model::Discretisation::for_modes(3), magpipe::model::Fidelity::Exact).unwrap();
+    let mut m = magpipe::model::Model::new(
+        Params { segments: 1, ..Params::PAPER },
+        magpipe::model::Discretisation::for_modes(3),
+        magpipe::model::Fidelity::Exact,
+    )
+    .unwrap();
     let start = Loads::steady(v, p, 2.6);
     let q0 = m.path_equilibrium(&start, &PathOptions::default(), &mut DynamicSettle::default()).unwrap().q;
     let trace = m.trace_branch(Parameter::FieldAngle, &start, &q0, 1.0, (2.0, 4.5), 0.05, 400).unwrap();
@@ -200,7 +205,11 @@ fn auto_snaps_through_a_fold_with_the_exact_model() {
             if au.active_rung() == Reduction::Quasistatic {
                 quasistatic += 1;
                 if au.tip().unwrap().eta1 > 0.0 {
-                    assert!(end_alpha < alpha_fold - 0.02, "dtau {dtau}: quasistatic at alpha = {end_alpha}, {} before the fold", alpha_fold - end_alpha);
+                    assert!(
+                        end_alpha < alpha_fold - 0.02,
+                        "dtau {dtau}: quasistatic at alpha = {end_alpha}, {} before the fold",
+                        alpha_fold - end_alpha
+                    );
                 }
             }
             total += 1;

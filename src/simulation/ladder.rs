@@ -181,7 +181,7 @@ pub struct AutoState {
     /// The jumps and the ramps' increments of (v, P, alpha) over the last quasistatic step.
     pub drive: [f64; 6],
     /// (tip lag, value) of the last evaluation of the quasistatic rung's nonlinear remainder.
-    pub nonlinear: Option<(f64, f64)>,
+    pub nonlinear: NonlinearMemo,
 }
 
 impl Default for AutoState {
@@ -273,8 +273,20 @@ pub(super) struct Criterion {
     c_tip: DMatrix<f64>,
     /// Modal decomposition for the amplitude of a free transient: C V (2 x 2N) and V^-1
     /// (None if the eigenvectors are ill-conditioned: then no transient counts as decayed).
-    modal: Option<(DMatrix<Complex<f64>>, DMatrix<Complex<f64>>)>,
+    modal: Option<Modal>,
 }
+
+/// The modes v_k of A for the amplitude of a free transient.
+#[derive(Debug, Clone)]
+struct Modal {
+    /// C V: the tip displacement (zeta1, eta1) of each mode (2 x 2N).
+    tip: DMatrix<Complex<f64>>,
+    /// V^-1: a state's modal coordinates.
+    inverse: DMatrix<Complex<f64>>,
+}
+
+/// (tip lag, value) of the last evaluation of the quasistatic rung's nonlinear remainder.
+pub type NonlinearMemo = Option<(f64, f64)>;
 
 /// The 2-norm of a tip vector (zeta1, eta1).
 fn tip_norm(v: &DVector<f64>) -> f64 {
@@ -315,18 +327,7 @@ impl Criterion {
         let modal = modal_decomposition(&ss.a, &eig, &c_tip);
         let slowest = eig.iter().map(|z| z.norm_sqr()).fold(f64::INFINITY, f64::min);
         let key = AnalysisKey { tau, loads: steady, q: q.to_vec(), dtau, decay: -growth, lag_scale, slowest };
-        Ok(Criterion {
-            key,
-            statically_stable,
-            a: ss.a,
-            a_lu,
-            dys_du: -aib,
-            lag_rate,
-            lag_jump,
-            lag_jump_start,
-            c_tip,
-            modal,
-        })
+        Ok(Criterion { key, statically_stable, a: ss.a, a_lu, dys_du: -aib, lag_rate, lag_jump, lag_jump_start, c_tip, modal })
     }
 
     /// The rates (v', P', alpha') and jumps of the loads as vectors.
@@ -367,32 +368,32 @@ impl Criterion {
     ///
     /// The nonlinear term is quadratic in the lag: it is evaluated (one acceleration) when the
     /// lag left [1/2, 2] times the one of `memo` = (lag, value) of its last evaluation, else
-    /// scaled from it; the memo to keep is returned.
+    /// scaled from it; `memo` is updated.
     pub fn quasistatic_error(
         &self,
         model: &mut Model,
         y: &[f64],
         ys: &DVector<f64>,
-        loads: &Loads,
-        jump: &[f64; 3],
+        (loads, jump): (&Loads, &[f64; 3]),
         rho: f64,
-        memo: Option<(f64, f64)>,
-    ) -> Result<([f64; 4], Option<(f64, f64)>), SimError> {
+        memo: &mut NonlinearMemo,
+    ) -> Result<[f64; 4], SimError> {
         let (end, start) = self.expected_lag(loads, jump);
         let lag = tip_norm(&(&self.c_tip * &end));
         let gross = self.gross_lag(loads, jump);
         let free = DVector::from_column_slice(y) - ys - start;
         let transient = self.transient_amplitude(&free);
-        let (nonlinear, memo) = match memo {
-            _ if lag == 0.0 => (0.0, memo),
-            Some((at, value)) if at > 0.0 && (0.5..=2.0).contains(&(lag / at)) => (value * (lag / at).powi(2), memo),
+        let nonlinear = match *memo {
+            _ if lag == 0.0 => 0.0,
+            Some((at, value)) if at > 0.0 && (0.5..=2.0).contains(&(lag / at)) => value * (lag / at).powi(2),
             _ => {
                 let lagged = ys + &end;
                 let value = self.remainder_effect(model, lagged.as_slice(), ys, loads)?;
-                (value, Some((lag, value)))
+                *memo = Some((lag, value));
+                value
             }
         };
-        Ok(([lag, transient, rho * gross, nonlinear], memo))
+        Ok([lag, transient, rho * gross, nonlinear])
     }
 
     /// The size of the terms the lag is made of, which may cancel in it: the ramp's lag at the
@@ -408,9 +409,9 @@ impl Criterion {
     /// The tip amplitude bound of the free motion from the deviation `x`:
     /// `sum_k |C v_k| |c_k|` for `x = sum_k c_k v_k` (modes v_k of A).
     fn transient_amplitude(&self, x: &DVector<f64>) -> f64 {
-        let Some((cv, w)) = &self.modal else { return f64::INFINITY };
+        let Some(Modal { tip: cv, inverse }) = &self.modal else { return f64::INFINITY };
         let xc: DVector<Complex<f64>> = x.map(|r| Complex::new(r, 0.0));
-        let c = w * xc;
+        let c = inverse * xc;
         (0..c.len()).map(|k| c[k].norm() * (cv[(0, k)].norm_sqr() + cv[(1, k)].norm_sqr()).sqrt()).sum()
     }
 
@@ -442,7 +443,7 @@ impl Criterion {
 /// Eigenvectors of A by inverse iteration in complex arithmetic (two steps from a fixed start
 /// at each eigenvalue shifted by 1e-10 of its size), their tip images C V and V^-1; None if V
 /// is singular or ill-conditioned (a defective pair near an exceptional point).
-fn modal_decomposition(a: &DMatrix<f64>, eig: &DVector<Complex<f64>>, c_tip: &DMatrix<f64>) -> Option<(DMatrix<Complex<f64>>, DMatrix<Complex<f64>>)> {
+fn modal_decomposition(a: &DMatrix<f64>, eig: &DVector<Complex<f64>>, c_tip: &DMatrix<f64>) -> Option<Modal> {
     let m = a.nrows();
     let ac: DMatrix<Complex<f64>> = a.map(|x| Complex::new(x, 0.0));
     let mut v = DMatrix::<Complex<f64>>::zeros(m, m);
@@ -467,7 +468,7 @@ fn modal_decomposition(a: &DMatrix<f64>, eig: &DVector<Complex<f64>>, c_tip: &DM
         return None;
     }
     let cc: DMatrix<Complex<f64>> = c_tip.map(|x| Complex::new(x, 0.0));
-    Some((cc * v, w))
+    Some(Modal { tip: cc * v, inverse: w })
 }
 
 /// The decay rate now and the rates of change the criterion reads from its analyses.
@@ -669,9 +670,8 @@ impl Simulation {
         };
         let crit = self.criterion.as_ref().expect("criterion_for fills it");
         let statically_stable = crit.statically_stable;
-        let memo = self.state.auto.nonlinear;
-        let ([lag, transient, second_order, nonlinear], memo) = crit.quasistatic_error(&mut self.model, &y, &ys, &loads, jump, rho, memo)?;
-        self.state.auto.nonlinear = memo;
+        let [lag, transient, second_order, nonlinear] =
+            crit.quasistatic_error(&mut self.model, &y, &ys, (&loads, jump), rho, &mut self.state.auto.nonlinear)?;
         let linear_error = if linear { crit.linear_error(&mut self.model, &y, &ys, &loads)? } else { f64::NAN };
         Ok(Some(Estimates {
             decay,
@@ -704,7 +704,11 @@ impl Simulation {
         let staleness = |accurate: &[f64], predicted: &DVector<f64>| {
             let moved = (0..n).map(|i| (predicted[i] - crit.key.q[i]).abs()).fold(0.0, f64::max);
             let miss = (0..n).map(|i| (accurate[i] - predicted[i]).abs()).fold(0.0, f64::max);
-            if moved > 0.0 { 2.0 * miss / moved } else { 0.0 }
+            if moved > 0.0 {
+                2.0 * miss / moved
+            } else {
+                0.0
+            }
         };
         let last = &self.state.auto.equilibrium;
         if self.state.auto.active == Reduction::Quasistatic && last.len() == n {
@@ -877,7 +881,12 @@ impl Simulation {
         let last_step = &self.state.auto.equilibrium_step;
         let predicted: Vec<f64> = match &self.criterion {
             // Steady inputs: the secant of the last two equilibria.
-            Some(_) if self.state.auto.pinned.is_none() && last.len() == n && last_step.len() == n && same_drive(&drive, &self.state.auto.drive) => {
+            Some(_)
+                if self.state.auto.pinned.is_none()
+                    && last.len() == n
+                    && last_step.len() == n
+                    && same_drive(&drive, &self.state.auto.drive) =>
+            {
                 (0..n).map(|i| last[i] + last_step[i]).collect()
             }
             Some(c) if self.state.auto.pinned.is_none() && last.len() == n => {
