@@ -42,7 +42,7 @@ pub const REUSE_DISTANCE: f64 = 0.1;
 
 /// The relative change of the lag matrices per unit load distance that a reused analysis is
 /// taken to have (relative to the gross lag, [`Criterion::gross_lag`]): measured at most 0.5 on
-/// the v ramp at v = 3, 0.2 to 0.3 on the field sweep and towards the fold in alpha
+/// the v ramp at v = 3, 0.2 at v = 4.5 and towards the fold in alpha, 0.06 on the field sweep
 /// (docs/model_auto.md); twice the largest.
 pub const STALE_PER_DISTANCE: f64 = 1.0;
 
@@ -248,8 +248,8 @@ pub fn load_distance(a: &Loads, b: &Loads) -> f64 {
     (a.v - b.v).abs() + 0.1 * (a.p - b.p).abs() + (a.alpha - b.alpha).abs()
 }
 
-/// The linearised pipe about an equilibrium, as the criterion uses it (docs/model_auto.md):
-/// `y' = A x + B du + E dv/dtau` with x = y - y_s, the tip map C.
+/// The linearised pipe about an equilibrium, as the criterion uses it (docs/model.md section 14,
+/// docs/model_auto.md): `x' = A x + B du + E dv/dtau` with x = y - y_s, the tip map C.
 #[derive(Debug, Clone)]
 pub(super) struct Criterion {
     pub key: AnalysisKey,
@@ -261,18 +261,18 @@ pub(super) struct Criterion {
     /// d y_s / d(v, P, alpha) = -A^-1 B (2N x 3; its p rows are zero).
     dys_du: DMatrix<f64>,
     /// The state's lag behind y_s per unit rate (v', P', alpha') of a ramp:
-    /// `-A^-2 B u' - A^-1 E v'` (2N x 3).
+    /// `-A^-2 B u' - A^-1 E v'` (docs/model.md M37; 2N x 3).
     lag_rate: DMatrix<f64>,
     /// The lag at the end of a step per unit jump of the held inputs at its start, in the
     /// periodic state of a staircase of such jumps: `(I - X)^-1 X (A^-1 B du + E dv)`,
-    /// X = exp(A dtau) (2N x 3).
+    /// X = exp(A dtau) (M38; 2N x 3).
     lag_jump: DMatrix<f64>,
     /// ... and at the start of the step, right after the jump: `(I - X)^-1 (A^-1 B du + E dv)`.
     lag_jump_start: DMatrix<f64>,
     /// The tip map d(zeta1, eta1)/dy (2 x 2N; zero on p).
     c_tip: DMatrix<f64>,
-    /// Modal decomposition for the amplitude of a free transient: C V (2 x 2N) and V^-1
-    /// (None if the eigenvectors are ill-conditioned: then no transient counts as decayed).
+    /// Modal decomposition for the amplitude of a free transient (M39; None if the
+    /// eigenvectors are ill-conditioned: then no transient counts as decayed).
     modal: Option<Modal>,
 }
 
@@ -355,7 +355,7 @@ impl Criterion {
         (&ramp + &self.lag_jump * &j, ramp + &self.lag_jump_start * j)
     }
 
-    /// The first-order lag state at the end of a step with these loads and jumps.
+    /// The first-order lag state at the end of a step with these loads and jumps (M37 + M38).
     pub fn lag_state(&self, loads: &Loads, jump: &[f64; 3]) -> DVector<f64> {
         self.expected_lag(loads, jump).0
     }
@@ -407,7 +407,7 @@ impl Criterion {
     }
 
     /// The tip amplitude bound of the free motion from the deviation `x`:
-    /// `sum_k |C v_k| |c_k|` for `x = sum_k c_k v_k` (modes v_k of A).
+    /// `sum_k |C v_k| |c_k|` for `x = sum_k c_k v_k` (modes v_k of A; M39).
     fn transient_amplitude(&self, x: &DVector<f64>) -> f64 {
         let Some(Modal { tip: cv, inverse }) = &self.modal else { return f64::INFINITY };
         let xc: DVector<Complex<f64>> = x.map(|r| Complex::new(r, 0.0));
