@@ -25,7 +25,7 @@ mod fmi2;
 mod fmi3;
 
 use variables::{Causality, Kind, Variable, Variant, PHYSICAL_REPLACEMENTS, VARIABLES};
-const LOG_CATEGORIES: [&str; 4] = ["logStatusError", "logStatusWarning", "logSolver", "logAll"];
+const LOG_CATEGORIES: [&str; 5] = ["logStatusError", "logStatusWarning", "logSolver", "logAll", "logModelSwitch"];
 
 fn main() {
     for file in [

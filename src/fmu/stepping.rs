@@ -109,6 +109,7 @@ impl Instance {
                 }
                 self.rates = Default::default();
                 self.invalidate_outputs();
+                self.log_switches(current);
                 let outcome = self.check_quasistatic_validity();
                 self.log(super::logging::Level::Ok, super::logging::Category::Solver, || {
                     format!(
@@ -137,7 +138,8 @@ impl Instance {
         let rung = match sim.config().reduction {
             Reduction::Quasistatic => "the quasistatic equilibrium",
             Reduction::Linear => "the linear model's reference equilibrium",
-            Reduction::Full => return Outcome::Ok,
+            // Auto checks its rungs itself (src/simulation/ladder.rs) and logs its switches.
+            Reduction::Full | Reduction::Auto => return Outcome::Ok,
         };
         let advice = match sim.config().reduction {
             Reduction::Linear => "the linear model (model = 2) is linearised about the unstable one",
@@ -184,6 +186,28 @@ impl Instance {
         }
     }
 
+    /// model = auto: each switch of rungs in the step from `current`, with its reason
+    /// (logModelSwitch).
+    fn log_switches(&mut self, current: f64) {
+        let Some(sim) = self.sim.as_mut() else { return };
+        let switches = sim.take_switches();
+        if switches.is_empty() {
+            return;
+        }
+        let tolerance = sim.config().model_tolerance;
+        for s in switches {
+            self.log(super::logging::Level::Ok, super::logging::Category::ModelSwitch, || {
+                format!(
+                    "t = {current} s (tau = {:.6}): model auto switches from {} to {}: {}",
+                    s.tau,
+                    rung_name(s.from),
+                    rung_name(s.to),
+                    s.reason.describe(tolerance)
+                )
+            });
+        }
+    }
+
     /// Log `message` as a warning and return fmi2Warning, once per excursion of the reduced
     /// rung into an unstable equilibrium.
     fn warn_rung_once(&mut self, message: String) -> Outcome {
@@ -214,6 +238,16 @@ impl Instance {
             format!("{what}: not provided (MagPipe steps synchronously)")
         });
         Ok(Outcome::Discard)
+    }
+}
+
+/// The name of a rung in the model enumeration.
+fn rung_name(r: Reduction) -> &'static str {
+    match r {
+        Reduction::Full => "exact",
+        Reduction::Linear => "linear",
+        Reduction::Quasistatic => "quasistatic",
+        Reduction::Auto => "auto",
     }
 }
 
