@@ -83,7 +83,15 @@ fn run(scene: Scene, modes: i32, h_tau: f64, tolerance: f64) -> (Vec<f64>, f64) 
     let mut eta = Vec::with_capacity(steps / every);
     // SAFETY: a live instance; arrays of the lengths passed.
     unsafe {
-        check(fmi2SetReal(c, [vr::V, vr::BA, vr::ALPHA, vr::TOLERANCE, vr::INITIAL_PERTURBATION].as_ptr(), 5, [v, ba, alpha0, tolerance, perturbation].as_ptr()), "set");
+        check(
+            fmi2SetReal(
+                c,
+                [vr::V, vr::BA, vr::ALPHA, vr::TOLERANCE, vr::INITIAL_PERTURBATION].as_ptr(),
+                5,
+                [v, ba, alpha0, tolerance, perturbation].as_ptr(),
+            ),
+            "set",
+        );
         check(fmi2SetInteger(c, [vr::N, vr::INITIAL_STATE].as_ptr(), 2, [modes, initial_state].as_ptr()), "set N");
         check(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), "setup");
         check(fmi2EnterInitializationMode(c), "enter");

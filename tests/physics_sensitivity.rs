@@ -87,10 +87,26 @@ fn four_segments() -> Params {
 /// from any such threshold) are checked on the default rule.
 fn cases() -> Vec<Case> {
     vec![
-        Case { name: "S = 1, P = 10, alpha = pi/3", params: alternating(1), p: 10.0, alpha: PI / 3.0, v: 2.0, nodes: 0, fidelity: Fidelity::Exact },
+        Case {
+            name: "S = 1, P = 10, alpha = pi/3",
+            params: alternating(1),
+            p: 10.0,
+            alpha: PI / 3.0,
+            v: 2.0,
+            nodes: 0,
+            fidelity: Fidelity::Exact,
+        },
         Case { name: "S = 2, P = 5, alpha = 1", params: alternating(2), p: 5.0, alpha: 1.0, v: 3.0, nodes: 16, fidelity: Fidelity::Exact },
         Case { name: "S = 3, P = 8, alpha = 2", params: alternating(3), p: 8.0, alpha: 2.0, v: 1.5, nodes: 16, fidelity: Fidelity::Exact },
-        Case { name: "4 segments, P = 6, alpha = 0.8", params: four_segments(), p: 6.0, alpha: 0.8, v: 2.5, nodes: 0, fidelity: Fidelity::Exact },
+        Case {
+            name: "4 segments, P = 6, alpha = 0.8",
+            params: four_segments(),
+            p: 6.0,
+            alpha: 0.8,
+            v: 2.5,
+            nodes: 0,
+            fidelity: Fidelity::Exact,
+        },
     ]
 }
 
@@ -338,7 +354,10 @@ fn critical_velocity_sensitivities_at_hopf_points_match_central_differences() {
             let fd = derivative4(|h| Complex::new(hopf_by_secant(&c.moved(par, h), sens.v_cr, &sens.q, lambda), 0.0), 1e-3).re;
             let e = (sens.derivatives[k] - fd).abs() / fd.abs().max(1e-3);
             if measure() {
-                println!("{} {:?} (v_cr = {:.8}): {par:?}: dv_cr {:.6e}, difference {fd:.6e}, error {e:.1e}", c.name, c.fidelity, sens.v_cr, sens.derivatives[k]);
+                println!(
+                    "{} {:?} (v_cr = {:.8}): {par:?}: dv_cr {:.6e}, difference {fd:.6e}, error {e:.1e}",
+                    c.name, c.fidelity, sens.v_cr, sens.derivatives[k]
+                );
             }
             // h = 1e-3: truncation h^4 |v_cr^(5)| / 30 ~ 1e-11; the roots to about 3e-12 (the
             // eigenvalues' noise over the slope of Re lambda), over h: 3e-9.
@@ -400,7 +419,8 @@ fn critical_velocity_sensitivities_at_a_fold_match_central_differences() {
     // S = 1, alpha = pi, P = 15: the buckled branch folds at v = 2.9376 with nothing stable past
     // it (instability 2). dv_cr/dp = -psi^T dK/dp / psi^T dK/dv (M36) against the folds of the
     // moved designs from the Moore-Spence system.
-    let c = Case { name: "S = 1, alpha = pi, P = 15", params: alternating(1), p: 15.0, alpha: PI, v: 0.0, nodes: 0, fidelity: Fidelity::Exact };
+    let c =
+        Case { name: "S = 1, alpha = pi, P = 15", params: alternating(1), p: 15.0, alpha: PI, v: 0.0, nodes: 0, fidelity: Fidelity::Exact };
     let mut m = c.model();
     let fp = path(&mut m, &c);
     assert_eq!(fp.critical.kind, Instability::Divergence);

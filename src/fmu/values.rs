@@ -317,7 +317,11 @@ impl Instance {
         let value = match result {
             Ok(c) if c.kind == Instability::None || c.at_rest => {
                 if first {
-                    let why = if c.at_rest { "no stable equilibrium is left at rest (critical_velocity = 0)" } else { "the pipe is stable up to v = 30 (critical_velocity = 30)" };
+                    let why = if c.at_rest {
+                        "no stable equilibrium is left at rest (critical_velocity = 0)"
+                    } else {
+                        "the pipe is stable up to v = 30 (critical_velocity = 30)"
+                    };
                     self.log(Level::Ok, Category::Solver, || format!("at {where_} {why}: dvcr_dBa and dvcr_dalpha are 0"));
                 }
                 (0.0, 0.0, analysis)

@@ -245,7 +245,12 @@ impl Model {
     /// `(dK/dp, dK_q/dp)` at fixed q (M33): exact differences in the loads, and for the
     /// magnetisation the analytic forms (linear in m_r and in (cos phi_r, sin phi_r); for an end
     /// the jump of the integrand there, Leibniz's rule).
-    pub fn residual_partials(&mut self, q: &[f64], loads: &Loads, par: DesignParameter) -> Result<(DVector<f64>, DMatrix<f64>), SensitivityError> {
+    pub fn residual_partials(
+        &mut self,
+        q: &[f64],
+        loads: &Loads,
+        par: DesignParameter,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), SensitivityError> {
         self.check_len(q)?;
         let steady = Loads { v_rate: 0.0, ..*loads };
         if let Some(load) = par.load() {
@@ -419,7 +424,12 @@ impl Model {
 
     /// `dq*/dp` and the static tip's derivatives at the equilibrium q of `loads` (M32) for each
     /// parameter: one factorisation of K_q, one solve per parameter.
-    pub fn static_sensitivity(&mut self, q: &[f64], loads: &Loads, pars: &[DesignParameter]) -> Result<StaticSensitivity, SensitivityError> {
+    pub fn static_sensitivity(
+        &mut self,
+        q: &[f64],
+        loads: &Loads,
+        pars: &[DesignParameter],
+    ) -> Result<StaticSensitivity, SensitivityError> {
         let steady = Loads { v_rate: 0.0, ..*loads };
         let n = self.modes();
         let mut kq = DMatrix::zeros(n, n);
@@ -466,7 +476,13 @@ impl Model {
         self.eigen_point_of(q, &steady, lin, eigenvalue)
     }
 
-    fn eigen_point_of(&mut self, q: &[f64], loads: &Loads, lin: Linearisation, lambda: Complex<f64>) -> Result<EigenPoint, SensitivityError> {
+    fn eigen_point_of(
+        &mut self,
+        q: &[f64],
+        loads: &Loads,
+        lin: Linearisation,
+        lambda: Complex<f64>,
+    ) -> Result<EigenPoint, SensitivityError> {
         let n = self.modes();
         let cx = |m: &DMatrix<f64>| m.map(|x| Complex::new(x, 0.0));
         let pencil = cx(&lin.mass) * (lambda * lambda) + cx(&lin.damping) * lambda + cx(&lin.stiffness);
@@ -517,7 +533,12 @@ impl Model {
 
     /// The stability margin (largest real part, M22) at the equilibrium q of `loads` and its
     /// derivatives in each parameter (M36).
-    pub fn margin_sensitivity(&mut self, q: &[f64], loads: &Loads, pars: &[DesignParameter]) -> Result<MarginSensitivity, SensitivityError> {
+    pub fn margin_sensitivity(
+        &mut self,
+        q: &[f64],
+        loads: &Loads,
+        pars: &[DesignParameter],
+    ) -> Result<MarginSensitivity, SensitivityError> {
         let steady = Loads { v_rate: 0.0, ..*loads };
         let lin = self.linearise(q, &steady)?;
         let top = lin.eigenvalues()?[0];
@@ -588,7 +609,11 @@ impl Model {
     /// A divergence at a branch point (psi^T dK/dv = 0) or at an unlocated point is
     /// [`SensitivityError::NotDifferentiable`]; kinks of a mirror-symmetric problem are flagged
     /// in [`CriticalSensitivity::kink`].
-    pub fn critical_velocity_sensitivity(&mut self, path: &FlowPath, pars: &[DesignParameter]) -> Result<CriticalSensitivity, SensitivityError> {
+    pub fn critical_velocity_sensitivity(
+        &mut self,
+        path: &FlowPath,
+        pars: &[DesignParameter],
+    ) -> Result<CriticalSensitivity, SensitivityError> {
         let crit = &path.critical;
         let constant = |v_cr: f64, at_rest: bool| CriticalSensitivity {
             kind: crit.kind,
@@ -607,7 +632,8 @@ impl Model {
         }
         match crit.kind {
             Instability::Flutter => {
-                let rep = crit.report.as_ref().ok_or_else(|| SensitivityError::NotDifferentiable("a flutter loss without its report".into()))?;
+                let rep =
+                    crit.report.as_ref().ok_or_else(|| SensitivityError::NotDifferentiable("a flutter loss without its report".into()))?;
                 let top = rep.eigenvalues[0];
                 let lambda = if top.im < 0.0 { top.conj() } else { top };
                 let pt = self.refine_hopf(path.p, path.alpha, v_cr, &crit.q_s, lambda)?;
