@@ -68,7 +68,7 @@ def test_layout_and_platforms(fmu_path):
     # The same model description as the regular FMU's (one expansion of the template).
     assert member("modelDescription.xml") == zipfile.ZipFile(fmu_path).read("modelDescription.xml")
     sizes = {i.filename: i.file_size for i in zipfile.ZipFile(DIST).infolist()}
-    assert all(0 < sizes[b] < 2_000_000 for b in BINARIES), sizes
+    assert all(0 < sizes[b] < 3_000_000 for b in BINARIES), sizes  # the bound of xtask/src/dist.rs (MAX_LIBRARY_BYTES)
 
 
 class _Html(html.parser.HTMLParser):
