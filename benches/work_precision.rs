@@ -61,14 +61,6 @@ struct Run {
     stiff: bool,
 }
 
-fn add(a: &mut Stats, b: &Stats) {
-    a.rhs_calls += b.rhs_calls;
-    a.accepted += b.accepted;
-    a.rejected += b.rejected;
-    a.jacobians += b.jacobians;
-    a.factorizations += b.factorizations;
-}
-
 fn simulate(scene: &Scene, disc: Discretisation, fidelity: Fidelity, params: Params, method: Method) -> Run {
     let cfg = SimConfig { params, disc, fidelity, method, ..SimConfig::default() };
     let mut sim = Simulation::new(cfg).expect("valid configuration");
@@ -81,7 +73,7 @@ fn simulate(scene: &Scene, disc: Discretisation, fidelity: Fidelity, params: Par
     let t0 = thread_cpu();
     for _ in 0..samples {
         match sim.advance(DT) {
-            Ok(s) => add(&mut stats, &s),
+            Ok(s) => stats += &s,
             Err(e) => {
                 error = Some(e.to_string());
                 break;
@@ -508,7 +500,7 @@ fn energy(out: &Path, summary: &mut String) {
         let mut ok = true;
         for _ in 0..samples {
             match sim.advance(DT) {
-                Ok(s) => add(&mut stats, &s),
+                Ok(s) => stats += &s,
                 Err(e) => {
                     println!("  {m:?}: {e}");
                     ok = false;

@@ -43,10 +43,7 @@ fn run(cfg: SimConfig, dt: f64, drive: Drive) -> (Vec<f64>, f64, Stats) {
             Drive::Ramps => s.set_field_rate(0.0, (alpha_at(k) - alpha_at(k - 1)) / dt).unwrap(),
             Drive::Staircase => s.set_loads(3.0, 10.0, alpha_at(k), true).unwrap(),
         }
-        let st = s.advance(dt).unwrap();
-        work.rhs_calls += st.rhs_calls;
-        work.jacobians += st.jacobians;
-        work.accepted += st.accepted;
+        work += &s.advance(dt).unwrap();
         eta.push(s.tip().unwrap().eta1);
     }
     (eta, t.elapsed().as_secs_f64(), work)

@@ -37,12 +37,7 @@ fn run(modes: usize, method: Method, dtau: f64) -> (Stats, f64, f64) {
         let mut total = Stats::default();
         let start = cpu_now();
         for _ in 0..steps {
-            let s = sim.advance(dtau).unwrap();
-            total.rhs_calls += s.rhs_calls;
-            total.accepted += s.accepted;
-            total.rejected += s.rejected;
-            total.jacobians += s.jacobians;
-            total.factorizations += s.factorizations;
+            total += &sim.advance(dtau).unwrap();
         }
         let wall = cpu_now() - start;
         best = best.min(wall);

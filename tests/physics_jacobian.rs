@@ -1,5 +1,7 @@
 //! The analytic Jacobian of the acceleration against central finite differences.
 
+mod common;
+
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
 
 /// da/dq and da/dp equal central differences (step 1e-6) to a relative 1e-6 at large-deflection,
@@ -11,36 +13,7 @@ fn acceleration_jacobian_matches_finite_differences() {
         let q: Vec<f64> = (1..=n).map(|r| 1.1 * if r % 2 == 1 { 1.0 } else { -0.7 } / (r * r) as f64).collect();
         let p: Vec<f64> = (1..=n).map(|r| 3.0 * if r % 3 == 0 { -1.0 } else { 1.0 } / r as f64).collect();
         let loads = Loads { v: 8.0, v_rate: 2.5, p: 10.0, alpha: 1.0, ..Loads::default() };
-        let jac = m.acceleration_jacobian(&q, &p, &loads).unwrap().expect("exact model has one");
-        let h = 1e-6;
-        let acc = |m: &mut Model, q: &[f64], p: &[f64]| {
-            let mut a = vec![0.0; n];
-            m.acceleration(q, p, &loads, &mut a).unwrap();
-            a
-        };
-        let scale = jac.d_dq.amax().max(jac.d_dp.amax());
-        for j in 0..n {
-            for (which, analytic) in [(0, &jac.d_dq), (1, &jac.d_dp)] {
-                let (mut qp, mut qm, mut pp, mut pm) = (q.clone(), q.clone(), p.clone(), p.clone());
-                if which == 0 {
-                    qp[j] += h;
-                    qm[j] -= h;
-                } else {
-                    pp[j] += h;
-                    pm[j] -= h;
-                }
-                let (ap, am) = (acc(&mut m, &qp, &pp), acc(&mut m, &qm, &pm));
-                for i in 0..n {
-                    let fd = (ap[i] - am[i]) / (2.0 * h);
-                    assert!(
-                        (fd - analytic[(i, j)]).abs() < 1e-6 * scale,
-                        "S={s} N={n} d a_{i}/d {}_{j}: fd {fd} vs {}",
-                        ["q", "p"][which],
-                        analytic[(i, j)]
-                    );
-                }
-            }
-        }
+        common::assert_acceleration_jacobian_matches_differences(&mut m, &q, &p, &loads, &format!("S={s} N={n}"));
     }
     let mut cubic = Model::new(Params::PAPER, Discretisation::for_modes(3), Fidelity::Cubic).unwrap();
     assert!(cubic.acceleration_jacobian(&[0.1; 3], &[0.0; 3], &Loads::default()).unwrap().is_none());

@@ -6,6 +6,8 @@
 //! the tolerances are relative to the largest entry of the quantity compared and each says
 //! what limits it (`MAGPIPE_MEASURE=1` prints the measured differences).
 
+mod common;
+
 use std::f64::consts::PI;
 
 use magpipe::model::quadrature::{gauss_legendre, Quadrature};
@@ -385,35 +387,7 @@ fn jacobians_with_a_pattern_match_finite_differences() {
     let (q, p) = state(n);
     let h = 1e-6;
     let mut m = model(pattern(&unequal()), n, Fidelity::Exact);
-    let jac = m.acceleration_jacobian(&q, &p, &LOADS).unwrap().unwrap();
-    let acc = |m: &mut Model, q: &[f64], p: &[f64]| {
-        let mut a = vec![0.0; n];
-        m.acceleration(q, p, &LOADS, &mut a).unwrap();
-        a
-    };
-    let scale = jac.d_dq.amax().max(jac.d_dp.amax());
-    for j in 0..n {
-        for (which, analytic) in [(0, &jac.d_dq), (1, &jac.d_dp)] {
-            let (mut qp, mut qm, mut pp, mut pm) = (q.clone(), q.clone(), p.clone(), p.clone());
-            if which == 0 {
-                qp[j] += h;
-                qm[j] -= h;
-            } else {
-                pp[j] += h;
-                pm[j] -= h;
-            }
-            let (ap, am) = (acc(&mut m, &qp, &pp), acc(&mut m, &qm, &pm));
-            for i in 0..n {
-                let fd = (ap[i] - am[i]) / (2.0 * h);
-                assert!(
-                    (fd - analytic[(i, j)]).abs() < 1e-6 * scale,
-                    "d a_{i}/d {}_{j}: fd {fd} vs {}",
-                    ["q", "p"][which],
-                    analytic[(i, j)]
-                );
-            }
-        }
-    }
+    common::assert_acceleration_jacobian_matches_differences(&mut m, &q, &p, &LOADS, "unequal pattern");
     for fidelity in [Fidelity::Exact, Fidelity::Cubic] {
         let mut m = model(pattern(&unequal()), n, fidelity);
         let steady = Loads { v_rate: 0.0, ..LOADS };

@@ -30,20 +30,12 @@ fn methods() -> [Method; 5] {
     ]
 }
 
-fn add(total: &mut Stats, s: &Stats) {
-    total.rhs_calls += s.rhs_calls;
-    total.accepted += s.accepted;
-    total.rejected += s.rejected;
-    total.jacobians += s.jacobians;
-    total.factorizations += s.factorizations;
-}
-
 /// `span` tau in steps of `dtau`: the work, and (tau, y) every `every` steps.
 fn run(sim: &mut Simulation, span: f64, dtau: f64, every: usize) -> (Stats, Vec<(f64, Vec<f64>)>) {
     let mut total = Stats::default();
     let mut samples = Vec::new();
     for k in 1..=(span / dtau).round() as usize {
-        add(&mut total, &sim.advance(dtau).unwrap());
+        total += &sim.advance(dtau).unwrap();
         if k % every == 0 {
             samples.push((sim.state().tau, sim.state().y.clone()));
         }

@@ -200,6 +200,17 @@ pub struct Stats {
     pub factorizations: u64,
 }
 
+/// The work of several calls added up.
+impl std::ops::AddAssign<&Stats> for Stats {
+    fn add_assign(&mut self, s: &Stats) {
+        self.rhs_calls += s.rhs_calls;
+        self.accepted += s.accepted;
+        self.rejected += s.rejected;
+        self.jacobians += s.jacobians;
+        self.factorizations += s.factorizations;
+    }
+}
+
 impl Stats {
     fn since(&self, before: &Stats) -> Stats {
         Stats {
