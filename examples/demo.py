@@ -38,9 +38,9 @@ def main():
     Ba = args.P / ppb
     dt = 0.01
     table = np.array([(0.0, 0.0, Ba, args.alpha), (args.stop, 10.0, Ba, args.alpha)], dtype=[("time", float), ("v", float), ("Ba", float), ("alpha", float)])
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     r = simulate_fmu(args.fmu, stop_time=args.stop, output_interval=dt, input=table, start_values={"Ba": Ba, "alpha": args.alpha, "initial_state": 1})
-    wall = time.perf_counter() - wall
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     csv = pathlib.Path(args.csv)
     csv.parent.mkdir(parents=True, exist_ok=True)
     write_csv(str(csv), r)
@@ -48,7 +48,7 @@ def main():
     t, v = r["time"], np.interp(r["time"], table["time"], table["v"])
     vcr = r["critical_velocity"][0]
     t_cr = np.interp(vcr, table["v"], table["time"])
-    print(f"simulated {args.stop} s ({args.stop / T0:.1f} tau, {len(t)} points) in {wall:.2f} s; v_cr = {vcr:.3f} reached at t = {t_cr:.1f} s")
+    print(f"simulated {args.stop} s ({args.stop / T0:.1f} tau, {len(t)} points, every output) in {wall:.2f} s ({cpu:.2f} s CPU); v_cr = {vcr:.3f} reached at t = {t_cr:.1f} s")
     print(f"wrote {csv}")
 
     plots = pathlib.Path(args.plots)

@@ -77,12 +77,27 @@ pub fn converged_at(config: &SimConfig, modes: usize, loads: &Loads) -> Result<C
     Ok(Converged { critical_velocity, tip: (t.zeta1, t.eta1) })
 }
 
+/// The error model's factor `1 / (1 - (N/M)^p)`: the error at N is the difference to M over it.
+fn extrapolation(n: usize, m: usize, order: f64) -> f64 {
+    1.0 / (1.0 - (n as f64 / m as f64).powf(order))
+}
+
+/// The estimated error of v_cr at N from v_cr at N (`coarse`) and at M > N (`fine`).
+pub fn critical_velocity_error_between(coarse: f64, n: usize, fine: f64, m: usize) -> f64 {
+    (coarse - fine).abs() * extrapolation(n, m, ORDER_CRITICAL_VELOCITY)
+}
+
+/// The estimated error of the static tip (zeta1, eta1) at N from the tips at N and at M > N.
+pub fn tip_error_between(coarse: (f64, f64), n: usize, fine: (f64, f64), m: usize) -> f64 {
+    (coarse.0 - fine.0).hypot(coarse.1 - fine.1) * extrapolation(n, m, ORDER_TIP)
+}
+
 /// The error model: the error at N from the solutions at N and at M > N.
 pub fn estimate_between(coarse: &Converged, n: usize, fine: &Converged, m: usize) -> ErrorEstimate {
-    let factor = |p: f64| 1.0 / (1.0 - (n as f64 / m as f64).powf(p));
-    let dv = (coarse.critical_velocity - fine.critical_velocity).abs();
-    let dt = (coarse.tip.0 - fine.tip.0).hypot(coarse.tip.1 - fine.tip.1);
-    ErrorEstimate { critical_velocity: dv * factor(ORDER_CRITICAL_VELOCITY), tip: dt * factor(ORDER_TIP) }
+    ErrorEstimate {
+        critical_velocity: critical_velocity_error_between(coarse.critical_velocity, n, fine.critical_velocity, m),
+        tip: tip_error_between(coarse.tip, n, fine.tip, m),
+    }
 }
 
 /// The estimated errors of `config`'s N at `loads` (one solution at [`reference_modes`]).

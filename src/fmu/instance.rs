@@ -15,6 +15,7 @@ use super::state::Snapshot;
 use super::validation;
 use super::variables::SHAPE_POINTS;
 use crate::accuracy::{self, ErrorEstimate};
+use crate::analysis::OutputAnalysis;
 use crate::model::kinematics::{ShapeSampler, Tip};
 use crate::model::{Discretisation, Loads};
 use crate::simulation::{SimConfig, SimError, Simulation};
@@ -29,6 +30,15 @@ pub(super) struct OutputCache {
     pub analysis: Option<(f64, f64, Outcome)>,
     /// (dv_cr/dP, dv_cr/dalpha, outcome) for the field held by the simulation.
     pub sensitivity: Option<(f64, f64, Outcome)>,
+}
+
+/// The last values of the analysis outputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(super) struct LastAnalysis {
+    pub critical_velocity: f64,
+    pub stability_margin: f64,
+    pub instability: i32,
+    pub stable_equilibria: i32,
 }
 
 /// Loads for which the stability analysis failed (not retried until they change).
@@ -79,6 +89,11 @@ pub struct Instance {
     pub(super) derivatives: Option<(Loads, Vec<f64>)>,
     /// The discretisation error estimate for these loads (derived data, not in FMU states).
     pub(super) error_cache: Option<(Loads, ErrorEstimate, Outcome)>,
+    /// The analysis outputs' trackers (src/analysis/; derived data, not in FMU states: built
+    /// with the simulation, emptied when a state is restored).
+    pub(super) analysis: Option<OutputAnalysis>,
+    /// The last values the analysis outputs gave (kept, with a warning, where one fails).
+    pub(super) analysis_last: LastAnalysis,
     /// MagPipePhysical: the pipe and the flow speed that `params` and `inputs` are mapped from
     /// (src/fmu/physical.rs); None for MagPipe.
     pub(super) physical: Option<PhysicalSide>,
@@ -112,6 +127,8 @@ impl Instance {
             interface,
             derivatives: None,
             error_cache: None,
+            analysis: None,
+            analysis_last: LastAnalysis::default(),
             physical: (variant == Variant::Physical).then(PhysicalSide::default),
         };
         // MagPipePhysical's groups are those of its default pipe from the start.
@@ -327,6 +344,8 @@ impl Instance {
         self.cache = OutputCache::default();
         self.derivatives = None;
         self.error_cache = None;
+        self.analysis = None;
+        self.analysis_last = LastAnalysis::default();
         self.analysis_failed_for = None;
         self.sensitivity_noted_for = None;
         Ok(())

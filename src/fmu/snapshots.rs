@@ -173,6 +173,9 @@ impl Instance {
         }
         self.cache = OutputCache::default();
         self.derivatives = None;
+        // The trackers are derived data: a restored state starts them afresh.
+        self.analysis = None;
+        self.error_cache = None;
         self.analysis_failed_for = None;
         self.sensitivity_noted_for = None;
         Ok(())

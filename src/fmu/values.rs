@@ -9,7 +9,8 @@ use super::instance::{Instance, OutputCache};
 use super::logging::{Category, Level};
 use super::validation::{check_inputs, check_integer_parameter, check_real_parameter};
 use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealInput, RealOutput, RealVariable, VarType, SHAPE_POINTS};
-use crate::accuracy::{self, ErrorEstimate};
+use crate::accuracy::ErrorEstimate;
+use crate::analysis::OutputAnalysis;
 use crate::model::branches::Instability;
 use crate::model::params::Num;
 use crate::model::Loads;
@@ -237,20 +238,22 @@ impl Instance {
             }
             IntegerOutput::Instability => {
                 let (_, _, outcome) = self.analysis_output()?;
-                let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
-                Ok((sim.state().analysis.instability, outcome))
+                Ok((self.analysis_last.instability, outcome))
             }
             IntegerOutput::StableEquilibria => {
-                self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
-                let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
-                match sim.stable_equilibria() {
-                    Ok(k) => Ok((k, Outcome::Ok)),
+                let loads = self.output_analysis()?;
+                let result = self.trackers().stable_equilibria(&loads);
+                self.log_analysis_notes();
+                match result {
+                    Ok(k) => {
+                        self.analysis_last.stable_equilibria = k;
+                        Ok((k, Outcome::Ok))
+                    }
                     Err(e) => {
-                        let l = sim.state().loads;
-                        let last = sim.state().analysis.stable_equilibria;
+                        let last = self.analysis_last.stable_equilibria;
                         self.warn(&format!(
                             "branch search at v = {}, P = {}, alpha = {} failed ({e}); stable_equilibria keeps its last value {last}",
-                            l.v, l.p, l.alpha
+                            loads.v, loads.p, loads.alpha
                         ));
                         Ok((last, Outcome::Warning))
                     }
@@ -259,41 +262,75 @@ impl Instance {
         }
     }
 
+    /// The trackers of the analysis outputs (built on first use) and the steady loads the pipe
+    /// feels now, with the inputs handed to the simulation first (as a step would).
+    fn output_analysis(&mut self) -> Result<Loads, FmuError> {
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
+        let loads = sim.effective_loads().held();
+        if self.analysis.is_none() {
+            self.analysis = Some(OutputAnalysis::new(sim.config()).map_err(|e| FmuError::BadArgument(format!("analysis: {e}")))?);
+        }
+        Ok(loads)
+    }
+
+    /// The trackers, after [`Instance::output_analysis`] built them.
+    fn trackers(&mut self) -> &mut OutputAnalysis {
+        self.analysis.as_mut().expect("built by output_analysis")
+    }
+
+    /// Log (logSolver) why trackers fell back to the full search since the last call.
+    fn log_analysis_notes(&mut self) {
+        let notes = self.analysis.as_mut().map(|a| a.take_notes()).unwrap_or_default();
+        for note in notes {
+            self.log(Level::Ok, Category::Solver, || note);
+        }
+    }
+
     /// critical_velocity and stability_margin for the current inputs. If the analysis fails
     /// (no static equilibrium found, say), the last values computed are returned with
     /// fmi2Warning and a logged reason; outputs are never NaN.
     fn analysis_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
-        // The outputs depend directly on the inputs: hand them over first (as a step would).
-        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let loads = self.output_analysis()?;
         if let Some(a) = self.cache.analysis {
             return Ok(a);
         }
-        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
-        let l = sim.state().loads;
-        let key = (l.v, l.p, l.alpha);
+        let key = (loads.v, loads.p, loads.alpha);
         let mut outcome = Outcome::Ok;
         let mut failure = None;
         if self.analysis_failed_for == Some(key) {
             outcome = Outcome::Warning;
-        } else if let Err(e) = sim.analysis() {
-            failure = Some(e);
-            outcome = Outcome::Warning;
+        } else {
+            let analysis = self.trackers();
+            match analysis.critical(&loads).and_then(|c| Ok((c, analysis.equilibrium(&loads)?))) {
+                Ok((c, eq)) => {
+                    let finite = |x: f64, last: f64| if x.is_finite() { x } else { last };
+                    let last = &mut self.analysis_last;
+                    last.critical_velocity = finite(c.critical_velocity, last.critical_velocity);
+                    last.stability_margin = finite(eq.margin, last.stability_margin);
+                    last.instability = c.instability;
+                }
+                Err(e) => {
+                    failure = Some(e);
+                    outcome = Outcome::Warning;
+                }
+            }
         }
-        let cache = &sim.state().analysis;
-        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
-        let a = (finite(cache.critical_velocity), finite(cache.stability_margin), outcome);
+        self.log_analysis_notes();
+        let last = self.analysis_last;
+        let a = (last.critical_velocity, last.stability_margin, outcome);
         if let Some(e) = failure {
             self.analysis_failed_for = Some(key);
             self.warn(&format!(
                 "stability analysis at v = {}, P = {}, alpha = {} failed ({e}); critical_velocity and stability_margin keep their last values",
-                l.v, l.p, l.alpha
+                loads.v, loads.p, loads.alpha
             ));
         }
         self.cache.analysis = Some(a);
         Ok(a)
     }
 
-    /// `(dv_cr/dP, dv_cr/dalpha)` for the current field ([`Simulation::critical_velocity_sensitivity`],
+    /// `(dv_cr/dP, dv_cr/dalpha)` for the current field ([`OutputAnalysis::critical_velocity_sensitivity`],
     /// docs/sensitivity.md), cached with the outputs. Never NaN: 0 where critical_velocity is
     /// constant nearby (stable up to v = 30, or no stable equilibrium at rest) and at a kink of a
     /// mirror-symmetric field (the mean of the one-sided derivatives), said once per field in the
@@ -304,16 +341,15 @@ impl Instance {
         if let Some(s) = self.cache.sensitivity {
             return Ok(s);
         }
-        let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
-        let (l, held) = (sim.effective_loads(), sim.state().loads);
-        let (key, loads) = ((l.p, l.alpha), (held.v, held.p, held.alpha));
+        let held = self.output_analysis()?;
+        let (key, loads) = ((held.p, held.alpha), (held.v, held.p, held.alpha));
         let first = self.sensitivity_noted_for != Some(key);
         let result = if self.analysis_failed_for == Some(loads) {
             Err("the stability analysis failed (see the warning above)".to_string())
         } else {
-            sim.critical_velocity_sensitivity().map_err(|e| e.to_string())
+            self.trackers().critical_velocity_sensitivity(&held).map_err(|e| e.to_string())
         };
-        let where_ = format!("P = {}, alpha = {}", l.p, l.alpha);
+        let where_ = format!("P = {}, alpha = {}", held.p, held.alpha);
         let value = match result {
             Ok(c) if c.kind == Instability::None || c.at_rest => {
                 if first {
@@ -354,20 +390,24 @@ impl Instance {
         Ok(value)
     }
 
-    /// The estimated discretisation errors at the current inputs (src/accuracy.rs), computed
-    /// when the inputs changed and cached; if the estimate fails, zeros with fmi2Warning and a
-    /// logged reason.
+    /// The estimated discretisation errors at the current inputs (src/accuracy.rs) from the
+    /// trackers at N and 2N + 2 (src/analysis/accuracy.rs): that of critical_velocity depends
+    /// on the field only, that of the tip on the loads; if the estimate fails, zeros with
+    /// fmi2Warning and a logged reason.
     fn error_estimate(&mut self) -> Result<(ErrorEstimate, Outcome), FmuError> {
-        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
-        let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
-        let loads = Loads { v_rate: 0.0, ..sim.effective_loads() };
+        let loads = self.output_analysis()?;
         if let Some((key, e, o)) = self.error_cache {
             if key == loads {
                 return Ok((e, o));
             }
         }
-        let (e, o) = match accuracy::error_estimate(sim.config(), &loads) {
-            Ok((_, e)) => (e, Outcome::Ok),
+        let analysis = self.trackers();
+        let estimate = analysis
+            .critical_velocity_error(&loads)
+            .and_then(|critical_velocity| Ok(ErrorEstimate { critical_velocity, tip: analysis.tip_error(&loads)? }));
+        self.log_analysis_notes();
+        let (e, o) = match estimate {
+            Ok(e) => (e, Outcome::Ok),
             Err(err) => {
                 self.warn(&format!(
                     "error estimate at v = {}, P = {}, alpha = {} failed ({err}); critical_velocity_error and tip_error are 0",

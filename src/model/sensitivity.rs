@@ -553,6 +553,21 @@ impl Model {
     /// `dRe lambda/dv` from M35 and the equilibrium re-solved at each v from the last one; to
     /// `|dv| <= 1e-12 max(1, v)` (`HOPF_TOL`).
     pub fn refine_hopf(&mut self, p: f64, alpha: f64, v: f64, q: &[f64], lambda: Complex<f64>) -> Result<EigenPoint, SensitivityError> {
+        Ok(self.refine_hopf_to(p, alpha, v, q, lambda, HOPF_TOL)?.0)
+    }
+
+    /// [`Model::refine_hopf`] stopped at the first Newton step below `tol max(1, v)`: the
+    /// eigen-point where that step was computed and v_cr with the step applied (Newton's
+    /// quadratic convergence leaves an error of the order of the step squared).
+    pub fn refine_hopf_to(
+        &mut self,
+        p: f64,
+        alpha: f64,
+        v: f64,
+        q: &[f64],
+        lambda: Complex<f64>,
+        tol: f64,
+    ) -> Result<(EigenPoint, f64), SensitivityError> {
         let (mut v, mut q, mut lambda) = (v, q.to_vec(), lambda);
         let mut last_step = f64::INFINITY;
         for _ in 0..12 {
@@ -569,8 +584,8 @@ impl Model {
             let slope = self.eigenvalue_derivative(&pt, DesignParameter::FlowVelocity)?.re;
             let step = -lambda.re / slope;
             let scale = v.abs().max(1.0);
-            if step.abs() <= HOPF_TOL * scale {
-                return Ok(pt);
+            if step.abs() <= tol * scale {
+                return Ok((pt, v + step));
             }
             // Newton converges quadratically from the path's 1e-7: a step that does not shrink
             // (above the rounding floor) means the crossing is not where the path put it.

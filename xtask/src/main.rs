@@ -13,7 +13,9 @@
 //!   limit cycle through FMPy (examples/bench_fmpy.py), Model Exchange with CVODE against
 //!   co-simulation at equal accuracy (examples/bench_me.py), and the cost against the
 //!   communication step on the FMI functions and through FMPy (examples/communication_steps.rs,
-//!   examples/bench_communication_fmpy.py; out/communication_steps.png)
+//!   examples/bench_communication_fmpy.py; out/communication_steps.png), every output against
+//!   the tip alone and each analysis output's cost (examples/bench_every_output.py,
+//!   examples/analysis_cost.rs)
 //! - `memcheck` valgrind memcheck over the release build of examples/memcheck_cycles.rs (1000
 //!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
 //! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
@@ -313,6 +315,17 @@ fn bench() -> Result<()> {
         .arg(&json)
         .arg("--out")
         .arg(root().join("out").join("communication_steps.png")))?;
+    // Every output against the tip alone (the analysis trackers), per-output costs, the Fig. 5
+    // sweep by the tracker against fresh instances; the trackers' own cost per point.
+    run(Command::new(&python)
+        .current_dir(root())
+        .arg("examples/bench_every_output.py")
+        .arg("--fmu")
+        .arg(&fmu)
+        .arg("--png")
+        .arg(root().join("out").join("critical_velocity_tracked.png")))?;
+    run(cargo().args(["run", "--release", "--example", "analysis_cost"]))?;
+    run(cargo().args(["run", "--release", "--example", "analysis_cost", "--", "10"]))?;
     // Model Exchange (FMPy + CVODE) against the co-simulation integrator at equal accuracy.
     run(Command::new(&python).current_dir(root()).arg("examples/bench_me.py").arg("--fmu").arg(&fmu))?;
     // model = auto on the mixed scene of issue 16 (held inputs, then with input derivatives)

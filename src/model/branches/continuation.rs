@@ -195,6 +195,15 @@ impl Tracer<'_> {
         let mut stalls = 0;
         loop {
             if (target - x[n]) * dir <= 0.0 {
+                if x[n] != target {
+                    // The corrector's last point passed the target (the predictor stopped short
+                    // of it): the equilibrium at the target, by Newton from that point taken back
+                    // along the tangent.
+                    let s = (target - x[n]) / t[n];
+                    let guess: Vec<f64> = (0..n).map(|i| x[i] + s * t[i]).collect();
+                    let sol = self.model.newton_static(&self.loads(target), &guess, NewtonOptions::default())?;
+                    x = self.point(&sol.q, target);
+                }
                 return Ok(WalkEnd::Reached(x));
             }
             max_dl = opts.max_step(self.par, x[n]);

@@ -1,0 +1,64 @@
+//! The cost of each analysis output along the two scenes of the every-output benchmark (the
+//! demo's flow ramp and a field sweep), read at every communication point through the
+//! trackers of src/analysis/, against fresh evaluations: `cargo run --release --example
+//! analysis_cost [-- N]`. Prints CPU time per point of each output and the trackers' counts.
+
+use std::time::Instant;
+
+use magpipe::analysis::OutputAnalysis;
+use magpipe::model::{Discretisation, Loads};
+use magpipe::simulation::{SimConfig, Simulation};
+
+fn scene(name: &str) -> Vec<Loads> {
+    match name {
+        "flow" => (0..=6000).map(|k| Loads::steady(10.0 * k as f64 / 6000.0, 10.0, std::f64::consts::FRAC_PI_3)).collect(),
+        _ => (0..=2000).map(|k| Loads::steady(3.0, 12.0 * k as f64 / 2000.0, 2.0)).collect(),
+    }
+}
+
+fn main() {
+    let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(3);
+    let config = SimConfig { disc: Discretisation::for_modes(n), ..SimConfig::default() };
+    for name in ["flow", "field"] {
+        let points = scene(name);
+        type Read = fn(&mut OutputAnalysis, &Loads);
+        let outputs: [(&str, Read); 6] = [
+            ("critical_velocity", |a, l| {
+                a.critical(l).unwrap();
+            }),
+            ("stability_margin", |a, l| {
+                a.equilibrium(l).unwrap();
+            }),
+            ("stable_equilibria", |a, l| {
+                a.stable_equilibria(l).unwrap();
+            }),
+            ("dvcr", |a, l| {
+                a.critical_velocity_sensitivity(l).unwrap();
+            }),
+            ("critical_velocity_error", |a, l| {
+                a.critical_velocity_error(l).unwrap();
+            }),
+            ("tip_error", |a, l| {
+                a.tip_error(l).unwrap();
+            }),
+        ];
+        for (label, read) in outputs {
+            let mut a = OutputAnalysis::new(&config).unwrap();
+            let t = Instant::now();
+            for l in &points {
+                read(&mut a, l);
+            }
+            let per = t.elapsed().as_secs_f64() / points.len() as f64;
+            println!("{name} N = {n} {label}: {:.1} us per point, {:?}", per * 1e6, a.counts());
+        }
+        // One fresh evaluation of v_cr (the flow path) at a point of the scene, for scale.
+        let l = points[points.len() / 2];
+        let t = Instant::now();
+        for _ in 0..10 {
+            let mut sim = Simulation::new(config).unwrap();
+            sim.set_loads(l.v, l.p, l.alpha, false).unwrap();
+            sim.analysis().unwrap();
+        }
+        println!("{name} N = {n} fresh critical_velocity: {:.1} us", t.elapsed().as_secs_f64() / 10.0 * 1e6);
+    }
+}
