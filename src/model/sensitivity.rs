@@ -177,6 +177,10 @@ const MIRROR_TOL: f64 = 1e-9;
 /// over its slope).
 const HOPF_TOL: f64 = 1e-12;
 
+/// Newton steps on the Hopf system below this (times max(1, v)) that no longer shrink are the
+/// rounding of Re lambda, not a failure: seen at N = 10, where Re lambda rounds to about 1e-11.
+const HOPF_ROUNDING_FLOOR: f64 = 1e-8;
+
 /// The unit null vector of a (numerically) singular complex matrix: three steps of inverse
 /// iteration from a fixed generic start, with LU and partial pivoting (each step multiplies the
 /// other components by sigma_min / sigma_2, about 1e-12 at an eigenvalue from the Schur form).
@@ -589,7 +593,13 @@ impl Model {
             }
             // Newton converges quadratically from the path's 1e-7: a step that does not shrink
             // (above the rounding floor) means the crossing is not where the path put it.
-            if !step.is_finite() || (step.abs() > 0.5 * last_step && step.abs() > 1e-10 * scale) {
+            // Steps that stop shrinking below HOPF_ROUNDING_FLOOR are the rounding of Re lambda
+            // (at larger N): the crossing is there to that accuracy.
+            let stalled = step.abs() > 0.5 * last_step;
+            if stalled && step.abs() <= HOPF_ROUNDING_FLOOR * scale {
+                return Ok((pt, v + step));
+            }
+            if !step.is_finite() || (stalled && step.abs() > 1e-10 * scale) {
                 return Err(SensitivityError::HopfRefinement { v, re: lambda.re });
             }
             last_step = step.abs();
