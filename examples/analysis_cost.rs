@@ -1,7 +1,8 @@
 //! The cost of each analysis output along the two scenes of the every-output benchmark (the
 //! demo's flow ramp and a field sweep), read at every communication point through the
 //! trackers of src/analysis/, against fresh evaluations: `cargo run --release --example
-//! analysis_cost [-- N]`. Prints CPU time per point of each output and the trackers' counts.
+//! analysis_cost [-- N [SCENE [OUTPUT]]]` (SCENE flow or field, OUTPUT one label: only that).
+//! Prints the time per point of each output and the trackers' counts.
 
 use std::time::Instant;
 
@@ -17,9 +18,14 @@ fn scene(name: &str) -> Vec<Loads> {
 }
 
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(3);
+    let args: Vec<String> = std::env::args().collect();
+    let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(3);
+    let (only_scene, only_output) = (args.get(2).cloned(), args.get(3).cloned());
     let config = SimConfig { disc: Discretisation::for_modes(n), ..SimConfig::default() };
     for name in ["flow", "field"] {
+        if only_scene.as_ref().is_some_and(|s| s != name) {
+            continue;
+        }
         let points = scene(name);
         type Read = fn(&mut OutputAnalysis, &Loads);
         let outputs: [(&str, Read); 6] = [
@@ -43,6 +49,9 @@ fn main() {
             }),
         ];
         for (label, read) in outputs {
+            if only_output.as_ref().is_some_and(|o| o != label) {
+                continue;
+            }
             let mut a = OutputAnalysis::new(&config).unwrap();
             let t = Instant::now();
             for l in &points {
@@ -50,6 +59,9 @@ fn main() {
             }
             let per = t.elapsed().as_secs_f64() / points.len() as f64;
             println!("{name} N = {n} {label}: {:.1} us per point, {:?}", per * 1e6, a.counts());
+        }
+        if only_output.is_some() {
+            continue;
         }
         // One fresh evaluation of v_cr (the flow path) at a point of the scene, for scale.
         let l = points[points.len() / 2];

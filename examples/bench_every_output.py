@@ -1,14 +1,15 @@
 """What recording every output costs against recording the tip alone, through FMPy's
 simulate_fmu at an output interval of 0.01 s, on the demo's flow ramp (P = 10, alpha = pi/3,
 v 0 -> 10 over 60 s, initial_state 1, 6001 points) and a field sweep (v = 3, alpha = 2,
-P 0 -> 12 over 20 s, 2001 points), at N = 3 and N = 10; then the cost each analysis output adds
+P 0 -> 12 over 20 s, 2001 points) and with constant inputs (v = 5, 6001 points: what FMPy's
+recording of every output costs by itself), at N = 3 and N = 10; then the cost each analysis output adds
 to the tip alone (the table of docs/fmu.md), and the Fig. 5 sweep of critical_velocity over P
 (S = 1, alpha = 0, pi/3, 2pi/3, pi; P = 0..15 in 28 points each, 112 in all) read from one
 instance as Ba is stepped (the tracker) against a fresh instance at every point, with the chart
 docs/critical_velocity_tracked.png.
 
-Run by `cargo xtask bench`; CPU time of this process (time.process_time), each ratio from runs
-made one after the other in this run.
+Run by `cargo xtask bench`; CPU time of this process (time.process_time), the least of three
+runs each, every ratio from runs made one after the other in this run.
 """
 
 import argparse
@@ -32,16 +33,23 @@ def scene(name, ppb):
     if name == "flow ramp":
         sig = np.array([(0.0, 0.0), (60.0, 10.0)], dtype=[("time", float), ("v", float)])
         return sig, {"Ba": 10 / ppb, "alpha": math.pi / 3, "initial_state": 1}, 60.0
+    if name == "constant inputs":
+        sig = np.array([(0.0, 5.0), (60.0, 5.0)], dtype=[("time", float), ("v", float)])
+        return sig, {"v": 5.0}, 60.0
     sig = np.array([(0.0, 0.0), (20.0, 12 / ppb)], dtype=[("time", float), ("Ba", float)])
     return sig, {"v": 3.0, "alpha": 2.0}, 20.0
 
 
-def cost(fmu, name, ppb, outputs, n_modes):
+def cost(fmu, name, ppb, outputs, n_modes, runs=3):
+    """The least CPU time of `runs` runs (the machine is shared: the least is the least disturbed)."""
     sig, start, stop = scene(name, ppb)
     start = dict(start, N=n_modes)
-    t = time.process_time()
-    simulate_fmu(fmu, stop_time=stop, output_interval=0.01, start_values=start, input=sig, output=outputs)
-    return time.process_time() - t
+    best = math.inf
+    for _ in range(runs):
+        t = time.process_time()
+        simulate_fmu(fmu, stop_time=stop, output_interval=0.01, start_values=start, input=sig, output=outputs)
+        best = min(best, time.process_time() - t)
+    return best
 
 
 def fig5(fmu, out_png):
@@ -110,7 +118,7 @@ def main():
     print("| scene | N | tip only (s) | every output (s) | ratio |")
     print("|---|---|---|---|---|")
     for n_modes in [3] if args.quick else [3, 10]:
-        for name in ["flow ramp", "field sweep"]:
+        for name in ["flow ramp", "field sweep", "constant inputs"]:
             tip = cost(args.fmu, name, ppb, ["eta1"], n_modes)
             allo = cost(args.fmu, name, ppb, every, n_modes)
             print(f"| {name} | {n_modes} | {tip:.3f} | {allo:.3f} | {allo / tip:.2f} |", flush=True)

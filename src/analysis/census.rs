@@ -49,6 +49,10 @@ pub(super) struct Census {
 /// Ghosts are watched within this many trust distances of where they were last seen.
 const GHOST_REACH: f64 = 4.0;
 
+/// The mirror image of a member is watched when Newton's first step from it is at most this
+/// (max-norm, rad).
+const MIRROR_REACH: f64 = 1.0;
+
 /// Newton iterations from a member's mirror image (a root born there is near it).
 const MIRROR_ITERATIONS: usize = 8;
 
@@ -58,7 +62,8 @@ const MAX_GHOSTS: usize = 8;
 impl Tracker {
     /// How many stable equilibria the branch search finds at `key`.
     pub(super) fn stable_equilibria(&mut self, key: LoadKey) -> Result<i32, AnalysisError> {
-        let followed = self.equilibrium(key)?.q;
+        let eq = self.equilibrium(key)?;
+        let followed = Member { q: eq.q, stable: eq.stable, det_positive: true };
         if let Some(c) = self.census.as_ref().filter(|c| c.key == key) {
             return Ok(c.stable);
         }
@@ -81,7 +86,7 @@ impl Tracker {
             None => {
                 self.counts.full_censuses += 1;
                 let loads = Loads::steady(key.0, key.1, key.2);
-                let found = self.model.equilibria(&loads, std::slice::from_ref(&followed))?;
+                let found = self.model.equilibria(&loads, std::slice::from_ref(&followed.q))?;
                 let mut members = Vec::with_capacity(found.len());
                 for (q, stable) in found {
                     let n = q.len();
@@ -114,7 +119,7 @@ impl Tracker {
     }
 
     /// The census at `key` carried from `prev`, or why it cannot be.
-    fn track_census(&mut self, prev: &Census, key: LoadKey, followed: &[f64]) -> Result<Census, &'static str> {
+    fn track_census(&mut self, prev: &Census, key: LoadKey, followed: &Member) -> Result<Census, &'static str> {
         let loads = Loads::steady(key.0, key.1, key.2);
         let mut members: Vec<Member> = Vec::with_capacity(prev.members.len());
         for m in &prev.members {
@@ -123,22 +128,38 @@ impl Tracker {
                 return Err("det K_q of a member changed sign (a fold or branch point)");
             }
             // A change of stability through a complex pair (det K_q keeps its sign) creates no
-            // equilibrium: the member is counted with its new stability.
-            let stable = self.model.is_stable(&sol.q, &loads).map_err(|_| "no eigenvalues at a member")?;
+            // equilibrium: the member is counted with its new stability (the followed
+            // equilibrium's, if it is that one).
+            let stable = if sol.q.iter().zip(&followed.q).all(|(x, y)| (x - y).abs() < SAME_ROOT) {
+                followed.stable
+            } else {
+                self.model.is_stable(&sol.q, &loads).map_err(|_| "no eigenvalues at a member")?
+            };
             let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 10.0 * SAME_ROOT);
             if members.iter().any(|o| same(&o.q, &sol.q)) {
                 return Err("two members merged");
             }
             members.push(Member { q: sol.q, stable, det_positive: m.det_positive });
         }
-        if !members.iter().any(|m| m.q.iter().zip(followed).all(|(x, y)| (x - y).abs() < SAME_ROOT)) {
+        if !members.iter().any(|m| m.q.iter().zip(&followed.q).all(|(x, y)| (x - y).abs() < SAME_ROOT)) {
             return Err("the followed equilibrium is not a member");
         }
         let ghosts: Vec<_> = prev.ghosts.iter().filter(|(_, at)| CENSUS_TRUST.distance(*at, key) <= GHOST_REACH).cloned().collect();
         // The branch search seeds the mirror image of every root (near-symmetric fields have
         // mirror pairs, one of which may be born while the other is tracked): a short Newton run
         // from each stable member's mirror image watches for such a birth.
-        let mirrors: Vec<Vec<f64>> = members.iter().filter(|m| m.stable).map(|m| m.q.iter().map(|x| -x).collect()).collect();
+        // (Only where the first Newton step from the mirror image is short: a root born at the
+        // mirror image is close to it.)
+        let mut mirrors: Vec<Vec<f64>> = Vec::new();
+        for m in members.iter().filter(|m| m.stable) {
+            let mirror: Vec<f64> = m.q.iter().map(|x| -x).collect();
+            let n = mirror.len();
+            let mut kq = nalgebra::DMatrix::zeros(n, n);
+            let Ok(k) = self.model.static_residual(&mirror, &loads, Some(&mut kq)) else { continue };
+            if kq.lu().solve(&k).is_some_and(|step| step.amax() <= MIRROR_REACH) {
+                mirrors.push(mirror);
+            }
+        }
         let short = NewtonOptions { max_iterations: MIRROR_ITERATIONS, ..NewtonOptions::default() };
         for (q, opts) in ghosts.iter().map(|(q, _)| (q, NewtonOptions::default())).chain(mirrors.iter().map(|q| (q, short))) {
             if let Ok(sol) = self.model.newton_static(&loads, q, opts) {

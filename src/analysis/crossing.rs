@@ -15,6 +15,7 @@ use super::cache::{FieldKey, FIELD_TRUST};
 use super::{AnalysisError, Critical, Tracker};
 use crate::model::branches::{FlowPath, Instability, Parameter, PathCritical, PathEvent};
 use crate::model::sensitivity::{CriticalSensitivity, DesignParameter, SensitivityError};
+use crate::model::stability::StabilityReport;
 use crate::model::statics::NewtonOptions;
 use crate::model::{Loads, Model};
 use crate::simulation::DynamicSettle;
@@ -27,6 +28,44 @@ const EIGENVALUE_GAP: f64 = 1e-6;
 /// max(1, v)): the step applied, the error left is of the order of its square, far below the
 /// path's own tolerance of 1e-7 (the sensitivities refine it further, to 1e-12).
 const TRACK_STEP: f64 = 1e-5;
+
+/// Crossings the predictor extrapolates from: three, a quadratic in the distance along the
+/// field's motion (its error is of the order of the field's step cubed).
+const PREDICTOR_POINTS: usize = 3;
+
+/// v_cr and the equilibrium at `key` extrapolated from the last crossings `history` (oldest
+/// first) when they and `key` lie on one line in the field (a sweep); None otherwise.
+fn predict(history: &[(FieldKey, f64, Vec<f64>)], key: FieldKey) -> Option<(f64, Vec<f64>)> {
+    let (last, _, _) = history.last()?;
+    if history.len() < 2 {
+        return None;
+    }
+    let d = (key.0 - last.0, key.1 - last.1);
+    let norm = d.0.hypot(d.1);
+    if norm == 0.0 {
+        return None;
+    }
+    // The coordinate of each point along the line through the last point and the new field.
+    let mut s = Vec::with_capacity(history.len());
+    for (f, _, _) in history {
+        let r = (f.0 - last.0, f.1 - last.1);
+        let along = (r.0 * d.0 + r.1 * d.1) / norm;
+        if (r.0 - along * d.0 / norm).hypot(r.1 - along * d.1 / norm) > 1e-9 * norm.max(along.abs()) {
+            return None;
+        }
+        s.push(along);
+    }
+    // Lagrange weights at s = norm (the new field) through the points' coordinates.
+    let weights: Vec<f64> =
+        (0..s.len()).map(|i| (0..s.len()).filter(|&j| j != i).map(|j| (norm - s[j]) / (s[i] - s[j])).product()).collect();
+    if weights.iter().any(|w| !w.is_finite()) {
+        return None;
+    }
+    let v = history.iter().zip(&weights).map(|((_, v, _), w)| w * v).sum();
+    let n = history[0].2.len();
+    let q = (0..n).map(|k| history.iter().zip(&weights).map(|((_, _, q), w)| w * q[k]).sum()).collect();
+    Some((v, q))
+}
 
 /// A Hopf crossing: v_cr, the equilibrium there and the crossing eigenvalue (Im > 0).
 #[derive(Debug, Clone)]
@@ -47,8 +86,9 @@ pub(super) struct FieldAnalysis {
     anchor: FieldKey,
     /// The crossing to track from (None: the path cannot be tracked).
     crossing: Option<HopfCrossing>,
-    /// The field and v_cr before this one (the predictor's other point).
-    previous: Option<(FieldKey, f64)>,
+    /// The last crossings (field, v_cr, equilibrium), oldest first, this one last: the
+    /// predictor's points (at most [`PREDICTOR_POINTS`]).
+    history: Vec<(FieldKey, f64, Vec<f64>)>,
     /// dv_cr/d(P, alpha), computed on request.
     sensitivity: Option<Result<CriticalSensitivity, SensitivityError>>,
 }
@@ -104,7 +144,9 @@ impl Tracker {
             None => {
                 self.counts.full_paths += 1;
                 let path = self.model.flow_path(key.0, key.1, self.v_max, &self.opts, &mut DynamicSettle::default())?;
-                FieldAnalysis { key, crossing: crossing_of(&path), path, anchor: key, previous: None, sensitivity: None }
+                let crossing = crossing_of(&path);
+                let history = crossing.iter().map(|c| (key, c.v, c.q.clone())).collect();
+                FieldAnalysis { key, crossing, path, anchor: key, history, sensitivity: None }
             }
         };
         self.field = Some(next);
@@ -125,38 +167,27 @@ impl Tracker {
         if !Model::statically_stable(&rest.stiffness, 0.0) {
             return Err("the rest equilibrium lost its stability");
         }
-        // v_cr predicted along the field's motion (a secant through the last two crossings when
-        // the field keeps its direction), then Newton on the Hopf system.
-        let v_pred = match prev.previous {
-            Some((f0, v0)) => {
-                let (d1, d2) = ((prev.key.0 - f0.0, prev.key.1 - f0.1), (p - prev.key.0, alpha - prev.key.1));
-                let n1 = d1.0 * d1.0 + d1.1 * d1.1;
-                let s = if n1 > 0.0 { (d1.0 * d2.0 + d1.1 * d2.1) / n1 } else { 0.0 };
-                let along = (d2.0 - s * d1.0).hypot(d2.1 - s * d1.1) <= 1e-9 * (d2.0.hypot(d2.1)).max(1e-300);
-                if along && s.is_finite() {
-                    crossing.v + s * (crossing.v - v0)
-                } else {
-                    crossing.v
-                }
-            }
-            None => crossing.v,
-        };
-        let (pt, v) = self
+        // v_cr and the equilibrium there predicted along the field's motion (a polynomial
+        // through the last crossings while the field keeps its direction), then Newton on the
+        // Hopf system.
+        let (v_pred, q_pred) = predict(&prev.history, key).unwrap_or((crossing.v, crossing.q.clone()));
+        let hopf = self
             .model
-            .refine_hopf_to(p, alpha, v_pred, &crossing.q, crossing.lambda, TRACK_STEP)
+            .refine_hopf_to(p, alpha, v_pred, &q_pred, crossing.lambda, TRACK_STEP)
             .map_err(|_| "Newton on the Hopf system did not converge")?;
+
+        let v = hopf.v_cr;
         if !(v > 0.0 && v < self.v_max) {
             return Err("the tracked crossing left the scanned range of v");
         }
-        let loads = Loads::steady(pt.loads.v, p, alpha);
-        let report = self.model.stability_at(&pt.q, &loads).map_err(|_| "no eigenvalues at the crossing")?;
-        let lambda = pt.eigenvalue;
+        let report = StabilityReport::from_eigenvalues(hopf.eigenvalues);
+        let lambda = hopf.point.eigenvalue;
         // The crossing pair must be the rightmost, with every other eigenvalue clearly stable.
         let others = report.eigenvalues.iter().filter(|z| (**z - lambda).norm() > 1e-8 && (**z - lambda.conj()).norm() > 1e-8);
         if others.map(|z| z.re).fold(f64::NEG_INFINITY, f64::max) > -EIGENVALUE_GAP {
             return Err("another eigenvalue nears the imaginary axis at the crossing");
         }
-        let q = pt.q.clone();
+        let q = hopf.point.q;
         let critical = PathCritical {
             v_cr: Some(v),
             kind: Instability::Flutter,
@@ -169,8 +200,14 @@ impl Tracker {
             key,
             path,
             anchor: prev.anchor,
-            crossing: Some(HopfCrossing { v, q, lambda }),
-            previous: Some((prev.key, crossing.v)),
+            crossing: Some(HopfCrossing { v, q: q.clone(), lambda }),
+            history: prev
+                .history
+                .iter()
+                .skip(prev.history.len().saturating_sub(PREDICTOR_POINTS - 1))
+                .cloned()
+                .chain([(key, v, q)])
+                .collect(),
             sensitivity: None,
         })
     }

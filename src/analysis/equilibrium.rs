@@ -9,11 +9,12 @@
 //! and `det K_q` kept its sign (no fold or branch point between); within [`CROSSING_BAND`] of
 //! v_cr, where the path's own bisection decides stable or not, the branch rule is asked.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::cache::{LoadKey, EQUILIBRIUM_STEP};
 use super::{AnalysisError, Equilibrium, Tracker};
 use crate::model::branches::Parameter;
+use crate::model::stability::StabilityReport;
 use crate::model::statics::NewtonOptions;
 use crate::model::Loads;
 use crate::simulation::DynamicSettle;
@@ -21,6 +22,13 @@ use crate::simulation::DynamicSettle;
 /// Within this distance of v_cr the equilibrium is solved on the path (the path locates v_cr
 /// to `PathOptions::tolerance` = 1e-7, and which side a v is on decides `stable`).
 const CROSSING_BAND: f64 = 1e-6;
+
+/// The chord iteration's matrix is recomputed at least every this many steps.
+const REFRESH_EVERY: usize = 4;
+
+/// The chord iteration gives up when a step is more than this fraction of the one before (it
+/// contracts by about the relative change of K_q, small between nearby loads).
+const CHORD_CONTRACTION: f64 = 0.05;
 
 /// The real part above which an equilibrium counts as unstable (the branch rule's test).
 const UNSTABLE_REAL: f64 = 1e-12;
@@ -31,6 +39,30 @@ pub(super) struct Followed {
     pub key: LoadKey,
     pub value: Equilibrium,
     det_positive: bool,
+    /// `K_q` at this or an earlier followed equilibrium (the predictor's and the chord's matrix).
+    stiffness: DMatrix<f64>,
+    /// Steps since `stiffness` was computed.
+    since_refresh: usize,
+    /// The followed equilibrium before this one, if it was carried here (the secant
+    /// predictor's other point).
+    before: Option<(LoadKey, Vec<f64>)>,
+}
+
+/// q at `key` on the line through the equilibria `(k0, q0)` and `(k1, q1)`, if the three loads
+/// lie on one line (a ramp or sweep); None otherwise.
+fn secant(k0: LoadKey, q0: &[f64], k1: LoadKey, q1: &[f64], key: LoadKey) -> Option<Vec<f64>> {
+    let d0 = [k1.0 - k0.0, k1.1 - k0.1, k1.2 - k0.2];
+    let d1 = [key.0 - k1.0, key.1 - k1.1, key.2 - k1.2];
+    let n0: f64 = d0.iter().map(|x| x * x).sum();
+    if n0 == 0.0 {
+        return None;
+    }
+    let t = d0.iter().zip(&d1).map(|(a, b)| a * b).sum::<f64>() / n0;
+    let off = d0.iter().zip(&d1).map(|(a, b)| (b - t * a).abs()).fold(0.0, f64::max);
+    if !t.is_finite() || off > 1e-9 * d1.iter().fold(0.0f64, |m, x| m.max(x.abs())) {
+        return None;
+    }
+    Some(q1.iter().zip(q0).map(|(a, b)| a + t * (a - b)).collect())
 }
 
 impl Tracker {
@@ -68,8 +100,18 @@ impl Tracker {
                 } else {
                     f64::NAN
                 };
-                let det_positive = self.det_positive(&eq.q, &loads)?;
-                Followed { key, value: Equilibrium { q: eq.q, stable: eq.stable, margin }, det_positive }
+                let n = eq.q.len();
+                let mut stiffness = DMatrix::zeros(n, n);
+                self.model.static_residual(&eq.q, &loads, Some(&mut stiffness))?;
+                let det_positive = stiffness.clone().lu().determinant() > 0.0;
+                Followed {
+                    key,
+                    value: Equilibrium { q: eq.q, stable: eq.stable, margin },
+                    det_positive,
+                    stiffness,
+                    since_refresh: 0,
+                    before: None,
+                }
             }
         };
         let value = next.value.clone();
@@ -77,12 +119,28 @@ impl Tracker {
         Ok(value)
     }
 
-    /// Whether `det K_q > 0` at the equilibrium q of `loads`.
-    fn det_positive(&mut self, q: &[f64], loads: &Loads) -> Result<bool, AnalysisError> {
-        let n = q.len();
-        let mut kq = nalgebra::DMatrix::zeros(n, n);
-        self.model.static_residual(q, loads, Some(&mut kq))?;
-        Ok(kq.lu().determinant() > 0.0)
+    /// The root of K at `loads` by the chord iteration `q -= kq^-1 K(q)` from `guess` to
+    /// Newton's tolerance (|K| <= 1e-12), or None if it contracts too slowly.
+    fn chord(&mut self, loads: &Loads, guess: &[f64], kq: &DMatrix<f64>) -> Option<Vec<f64>> {
+        let lu = kq.clone().lu();
+        let mut q = guess.to_vec();
+        let mut last = f64::INFINITY;
+        for _ in 0..8 {
+            let k = self.model.static_residual(&q, loads, None).ok()?;
+            if k.amax() <= NewtonOptions::default().tolerance {
+                return Some(q);
+            }
+            let step = lu.solve(&k)?;
+            let size = step.amax();
+            if !size.is_finite() || size > CHORD_CONTRACTION * last {
+                return None;
+            }
+            for (x, d) in q.iter_mut().zip(step.iter()) {
+                *x -= d;
+            }
+            last = size;
+        }
+        None
     }
 
     /// The equilibrium at `key` carried from `prev`, or why it cannot be.
@@ -99,43 +157,63 @@ impl Tracker {
         let from = Loads::steady(prev.key.0, prev.key.1, prev.key.2);
         let loads = Loads::steady(v, p, alpha);
         let q0 = &prev.value.q;
-        // Predictor: K_q dq = -sum_k dK/dlambda_k dlambda_k at the last equilibrium.
-        let n = q0.len();
-        let mut kq = nalgebra::DMatrix::zeros(n, n);
-        self.model.static_residual(q0, &from, Some(&mut kq)).map_err(|_| "no stiffness at the last equilibrium")?;
-        let mut rhs = DVector::zeros(n);
-        for (par, d) in
-            [(Parameter::FlowVelocity, v - from.v), (Parameter::MagneticLoad, p - from.p), (Parameter::FieldAngle, alpha - from.alpha)]
-        {
-            if d != 0.0 {
-                rhs -= self.model.load_derivative(q0, &from, par).map_err(|_| "no load derivative")? * d;
+        // Predictor: the secant through the last two equilibria along a ramp, else the tangent
+        // K_q dq = -sum_k dK/dlambda_k dlambda_k at the last one.
+        let guess = match prev.before.as_ref().and_then(|(k, q)| secant(*k, q, prev.key, q0, key)) {
+            Some(g) => g,
+            None => {
+                let mut rhs = DVector::zeros(q0.len());
+                for (par, d) in [
+                    (Parameter::FlowVelocity, v - from.v),
+                    (Parameter::MagneticLoad, p - from.p),
+                    (Parameter::FieldAngle, alpha - from.alpha),
+                ] {
+                    if d != 0.0 {
+                        rhs -= self.model.load_derivative(q0, &from, par).map_err(|_| "no load derivative")? * d;
+                    }
+                }
+                let dq = prev.stiffness.clone().lu().solve(&rhs).ok_or("K_q is singular at the last equilibrium")?;
+                q0.iter().zip(dq.iter()).map(|(a, b)| a + b).collect()
             }
-        }
-        let dq = kq.lu().solve(&rhs).ok_or("K_q is singular at the last equilibrium")?;
-        let guess: Vec<f64> = q0.iter().zip(dq.iter()).map(|(a, b)| a + b).collect();
-        let sol = self.model.newton_static(&loads, &guess, NewtonOptions::default()).map_err(|_| "Newton did not converge")?;
+        };
+        let step = guess.iter().zip(q0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        // Chord Newton: K_q of the last equilibrium (refreshed every few steps), one residual an
+        // iteration; the full Newton where it contracts too slowly.
+        let (q, mut stiffness, mut since_refresh) = match self.chord(&loads, &guess, &prev.stiffness) {
+            Some(q) if prev.since_refresh < REFRESH_EVERY => (q, prev.stiffness.clone(), prev.since_refresh + 1),
+            _ => {
+                let sol = self.model.newton_static(&loads, &guess, NewtonOptions::default()).map_err(|_| "Newton did not converge")?;
+                (sol.q, sol.stiffness, 0)
+            }
+        };
         // The root must stay near the predictor (another branch's roots are far): within the
         // predicted step, plus a share of the loads' step for what the first order misses (the
         // flow enters K as v^2, so at rest its first-order step is zero).
-        let correction = sol.q.iter().zip(&guess).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        if correction > dq.amax() + 0.05 * EQUILIBRIUM_STEP.distance(prev.key, key) + 1e-9 {
+        let correction = q.iter().zip(&guess).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        if correction > step + 0.05 * EQUILIBRIUM_STEP.distance(prev.key, key) + 1e-9 {
             return Err("Newton's root is farther from the predictor than the step");
         }
-        let det_positive = sol.stiffness.clone().lu().determinant() > 0.0;
-        if det_positive != prev.det_positive {
-            return Err("det K_q changed sign (a fold or branch point between the loads)");
-        }
         // On a path lost at a Hopf point the branch is stable below v_cr and unstable above it;
-        // with eigenvalues, that is checked.
+        // with eigenvalues (whose linearisation brings K_q at the root), that is checked.
         let (stable, margin) = if self.margins {
-            let report = self.model.stability_at(&sol.q, &loads).map_err(|_| "no eigenvalues")?;
+            let lin = self.model.linearise(&q, &loads).map_err(|_| "no linearisation")?;
+            stiffness = lin.stiffness.clone();
+            since_refresh = 0;
+            let report = StabilityReport::from_eigenvalues(lin.eigenvalues().map_err(|_| "no eigenvalues")?);
             (report.max_real <= UNSTABLE_REAL, report.max_real)
         } else {
             (v < v_cr, f64::NAN)
         };
+        // det K_q at the root where K_q is fresh (a fold or branch point between would flip it;
+        // between refreshes the chord's contraction watches for one).
+        let det_positive = if since_refresh == 0 { stiffness.clone().lu().determinant() > 0.0 } else { prev.det_positive };
+        if det_positive != prev.det_positive {
+            return Err("det K_q changed sign (a fold or branch point between the loads)");
+        }
         if (v < v_cr) != stable {
             return Err("the stability does not match the side of v_cr");
         }
-        Ok(Followed { key, value: Equilibrium { q: sol.q, stable, margin }, det_positive })
+        let before = Some((prev.key, q0.clone()));
+        Ok(Followed { key, value: Equilibrium { q, stable, margin }, det_positive, stiffness, since_refresh, before })
     }
 }

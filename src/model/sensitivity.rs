@@ -133,6 +133,20 @@ pub struct CriticalSensitivity {
     pub kink: Vec<bool>,
 }
 
+/// A Hopf point refined by [`Model::refine_hopf_to`].
+#[derive(Debug, Clone)]
+pub struct HopfRefinement {
+    /// The eigen-point where the last Newton step was computed.
+    pub point: EigenPoint,
+    /// v_cr with that step applied (Newton's quadratic convergence leaves an error of the order
+    /// of the step squared).
+    pub v_cr: f64,
+    /// Every eigenvalue at the eigen-point.
+    pub eigenvalues: Vec<Complex<f64>>,
+    /// `dRe lambda/dv` there (M35).
+    pub slope: f64,
+}
+
 /// The linearisation at an equilibrium with one simple eigenvalue lambda, its right and left
 /// vectors and the factorised K_q: what the derivative of that eigenvalue in any parameter
 /// needs (M35).
@@ -557,12 +571,10 @@ impl Model {
     /// `dRe lambda/dv` from M35 and the equilibrium re-solved at each v from the last one; to
     /// `|dv| <= 1e-12 max(1, v)` (`HOPF_TOL`).
     pub fn refine_hopf(&mut self, p: f64, alpha: f64, v: f64, q: &[f64], lambda: Complex<f64>) -> Result<EigenPoint, SensitivityError> {
-        Ok(self.refine_hopf_to(p, alpha, v, q, lambda, HOPF_TOL)?.0)
+        Ok(self.refine_hopf_to(p, alpha, v, q, lambda, HOPF_TOL)?.point)
     }
 
-    /// [`Model::refine_hopf`] stopped at the first Newton step below `tol max(1, v)`: the
-    /// eigen-point where that step was computed and v_cr with the step applied (Newton's
-    /// quadratic convergence leaves an error of the order of the step squared).
+    /// [`Model::refine_hopf`] stopped at the first Newton step below `tol max(1, v)`.
     pub fn refine_hopf_to(
         &mut self,
         p: f64,
@@ -571,7 +583,7 @@ impl Model {
         q: &[f64],
         lambda: Complex<f64>,
         tol: f64,
-    ) -> Result<(EigenPoint, f64), SensitivityError> {
+    ) -> Result<HopfRefinement, SensitivityError> {
         let (mut v, mut q, mut lambda) = (v, q.to_vec(), lambda);
         let mut last_step = f64::INFINITY;
         for _ in 0..12 {
@@ -589,7 +601,7 @@ impl Model {
             let step = -lambda.re / slope;
             let scale = v.abs().max(1.0);
             if step.abs() <= tol * scale {
-                return Ok((pt, v + step));
+                return Ok(HopfRefinement { point: pt, v_cr: v + step, eigenvalues: ev, slope });
             }
             // Newton converges quadratically from the path's 1e-7: a step that does not shrink
             // (above the rounding floor) means the crossing is not where the path put it.
@@ -597,7 +609,7 @@ impl Model {
             // (at larger N): the crossing is there to that accuracy.
             let stalled = step.abs() > 0.5 * last_step;
             if stalled && step.abs() <= HOPF_ROUNDING_FLOOR * scale {
-                return Ok((pt, v + step));
+                return Ok(HopfRefinement { point: pt, v_cr: v + step, eigenvalues: ev, slope });
             }
             if !step.is_finite() || (stalled && step.abs() > 1e-10 * scale) {
                 return Err(SensitivityError::HopfRefinement { v, re: lambda.re });

@@ -78,7 +78,8 @@ pub struct StabilityReport {
 const REAL_EIGENVALUE_TOL: f64 = 1e-8;
 
 impl StabilityReport {
-    fn from_eigenvalues(eigenvalues: Vec<Complex<f64>>) -> StabilityReport {
+    /// The report of a set of eigenvalues (any order).
+    pub fn from_eigenvalues(eigenvalues: Vec<Complex<f64>>) -> StabilityReport {
         let scale = eigenvalues.iter().map(|z| z.norm()).fold(1.0, f64::max);
         let top = eigenvalues[0];
         let real = top.im.abs() <= REAL_EIGENVALUE_TOL * scale;
