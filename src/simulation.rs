@@ -604,6 +604,8 @@ pub struct Simulation {
     critical_sensitivity: Option<Result<CriticalSensitivity, SensitivityError>>,
     /// What the last quasistatic step met (a jump, or no stable equilibrium).
     quasistatic_note: Option<QuasistaticNote>,
+    /// See [`Simulation::start_substitute`].
+    start_substitute: Option<f64>,
     /// Scratch for the solution served from the integrator's last step.
     scratch: Vec<f64>,
     /// [`Reduction::Auto`]'s linearised pipe at `state.auto.analysis` (derived data: recomputed
@@ -655,6 +657,7 @@ impl Simulation {
             path: None,
             critical_sensitivity: None,
             quasistatic_note: None,
+            start_substitute: None,
             scratch: Vec::new(),
             criterion: None,
             switches: Vec::new(),
@@ -737,10 +740,25 @@ impl Simulation {
     }
 
     /// Start at rest in the branch rule's equilibrium of the current loads
-    /// (src/model/branches/); returns whether it is stable (false: none is left).
+    /// (src/model/branches/); returns whether it is stable (false: none is left). Where no
+    /// equilibrium is found at the loads, at rest in the path's last stable equilibrium (at v_cr:
+    /// [`Simulation::start_substitute`]).
     pub fn start_at_equilibrium(&mut self) -> Result<bool, SimError> {
         self.state.field = (self.state.loads.p, self.state.loads.alpha);
-        let q = self.equilibrium()?;
+        self.start_substitute = None;
+        let q = match self.equilibrium() {
+            Ok(q) => q,
+            Err(e) => {
+                // No equilibrium at the loads (past v_cr the unstable branch ends at a fold and the
+                // branch search finds none): the pipe starts at rest where the path's stable
+                // branch ends, the nearest state of rest the branch rule knows.
+                let Ok(path) = self.flow_path() else { return Err(e) };
+                let Some((v_end, q)) = path.knots.last().cloned() else { return Err(e) };
+                self.start_substitute = Some(v_end);
+                self.state.analysis.equilibrium_stable = false;
+                q
+            }
+        };
         let stable = self.state.analysis.equilibrium_stable;
         let zero = vec![0.0; self.modes()];
         self.set_coordinates(&q, &zero)?;
@@ -763,6 +781,12 @@ impl Simulation {
             self.critical_sensitivity = None;
         }
         Ok(self.path.as_ref().expect("just computed"))
+    }
+
+    /// The v of the path's equilibrium [`Simulation::start_at_equilibrium`] started at because no
+    /// equilibrium was found at the loads (None: it started at the loads' own).
+    pub fn start_substitute(&self) -> Option<f64> {
+        self.start_substitute
     }
 
     /// What the last quasistatic step met, if anything (taken: the next call returns None).
@@ -1017,9 +1041,15 @@ impl Simulation {
         let key = Some((l.v, l.p, l.alpha));
         if self.state.analysis.margin_key != key || self.state.analysis.static_q.len() != self.model.modes() {
             let opts = self.path_options();
-            self.flow_path()?;
-            let path = self.path.as_ref().expect("computed");
-            let eq = self.model.equilibrium_on_path(path, l.v, &opts, &mut DynamicSettle::default())?;
+            let eq = match self.flow_path() {
+                Ok(_) => {
+                    let path = self.path.as_ref().expect("computed");
+                    self.model.equilibrium_on_path(path, l.v, &opts, &mut DynamicSettle::default())?
+                }
+                // The path's scan up to v_max failed beyond the loads' v: the rule's path up to v
+                // alone gives the same equilibrium.
+                Err(_) => self.model.path_equilibrium(&l, &opts, &mut DynamicSettle::default())?,
+            };
             let steady = Loads { v_rate: 0.0, ..l };
             let margin = self.model.stability_at(&eq.q, &steady)?.max_real;
             let cache = &mut self.state.analysis;

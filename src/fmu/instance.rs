@@ -305,7 +305,14 @@ impl Instance {
             check_model_exchange(&self.params)?;
         }
         let init = FmuError::Initialisation;
-        self.choose_modes(&mut config).map_err(init)?;
+        if let Err(e) = self.choose_modes(&mut config) {
+            // The analysis behind target_accuracy failed: the simulation goes on with N as set.
+            let at = self.inputs_in_own_units();
+            self.warn(&format!(
+                "target_accuracy = {}: the error estimate failed at {at} ({e}); N = {} is used",
+                self.params.target_accuracy, config.disc.modes
+            ));
+        }
         let mut sim = Simulation::new(config).map_err(init)?;
         let i = self.inputs;
         sim.set_loads(i.v, self.params.p_per_ba * i.ba, i.alpha, false).map_err(init)?;
@@ -318,6 +325,13 @@ impl Instance {
                 "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} ({below}); the pipe starts at rest in the unstable one",
                 l.v, l.p, l.alpha
             ));
+        }
+        if sim.start_substitute().is_some() {
+            let at = self.inputs_in_own_units();
+            let name = if self.physical.is_some() { "critical_flow_speed" } else { "critical_velocity" };
+            self.log(Level::Ok, Category::Solver, || {
+                format!("initial_state = 1: no static equilibrium was found at {at}; the pipe starts at rest where the stable branch ends, at {name}")
+            });
         }
         if self.params.initial_perturbation != 0.0 {
             let mut q = sim.q().to_vec();

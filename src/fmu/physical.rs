@@ -274,7 +274,9 @@ impl Instance {
                     PhysicalOutput::DucrDalpha => RealOutput::DvcrDalpha,
                 };
                 let (x, outcome) = self.output(regular)?;
-                return Ok(Some((x * u_per_v, outcome)));
+                // The unknown value of a failed analysis stays the unknown value.
+                let scaled = if x == super::values::UNKNOWN { x } else { x * u_per_v };
+                return Ok(Some((scaled, outcome)));
             }
             None if magpipe_only(r) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
             None => return Ok(None),

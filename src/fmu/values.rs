@@ -20,6 +20,15 @@ use crate::model::Loads;
 /// validated range of v is the min and max of `v` in the variable list.
 pub const VALIDATED_P: f64 = 20.0;
 
+/// What an analysis output that could not be computed at the current inputs reads: -1, outside
+/// the range of every one of them that has a bound (critical_velocity and the error estimates
+/// are >= 0, instability is 0..2, stable_equilibria >= 0); stability_margin, dvcr_dBa and
+/// dvcr_dalpha read 0 then, with instability = -1 (docs/fmu.md, "Analysis outputs").
+pub const UNKNOWN: f64 = -1.0;
+
+/// The Integer outputs' unknown value ([`UNKNOWN`]).
+pub const UNKNOWN_INTEGER: i32 = -1;
+
 impl Instance {
     /// Set Real variables.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmuResult {
@@ -192,7 +201,7 @@ impl Instance {
             RealOutput::DvcrDba => self.sensitivity_output().map(|(d, _, o)| (d * self.params.p_per_ba, o)),
             RealOutput::DvcrDalpha => self.sensitivity_output().map(|(_, d, o)| (d, o)),
             RealOutput::CriticalVelocityError => self.error_estimate().map(|(e, o)| (e.critical_velocity, o)),
-            RealOutput::TipError => self.error_estimate().map(|(e, o)| (length * e.tip, o)),
+            RealOutput::TipError => self.error_estimate().map(|(e, o)| (if e.tip == UNKNOWN { UNKNOWN } else { length * e.tip }, o)),
             RealOutput::ShapeX(k) => Ok((length * self.shape()?.0[k], Outcome::Ok)),
             RealOutput::ShapeY(k) => Ok((length * self.shape()?.1[k], Outcome::Ok)),
             RealOutput::Zeta1 => Ok((self.tip()?.zeta1, Outcome::Ok)),
@@ -250,12 +259,12 @@ impl Instance {
                         Ok((k, Outcome::Ok))
                     }
                     Err(e) => {
-                        let last = self.analysis_last.stable_equilibria;
+                        let at = self.inputs_in_own_units();
                         self.warn(&format!(
-                            "branch search at v = {}, P = {}, alpha = {} failed ({e}); stable_equilibria keeps its last value {last}",
-                            loads.v, loads.p, loads.alpha
+                            "stable_equilibria could not be computed at {at} (the branch search failed: {e}); it reads -1 (unknown)"
                         ));
-                        Ok((last, Outcome::Warning))
+                        self.analysis_last.stable_equilibria = UNKNOWN_INTEGER;
+                        Ok((UNKNOWN_INTEGER, Outcome::Warning))
                     }
                 }
             }
@@ -279,6 +288,25 @@ impl Instance {
         self.analysis.as_mut().expect("built by output_analysis")
     }
 
+    /// The current inputs as this FMU names them, in its units: `v = .., Ba = .. T, alpha = ..
+    /// rad` (MagPipePhysical: `U = .. m/s` for v).
+    pub(super) fn inputs_in_own_units(&self) -> String {
+        let i = &self.inputs;
+        let flow = match &self.physical {
+            Some(side) => format!("U = {} m/s", Num(side.u)),
+            None => format!("v = {}", Num(i.v)),
+        };
+        format!("{flow}, Ba = {} T, alpha = {} rad", Num(i.ba), Num(i.alpha))
+    }
+
+    /// This FMU's names of critical_velocity's error and of critical_velocity.
+    fn own_names(&self) -> (&'static str, &'static str) {
+        match self.physical {
+            Some(_) => ("critical_flow_speed_error", "critical_flow_speed"),
+            None => ("critical_velocity_error", "critical_velocity"),
+        }
+    }
+
     /// Log (logSolver) why trackers fell back to the full search since the last call.
     fn log_analysis_notes(&mut self) {
         let notes = self.analysis.as_mut().map(|a| a.take_notes()).unwrap_or_default();
@@ -287,9 +315,9 @@ impl Instance {
         }
     }
 
-    /// critical_velocity and stability_margin for the current inputs. If the analysis fails
-    /// (no static equilibrium found, say), the last values computed are returned with
-    /// fmi2Warning and a logged reason; outputs are never NaN.
+    /// critical_velocity and stability_margin for the current inputs. Where the analysis fails
+    /// (no static equilibrium found, say) they read [`UNKNOWN`] (critical_velocity, instability)
+    /// and 0 (stability_margin), with fmi2Warning and one logged reason; never NaN.
     fn analysis_output(&mut self) -> Result<(f64, f64, Outcome), FmuError> {
         let loads = self.output_analysis()?;
         if let Some(a) = self.cache.analysis {
@@ -302,29 +330,35 @@ impl Instance {
             outcome = Outcome::Warning;
         } else {
             let analysis = self.trackers();
-            match analysis.critical(&loads).and_then(|c| Ok((c, analysis.equilibrium(&loads)?))) {
-                Ok((c, eq)) => {
-                    let finite = |x: f64, last: f64| if x.is_finite() { x } else { last };
-                    let last = &mut self.analysis_last;
-                    last.critical_velocity = finite(c.critical_velocity, last.critical_velocity);
-                    last.stability_margin = finite(eq.margin, last.stability_margin);
-                    last.instability = c.instability;
-                }
-                Err(e) => {
-                    failure = Some(e);
-                    outcome = Outcome::Warning;
-                }
+            let critical = analysis.critical(&loads);
+            let equilibrium = analysis.equilibrium(&loads);
+            let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
+            let last = &mut self.analysis_last;
+            match critical.as_ref().ok().and_then(|c| finite(c.critical_velocity).map(|v| (v, c.instability))) {
+                Some((v, kind)) => (last.critical_velocity, last.instability) = (v, kind),
+                None => (last.critical_velocity, last.instability) = (UNKNOWN, UNKNOWN_INTEGER),
+            }
+            last.stability_margin = equilibrium.as_ref().ok().and_then(|e| finite(e.margin)).unwrap_or(0.0);
+            let (_, critical_name) = self.own_names();
+            if let Err(e) = critical.as_ref() {
+                failure = Some((format!("{critical_name} and instability read -1 (unknown)"), e.to_string()));
+            } else if let Err(e) = equilibrium.as_ref() {
+                failure = Some(("stability_margin reads 0 (unknown)".to_string(), e.to_string()));
+            }
+            if failure.is_some() {
+                outcome = Outcome::Warning;
             }
         }
         self.log_analysis_notes();
         let last = self.analysis_last;
         let a = (last.critical_velocity, last.stability_margin, outcome);
-        if let Some(e) = failure {
+        if let Some((what, e)) = failure {
             self.analysis_failed_for = Some(key);
-            self.warn(&format!(
-                "stability analysis at v = {}, P = {}, alpha = {} failed ({e}); critical_velocity and stability_margin keep their last values",
-                loads.v, loads.p, loads.alpha
-            ));
+            let at = self.inputs_in_own_units();
+            self.warn(&format!("the stability analysis failed at {at} ({e}); {what}"));
+        } else if self.analysis_failed_for == Some(key) {
+            let last = &mut self.analysis_last;
+            (last.critical_velocity, last.instability, last.stability_margin) = (UNKNOWN, UNKNOWN_INTEGER, 0.0);
         }
         self.cache.analysis = Some(a);
         Ok(a)
@@ -349,7 +383,8 @@ impl Instance {
         } else {
             self.trackers().critical_velocity_sensitivity(&held).map_err(|e| e.to_string())
         };
-        let where_ = format!("P = {}, alpha = {}", held.p, held.alpha);
+        let where_ = format!("Ba = {} T, alpha = {} rad", Num(self.inputs.ba), Num(self.inputs.alpha));
+        let (d_ba, d_alpha) = if self.physical.is_some() { ("dUcr_dBa", "dUcr_dalpha") } else { ("dvcr_dBa", "dvcr_dalpha") };
         let value = match result {
             Ok(c) if c.kind == Instability::None || c.at_rest => {
                 if first {
@@ -358,7 +393,7 @@ impl Instance {
                     } else {
                         "the pipe is stable up to v = 30 (critical_velocity = 30)"
                     };
-                    self.log(Level::Ok, Category::Solver, || format!("at {where_} {why}: dvcr_dBa and dvcr_dalpha are 0"));
+                    self.log(Level::Ok, Category::Solver, || format!("at {where_} {why}: {d_ba} and {d_alpha} are 0"));
                 }
                 (0.0, 0.0, analysis)
             }
@@ -378,7 +413,7 @@ impl Instance {
             }
             Err(e) => {
                 if first {
-                    self.warn(&format!("dvcr_dBa and dvcr_dalpha at {where_} are 0: {e}"));
+                    self.warn(&format!("{d_ba} and {d_alpha} at {where_} read 0 (unknown): {e}"));
                 }
                 (0.0, 0.0, Outcome::Warning)
             }
@@ -392,8 +427,8 @@ impl Instance {
 
     /// The estimated discretisation errors at the current inputs (src/accuracy.rs) from the
     /// trackers at N and 2N + 2 (src/analysis/accuracy.rs): that of critical_velocity depends
-    /// on the field only, that of the tip on the loads; if the estimate fails, zeros with
-    /// fmi2Warning and a logged reason.
+    /// on the field only, that of the tip on the loads; an estimate that fails reads [`UNKNOWN`]
+    /// (never 0, which would claim an exact result), with fmi2Warning and a logged reason.
     fn error_estimate(&mut self) -> Result<(ErrorEstimate, Outcome), FmuError> {
         let loads = self.output_analysis()?;
         if let Some((key, e, o)) = self.error_cache {
@@ -402,20 +437,28 @@ impl Instance {
             }
         }
         let analysis = self.trackers();
-        let estimate = analysis
-            .critical_velocity_error(&loads)
-            .and_then(|critical_velocity| Ok(ErrorEstimate { critical_velocity, tip: analysis.tip_error(&loads)? }));
+        let critical = analysis.critical_velocity_error(&loads);
+        let tip = analysis.tip_error(&loads);
         self.log_analysis_notes();
-        let (e, o) = match estimate {
-            Ok(e) => (e, Outcome::Ok),
-            Err(err) => {
-                self.warn(&format!(
-                    "error estimate at v = {}, P = {}, alpha = {} failed ({err}); critical_velocity_error and tip_error are 0",
-                    loads.v, loads.p, loads.alpha
-                ));
-                (ErrorEstimate { critical_velocity: 0.0, tip: 0.0 }, Outcome::Warning)
+        let (critical_name, _) = self.own_names();
+        let mut failed = Vec::new();
+        let mut value = |r: Result<f64, crate::analysis::AnalysisError>, name: &str| match r {
+            Ok(x) if x.is_finite() => x,
+            Ok(_) => {
+                failed.push(format!("{name} (not finite)"));
+                UNKNOWN
+            }
+            Err(e) => {
+                failed.push(format!("{name} ({e})"));
+                UNKNOWN
             }
         };
+        let e = ErrorEstimate { critical_velocity: value(critical, critical_name), tip: value(tip, "tip_error") };
+        let o = if failed.is_empty() { Outcome::Ok } else { Outcome::Warning };
+        if !failed.is_empty() {
+            let at = self.inputs_in_own_units();
+            self.warn(&format!("the discretisation error estimate failed at {at}: {}; it reads -1 (unknown)", failed.join(", ")));
+        }
         self.error_cache = Some((loads, e, o));
         Ok((e, o))
     }

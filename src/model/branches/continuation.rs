@@ -324,6 +324,7 @@ impl Tracer<'_> {
         // ends below the tolerance from both sides.
         let g = |rep: &Option<StabilityReport>| rep.as_ref().map_or(0.0, |r| r.max_real - UNSTABLE_REAL);
         let (mut a, mut b, mut pa, mut rb) = (xa[n], xb[n], xa.clone(), rep_b);
+        let mut pb = xb.clone();
         let (_, rep_a) = self.stability(xa)?;
         let (mut ga, mut gb) = (g(&rep_a).min(0.0), rb.max_real - UNSTABLE_REAL);
         let tol = opts.tolerance;
@@ -339,8 +340,15 @@ impl Tracer<'_> {
                 m = 0.5 * (a + b);
             }
             m = m.clamp(lo + 0.5 * tol, hi - 0.5 * tol);
-            let q0 = pa.as_slice()[..n].to_vec();
-            let sol = self.model.newton_static(&self.loads(m), &q0, NewtonOptions::default())?;
+            // Newton from the chord between the bracket's points (from the stable end alone if
+            // that fails: a strongly curved branch).
+            let w = (m - a) / (b - a);
+            let chord: Vec<f64> = (0..n).map(|i| pa[i] + w * (pb[i] - pa[i])).collect();
+            let loads = self.loads(m);
+            let sol = match self.model.newton_static(&loads, &chord, NewtonOptions::default()) {
+                Ok(sol) => sol,
+                Err(_) => self.model.newton_static(&loads, &pa.as_slice()[..n], NewtonOptions::default())?,
+            };
             let pm = self.point(&sol.q, m);
             let (stable, rep) = self.stability(&pm)?;
             if stable {
@@ -351,7 +359,7 @@ impl Tracer<'_> {
                 last = 1;
             } else {
                 let r = rep.expect("v != 0 on a flutter watch");
-                (b, gb) = (m, r.max_real - UNSTABLE_REAL);
+                (b, gb, pb) = (m, r.max_real - UNSTABLE_REAL, pm);
                 rb = r;
                 if last == -1 {
                     ga *= 0.5;
