@@ -109,10 +109,30 @@ pub fn error_estimate(config: &SimConfig, loads: &Loads) -> Result<(Converged, E
     Ok((coarse, estimate_between(&coarse, n, &fine, m)))
 }
 
+/// The N that [`modes_for_accuracy`] chose for a target, and what it reaches there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModesChoice {
+    /// The N chosen: the smallest whose estimate meets the target, or [`MAX_CHOSEN_MODES`].
+    pub modes: usize,
+    /// The estimated errors at that N (against N + 2).
+    pub estimate: ErrorEstimate,
+    /// v_cr at that N (the estimate of v_cr is relative to it).
+    pub critical_velocity: f64,
+    /// Whether the estimate meets the target; false only at [`MAX_CHOSEN_MODES`].
+    pub met: bool,
+}
+
+impl ModesChoice {
+    /// The estimated relative error of v_cr (the absolute one over |v_cr|).
+    pub fn relative_critical_velocity_error(&self) -> f64 {
+        self.estimate.critical_velocity / self.critical_velocity.abs()
+    }
+}
+
 /// The smallest N whose estimated errors meet `target` at `loads`: predicted from the error at
-/// N = 3 with the convergence model, then checked by one comparison with N + 2 (and raised by 2
-/// until that check passes or [`MAX_CHOSEN_MODES`] is reached). Returns N and its estimate.
-pub fn modes_for_accuracy(config: &SimConfig, loads: &Loads, target: f64) -> Result<(usize, ErrorEstimate), SimError> {
+/// N = 3 with the convergence model, then checked by one comparison with N + 2 (and raised by 2,
+/// at most to [`MAX_CHOSEN_MODES`], until that check passes; `met` says whether it did).
+pub fn modes_for_accuracy(config: &SimConfig, loads: &Loads, target: f64) -> Result<ModesChoice, SimError> {
     let base = SimConfig { disc: Discretisation::for_modes(3), ..*config };
     let (at3, e3) = error_estimate(&base, loads)?;
     let scale = e3.critical_velocity / (target * at3.critical_velocity.abs()).max(f64::MIN_POSITIVE);
@@ -123,9 +143,10 @@ pub fn modes_for_accuracy(config: &SimConfig, loads: &Loads, target: f64) -> Res
         let coarse = converged_at(config, n, loads)?;
         let fine = converged_at(config, n + 2, loads)?;
         let e = estimate_between(&coarse, n, &fine, n + 2);
-        if e.meets(target, coarse.critical_velocity) || n + 2 > MAX_CHOSEN_MODES {
-            return Ok((n, e));
+        let met = e.meets(target, coarse.critical_velocity);
+        if met || n >= MAX_CHOSEN_MODES {
+            return Ok(ModesChoice { modes: n, estimate: e, critical_velocity: coarse.critical_velocity, met });
         }
-        n += 2;
+        n = (n + 2).min(MAX_CHOSEN_MODES);
     }
 }

@@ -82,7 +82,7 @@ fn the_fmu_reproduces_the_core_simulation_bit_for_bit() {
     let mut f = Fmu::new("fmu");
     assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA, vr::INITIAL_PERTURBATION], &[10.0, ba, PI / 3.0, 1e-3]), OK);
     assert_eq!(f.set_integer(&[vr::INITIAL_STATE], &[1]), OK);
-    f.init_unstable();
+    f.init();
 
     let method = Method::from_settings(start::SOLVER, start::TOLERANCE, start::RK4_STEP).unwrap();
     let mut sim = core_sim(1, method);
@@ -265,7 +265,7 @@ fn fmu_state_restores_bit_identically_also_through_serialization() {
     let setup = |f: &mut Fmu| {
         assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA, vr::INITIAL_PERTURBATION], &[10.0, 10.0 / start::P_PER_BA, PI / 3.0, 1e-3]), OK);
         assert_eq!(f.set_integer(&[vr::INITIAL_STATE, vr::S], &[1, 2]), OK);
-        f.init_unstable();
+        f.init();
     };
     let h = 0.01 * start::T0;
     let mut a = Fmu::new("a");

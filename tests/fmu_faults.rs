@@ -54,11 +54,17 @@ fn setup_ok(f: &mut Fmu, ints: &[(u32, i32)], reals: &[(u32, f64)]) {
     for &(r, x) in ints {
         assert_eq!(f.set_integer(&[r], &[x]), OK, "fmi2SetInteger({r})");
     }
-    // (fmi2Warning for inputs outside the validated ranges, as the fold inputs are)
+    // (inputs outside the validated ranges, as the fold inputs are, are set with fmi2OK: the
+    // warning comes where they are used, at initialisation or the next step)
     for &(r, x) in reals {
-        let s = f.set_real(&[r], &[x]);
-        assert!(s == OK || s == WARNING, "fmi2SetReal({r}) returned {s}");
+        assert_eq!(f.set_real(&[r], &[x]), OK, "fmi2SetReal({r})");
     }
+}
+
+/// setup + enter + exit where the start inputs lie outside the validated ranges (v = 100):
+/// fmi2ExitInitializationMode warns.
+fn init_outside_validated_ranges(f: &mut Fmu) {
+    assert_eq!((f.setup(), f.enter_init(), f.exit_init()), (OK, OK, WARNING));
 }
 
 /// Steps of `h` until one does not return fmi2OK (at most `n`); the statuses of the last step
@@ -79,7 +85,7 @@ fn faults() -> Vec<Fault> {
             name: "diverging: DOPRI5 at tolerance 1, v = 100, q1 = 10",
             run: |f| {
                 setup_ok(f, &[(vr::SOLVER, 2)], &[(vr::TOLERANCE, 1.0), (vr::V, 100.0), (vr::INITIAL_PERTURBATION, 10.0)]);
-                f.init();
+                init_outside_validated_ranges(f);
                 step_until_failure(f, 1.0, 10)
             },
             statuses: &[DISCARD, ERROR],
@@ -89,7 +95,7 @@ fn faults() -> Vec<Fault> {
             name: "diverging: RK4 past its stability limit (step 0.05 at v = 100)",
             run: |f| {
                 setup_ok(f, &[(vr::SOLVER, 1)], &[(vr::RK4_STEP, 0.05), (vr::V, 100.0), (vr::INITIAL_PERTURBATION, 0.01)]);
-                f.init();
+                init_outside_validated_ranges(f);
                 step_until_failure(f, 1.0, 10)
             },
             statuses: &[DISCARD, ERROR],
@@ -99,7 +105,7 @@ fn faults() -> Vec<Fault> {
             name: "diverging: cubic model far outside its range (q1 = 10, v = 100)",
             run: |f| {
                 setup_ok(f, &[(vr::MODEL, 1)], &[(vr::V, 100.0), (vr::INITIAL_PERTURBATION, 10.0)]);
-                f.init();
+                init_outside_validated_ranges(f);
                 step_until_failure(f, 0.1, 10)
             },
             statuses: &[DISCARD, ERROR],
@@ -116,14 +122,26 @@ fn faults() -> Vec<Fault> {
             words: &["fmi2ExitInitializationMode: initialisation failed", "mass matrix is not positive definite"],
         },
         Fault {
-            name: "statics: initial_state = 1 past v_cr, where no stable equilibrium is left",
+            name: "statics: initial_state = 1 past v_cr, where no stable equilibrium is left (the README's scene)",
+            run: |f| {
+                let (v, ba, alpha) = (10.0, 10.0 / start::P_PER_BA, std::f64::consts::FRAC_PI_3);
+                setup_ok(f, &[(vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
+                // A scene asked for, not a fault: fmi2OK, and the start is said in logSolver.
+                assert_eq!(f.set_debug_logging(true, &["logSolver"]), OK);
+                vec![f.setup(), f.enter_init(), f.exit_init(), f.step(0.01)]
+            },
+            statuses: &[OK, OK, OK, OK],
+            words: &["initial_state = 1: no stable static equilibrium is left at v = 10", "starts at rest in the unstable one"],
+        },
+        Fault {
+            name: "statics: initial_state = 1 at the fold inputs, outside the validated ranges",
             run: |f| {
                 let [v, ba, alpha] = fold_inputs();
                 setup_ok(f, &[(vr::S, FOLD_S), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
                 vec![f.setup(), f.enter_init(), f.exit_init(), f.step(0.01)]
             },
             statuses: &[OK, OK, WARNING, OK],
-            words: &["initial_state = 1: no stable static equilibrium is left at v = 30", "starts at rest in the unstable one"],
+            words: &["v = 30 is outside the validated range [0, 20]", "outside the validated |P| <= 20"],
         },
         Fault {
             name: "statics: quasistatic rung (model = 3), inputs jump past v_cr",
@@ -134,7 +152,7 @@ fn faults() -> Vec<Fault> {
                 let [v, ba, alpha] = fold_inputs();
                 vec![ok, f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
-            statuses: &[OK, WARNING, WARNING, OK],
+            statuses: &[OK, OK, WARNING, OK],
             words: &[
                 "outside the validated range [0, 20]",
                 "no stable static equilibrium at v = 30",
@@ -149,7 +167,7 @@ fn faults() -> Vec<Fault> {
                 let [v, ba, alpha] = fold_inputs();
                 vec![f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
-            statuses: &[WARNING, WARNING, OK],
+            statuses: &[OK, WARNING, OK],
             words: &["outside the validated |P| <= 20", "no stable static equilibrium at v = 30", "linearised about the unstable one"],
         },
         Fault {
@@ -161,10 +179,11 @@ fn faults() -> Vec<Fault> {
                 let set = f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]);
                 let (read, values) = f.get_real(&[vr::CRITICAL_VELOCITY, vr::STABILITY_MARGIN]);
                 assert!(values.iter().all(|x| x.is_finite()), "{values:?}");
-                // The outputs keep their last values: a step still works.
+                // The outputs keep their last values: a step still works (and warns of the inputs
+                // outside the validated ranges, which it is the first to use).
                 vec![set, read, f.step(0.01)]
             },
-            statuses: &[WARNING, WARNING, OK],
+            statuses: &[OK, WARNING, WARNING],
             words: &["outside the validated range [0, 20]", "stability analysis at v = 30", "keep their last values"],
         },
         Fault {
@@ -238,7 +257,7 @@ fn after_an_error_only_reset_or_a_saved_state_bring_the_instance_back() {
     let [v, ba, alpha] = fold_inputs();
     let mut f = Fmu::logged("error");
     setup_ok(&mut f, &[(vr::S, FOLD_S), (vr::MODEL, 1), (vr::INITIAL_STATE, 1)], &[(vr::V, v), (vr::BA, ba), (vr::ALPHA, alpha)]);
-    f.take_messages(); // the warnings of inputs outside the validated ranges
+    assert!(f.take_messages().is_empty(), "set calls only refuse, they never warn");
     let (s, before_init) = f.get_state();
     assert_eq!(s, OK);
     assert_eq!(f.setup(), OK);

@@ -50,7 +50,8 @@ fn thousands_of_random_call_sequences_keep_every_invariant() {
 /// or an arbitrary number, set in a random order, with a random U): either a property is refused
 /// when it is set, or the combination at fmi2ExitInitializationMode, each with fmi2Error and a
 /// message, or the pipe initialises with the groups of `PhysicalPipe::derive` (within MagPipe's
-/// ranges) and steps with finite outputs; after each, fmi2Reset gives a usable instance.
+/// ranges; fmi2Warning exactly for a pipe shorter than 10 outer diameters or inputs outside the
+/// validated ranges) and steps with finite outputs; after each, fmi2Reset gives a usable instance.
 #[test]
 fn random_pipes_are_refused_with_a_message_or_simulated() {
     use magpipe::fmu::variables::{start, PipeParameter, PipeParameters};
@@ -58,7 +59,7 @@ fn random_pipes_are_refused_with_a_message_or_simulated() {
     let p0 = panics();
     let mut rng = Rng::new(env_or("MAGPIPE_FUZZ_SEED", 0x7069_7065_u64));
     let mut f = Fmu::logged_physical("pipes");
-    let (mut refused_when_set, mut refused_at_init, mut simulated) = (0, 0, 0);
+    let (mut refused_when_set, mut refused_at_init, mut simulated, mut warned) = (0, 0, 0, 0);
     let outputs = [vr::TIP_X, vr::TIP_Y, vr::ETA1, vr::STABILITY_MARGIN, vr::CRITICAL_FLOW_SPEED];
     for k in 0..env_or("MAGPIPE_FUZZ_PIPES", 300usize) {
         assert_eq!(f.reset(), OK);
@@ -105,10 +106,26 @@ fn random_pipes_are_refused_with_a_message_or_simulated() {
         } else {
             assert_eq!((f.setup(), f.enter_init()), (OK, OK));
             let s = f.exit_init();
-            assert!(s == OK || s == ERROR, "pipe {k}: fmi2ExitInitializationMode returned {s}");
+            assert!(s == OK || s == WARNING || s == ERROR, "pipe {k}: fmi2ExitInitializationMode returned {s}");
             let mut pipe = PipeParameters::default();
             values.iter().for_each(|&(var, x)| pipe.set_real(var, x));
             let derived = pipe.pipe().derive();
+            if s != ERROR {
+                // fmi2Warning only for what the FMU cannot vouch for: a pipe too short or thick
+                // for a slender beam (exactly where L / outer_diameter < 10), a flow or field
+                // outside the validated ranges.
+                let warnings = f.take_messages();
+                let slender = warnings.iter().any(|(_, m)| m.starts_with("L / outer_diameter = "));
+                assert_eq!(slender, pipe.length / pipe.outer_diameter < 10.0, "pipe {k}: {warnings:?}");
+                assert_eq!(s == WARNING, !warnings.is_empty(), "pipe {k}: {warnings:?}");
+                assert!(
+                    warnings
+                        .iter()
+                        .all(|(st, m)| *st == WARNING && (m.starts_with("L / outer_diameter = ") || m.contains(", outside the validated"))),
+                    "pipe {k}: {warnings:?}"
+                );
+                warned += usize::from(s == WARNING);
+            }
             if s == ERROR {
                 let m = message(&mut f);
                 assert!(m.starts_with("fmi2ExitInitializationMode: ") && m.len() > 40, "pipe {k}: {m}");
@@ -139,8 +156,11 @@ fn random_pipes_are_refused_with_a_message_or_simulated() {
     f.init();
     assert_eq!(f.real(vr::T0), magpipe::model::PhysicalPipe::ELASTOMER_WATER.derive().unwrap().t0);
     assert!((f.real(vr::T0) - start::T0).abs() < 1e-12);
-    eprintln!("pipes: {refused_when_set} refused when set, {refused_at_init} at initialisation, {simulated} simulated");
+    eprintln!(
+        "pipes: {refused_when_set} refused when set, {refused_at_init} at initialisation, {simulated} simulated ({warned} with fmi2Warning)"
+    );
     assert!(refused_when_set > 20 && refused_at_init > 20 && simulated > 20, "{refused_when_set} {refused_at_init} {simulated}");
+    assert!(warned > 0 && warned < simulated, "{warned} of {simulated}");
 }
 
 // ----- fixed regression cases ------------------------------------------------------------------
@@ -262,8 +282,60 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetReal(v = NaN)", false, Box::new(move |c| unsafe { fmi2SetReal(c, &vr::V, 1, &nan) })),
         ("fmi2SetReal(v = +inf)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &f64::INFINITY) })),
         ("fmi2SetReal(v = 1e300)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &1e300) })),
+        // Warnings where the values are used, with the final values (a set call only refuses).
         ("fmi2SetReal(v = -1, an aspirating pipe)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::V, 1, &-1.0) })),
-        ("fmi2SetReal(Ba = 10, millitesla typed as tesla)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::BA, 1, &10.0) })),
+        (
+            "fmi2ExitInitializationMode(v = -1, an aspirating pipe)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::V, -1.0)], &[]) }),
+        ),
+        ("fmi2DoStep after fmi2SetReal(v = 25)", true, Box::new(|c| unsafe { step_after(c, &[(vr::V, 25.0)]) })),
+        (
+            "fmi2ExitInitializationMode(Ba = 10, millitesla typed as tesla)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 10.0)], &[]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(Ba = 0.1 T: P = 24 beyond the validated 20, no millitesla hint)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 0.1)], &[]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(Ba = 50 T: P beyond 1e4)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 50.0)], &[]) }),
+        ),
+        ("fmi2SetReal(Ba = 50 T) after initialisation", true, Box::new(|c| unsafe { fmi2SetReal(c, &vr::BA, 1, &50.0) })),
+        (
+            "fmi2ExitInitializationMode(Ba = 14 set before P_per_Ba = 1: P = 14)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 14.0), (vr::P_PER_BA, 1.0)], &[]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(Ba = 50 set before P_per_Ba = 0.2: P = 10)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 50.0), (vr::P_PER_BA, 0.2)], &[]) }),
+        ),
+        (
+            "fmi2ExitInitializationMode(alpha = 45, degrees typed as radians)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::ALPHA, 45.0)], &[]) }),
+        ),
+        ("fmi2DoStep after fmi2SetReal(alpha = -90)", true, Box::new(|c| unsafe { step_after(c, &[(vr::ALPHA, -90.0)]) })),
+        (
+            "fmi2ExitInitializationMode(initial_state = 1 past v_cr: the README's scene)",
+            false,
+            Box::new(|c| unsafe {
+                let scene =
+                    [(vr::V, 10.0), (vr::BA, 10.0 / magpipe::fmu::variables::start::P_PER_BA), (vr::ALPHA, std::f64::consts::FRAC_PI_3)];
+                init_with_values(c, &scene, &[(vr::INITIAL_STATE, 1)])
+            }),
+        ),
+        (
+            "fmi2ExitInitializationMode(target_accuracy = 1e-12: beyond the largest N)",
+            false,
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::TARGET_ACCURACY, 1e-12)], &[]) }),
+        ),
         ("fmi2SetReal(T0 = -1)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::T0, 1, &-1.0) })),
         ("fmi2SetReal(tolerance = 0)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::TOLERANCE, 1, &0.0) })),
         ("fmi2SetReal(target_accuracy = -1)", false, Box::new(|c| unsafe { fmi2SetReal(c, &vr::TARGET_ACCURACY, 1, &-1.0) })),
@@ -566,7 +638,29 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ("MagPipePhysical: fmi2SetReal(L = 1e5 m)", false, Box::new(set(vr::L, 1e5))),
         ("MagPipePhysical: fmi2SetReal(U = NaN)", false, Box::new(set(vr::U, nan))),
         ("MagPipePhysical: fmi2SetReal(U = 500 m/s) after initialisation", true, Box::new(set(vr::U, 500.0))),
-        ("MagPipePhysical: fmi2SetReal(Ba = 50 T)", false, Box::new(set(vr::BA, 50.0))),
+        ("MagPipePhysical: fmi2ExitInitializationMode(Ba = 50 T: P beyond 1e4)", false, Box::new(init_with(&[(vr::BA, 50.0)]))),
+        ("MagPipePhysical: fmi2SetReal(Ba = 50 T) after initialisation", true, Box::new(set(vr::BA, 50.0))),
+        ("MagPipePhysical: fmi2ExitInitializationMode(Ba = 10, millitesla typed as tesla)", false, Box::new(init_with(&[(vr::BA, 10.0)]))),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(U = 30 m/s: v beyond the validated 20)",
+            false,
+            Box::new(init_with(&[(vr::U, 30.0)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(alpha = 45, degrees typed as radians)",
+            false,
+            Box::new(init_with(&[(vr::ALPHA, 45.0)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(L = 0.3 m, diameters 6 and 3 typed in mm: L / outer_diameter below 10)",
+            false,
+            Box::new(init_with(&[(vr::L, 0.3), (vr::OUTER_DIAMETER, 6.0), (vr::INNER_DIAMETER, 3.0)])),
+        ),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(L = 0.1 m, outer_diameter 15.7 mm: L / outer_diameter below 10)",
+            false,
+            Box::new(init_with(&[(vr::L, 0.1)])),
+        ),
         ("MagPipePhysical: fmi2SetReal(calculated parameter gamma)", false, Box::new(set(vr::GAMMA, 20.0))),
         ("MagPipePhysical: fmi2SetReal(output critical_flow_speed)", false, Box::new(set(vr::CRITICAL_FLOW_SPEED, 1.0))),
         ("MagPipePhysical: fmi2SetReal(v, MagPipe's input)", false, Box::new(set(vr::V, 1.0))),
@@ -736,6 +830,26 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
         ),
         ("fmi3SetTime on a co-simulation instance", true, Box::new(|c| unsafe { fmi3SetTime(c, 0.0) })),
         (
+            "fmi3ExitInitializationMode(alpha = 45, degrees typed as radians)",
+            false,
+            Box::new(|c| unsafe { init3_with(c, &[(vr::ALPHA, 45.0)]) }),
+        ),
+        (
+            "fmi3ExitInitializationMode(Ba = 10, millitesla typed as tesla)",
+            false,
+            Box::new(|c| unsafe { init3_with(c, &[(vr::BA, 10.0)]) }),
+        ),
+        (
+            "fmi3ExitInitializationMode(initial_state = 1 past v_cr: the README's scene)",
+            false,
+            Box::new(|c| unsafe {
+                assert_eq!(fmi3SetInt64(c, &vr::INITIAL_STATE, 1, &1, 1), 0);
+                let scene =
+                    [(vr::V, 10.0), (vr::BA, 10.0 / magpipe::fmu::variables::start::P_PER_BA), (vr::ALPHA, std::f64::consts::FRAC_PI_3)];
+                init3_with(c, &scene)
+            }),
+        ),
+        (
             "NULL instance (fmi3DoStep)",
             false,
             Box::new(|_| unsafe { fmi3DoStep(ptr::null_mut(), 0.0, 0.01, false, &mut false, &mut false, &mut false, &mut 0.0) }),
@@ -773,6 +887,11 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
             }),
         ),
         ("MagPipePhysical3: fmi3GetFloat64(v, MagPipe's input)", false, Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::V, 1, &mut 0.0, 1) })),
+        (
+            "MagPipePhysical3: fmi3ExitInitializationMode(L = 0.3 m, diameters 6 and 3 typed in mm: L / outer_diameter below 10)",
+            false,
+            Box::new(|c| unsafe { init3_with(c, &[(vr::L, 0.3), (vr::OUTER_DIAMETER, 6.0), (vr::INNER_DIAMETER, 3.0)]) }),
+        ),
     ];
     for (input, _, mut f) in physical {
         unsafe { assert_eq!(fmi3Reset(p), 0) };
@@ -792,6 +911,45 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
     }
     unsafe { fmi3FreeInstance(c) };
     rows
+}
+
+/// FMI 3.0: set `reals` (each fmi3OK), then initialise: the status of fmi3ExitInitializationMode.
+unsafe fn init3_with(c: *mut std::ffi::c_void, reals: &[(u32, f64)]) -> i32 {
+    use magpipe::fmi3::*;
+    unsafe {
+        for (r, x) in reals {
+            assert_eq!(fmi3SetFloat64(c, r, 1, x, 1), 0, "fmi3SetFloat64({r}, {x})");
+        }
+        assert_eq!(fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0), 0);
+        fmi3ExitInitializationMode(c)
+    }
+}
+
+/// Set `reals` and `ints` (each fmi2OK), then initialise: the status of
+/// fmi2ExitInitializationMode (where the values are checked together and warned about).
+unsafe fn init_with_values(c: fmi2Component, reals: &[(u32, f64)], ints: &[(u32, i32)]) -> fmi2Status {
+    unsafe {
+        for (r, x) in reals {
+            assert_eq!(fmi2SetReal(c, r, 1, x), OK, "fmi2SetReal({r}, {x})");
+        }
+        for (r, x) in ints {
+            assert_eq!(fmi2SetInteger(c, r, 1, x), OK, "fmi2SetInteger({r}, {x})");
+        }
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(c), OK);
+        fmi2ExitInitializationMode(c)
+    }
+}
+
+/// On an initialised instance at t = 0: set the inputs (each fmi2OK), then the status of a
+/// step of 0.01 s (the first call that uses them).
+unsafe fn step_after(c: fmi2Component, inputs: &[(u32, f64)]) -> fmi2Status {
+    unsafe {
+        for (r, x) in inputs {
+            assert_eq!(fmi2SetReal(c, r, 1, x), OK, "fmi2SetReal({r}, {x})");
+        }
+        fmi2DoStep(c, 0.0, 0.01, 0)
+    }
 }
 
 /// Set `magnetisation_segments = ends.len()` and the segment ends, then initialise: the status
@@ -840,7 +998,20 @@ fn docs_bad_input_table_matches_the_fmu() {
     // documented no-ops.
     // (h = 1e300 from the straight pipe at rest with no loads: an exact equilibrium, which the
     // adaptive integrator crosses in a few steps of growing size; correct, and fast.)
-    let ok_allowed = ["fmi2DoStep(h = 0)", "fmi2DoStep(h = 1e300) at rest", "fmi2FreeFMUstate(NULL)", "fmi2Reset in the Error state"];
+    // Values that only looked bad when set before the parameters (the order of the set calls does
+    // not matter), the README's scene (a scene asked for, not a fault) and a value set before it
+    // is used (the warning comes at the use) are no bad inputs either.
+    let ok_allowed = [
+        "fmi2DoStep(h = 0)",
+        "fmi2DoStep(h = 1e300) at rest",
+        "fmi2FreeFMUstate(NULL)",
+        "fmi2Reset in the Error state",
+        "fmi2SetReal(v = -1, an aspirating pipe)",
+        "fmi2ExitInitializationMode(Ba = 14 set before P_per_Ba = 1: P = 14)",
+        "fmi2ExitInitializationMode(Ba = 50 set before P_per_Ba = 0.2: P = 10)",
+        "fmi2ExitInitializationMode(initial_state = 1 past v_cr: the README's scene)",
+        "fmi3ExitInitializationMode(initial_state = 1 past v_cr: the README's scene)",
+    ];
     for (input, status, _) in &rows {
         assert_ne!(status, "invalid", "{input}");
         assert_eq!(status == "fmi2OK" || status == "fmi3OK", ok_allowed.contains(&input.as_str()), "{input}: {status}");

@@ -39,7 +39,9 @@ fn estimates_bracket_the_true_error_within_a_factor_3_and_the_target_picks_n() {
         }
         // target_accuracy = 1e-3 gives v_cr within 1e-3 of the converged value, and the tip
         // within 1e-3 L.
-        let (n, _) = modes_for_accuracy(&config, &loads, 1e-3).unwrap();
+        let choice = modes_for_accuracy(&config, &loads, 1e-3).unwrap();
+        assert!(choice.met, "case {k}: {choice:?}");
+        let n = choice.modes;
         let at = converged_at(&config, n, &loads).unwrap();
         let rel = (at.critical_velocity - reference.critical_velocity).abs() / reference.critical_velocity;
         let tip = (at.tip.0 - reference.tip.0).hypot(at.tip.1 - reference.tip.1);

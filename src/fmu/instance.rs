@@ -17,6 +17,7 @@ use super::variables::SHAPE_POINTS;
 use crate::accuracy::{self, ErrorEstimate};
 use crate::analysis::OutputAnalysis;
 use crate::model::kinematics::{ShapeSampler, Tip};
+use crate::model::params::Num;
 use crate::model::{Discretisation, Loads};
 use crate::simulation::{SimConfig, SimError, Simulation};
 use crate::solver::Method;
@@ -51,6 +52,8 @@ pub(super) struct Warned {
     pub rung: bool,
     /// v, P outside the validated ranges.
     pub range: (bool, bool),
+    /// alpha beyond +-2 pi (degrees typed as radians?).
+    pub degrees: bool,
 }
 
 /// One FMU instance.
@@ -82,8 +85,11 @@ pub struct Instance {
     pub(super) states: HashMap<u64, Snapshot>,
     pub(super) next_state_id: u64,
     pub(super) warned: Warned,
-    /// initial_state = 1 found no stable equilibrium (exiting initialisation warns).
-    pub(super) initial_unstable: bool,
+    /// initial_state = 1 found no stable equilibrium at these loads, and the pipe starts in the
+    /// unstable one (exiting initialisation says so in logSolver).
+    pub(super) initial_unstable: Option<Loads>,
+    /// `target_accuracy` is not met by the N in use: the warning exiting initialisation gives.
+    pub(super) accuracy_unmet: Option<String>,
     pub(super) interface: Interface,
     /// Model Exchange: derivatives of the current state for these loads.
     pub(super) derivatives: Option<(Loads, Vec<f64>)>,
@@ -123,7 +129,8 @@ impl Instance {
             states: HashMap::new(),
             next_state_id: 1,
             warned: Warned::default(),
-            initial_unstable: false,
+            initial_unstable: None,
+            accuracy_unmet: None,
             interface,
             derivatives: None,
             error_cache: None,
@@ -262,17 +269,19 @@ impl Instance {
         Ok(Outcome::Ok)
     }
 
-    /// Exit initialisation mode: the simulation starts from the initial state.
+    /// Exit initialisation mode: the simulation starts from the initial state; fmi2Warning where
+    /// the results cannot be vouched for (src/fmu/plausibility.rs).
     pub fn exit_initialization_mode(&mut self) -> FmuResult {
         self.begin(Call::ExitInitializationMode)?;
         self.ensure_simulation()?;
+        let outcome = self.check_at_initialisation();
         self.phase = match self.interface {
             Interface::CoSimulation => Phase::StepComplete,
             Interface::ModelExchange => Phase::EventMode,
         };
         self.last_successful_time = self.time;
         self.terminated = false;
-        Ok(if self.initial_unstable { Outcome::Warning } else { Outcome::Ok })
+        Ok(outcome)
     }
 
     /// Terminate.
@@ -300,24 +309,21 @@ impl Instance {
         }
         // MagPipePhysical: the groups of the pipe, checked as a whole (src/fmu/physical.rs).
         self.apply_physical()?;
+        // The loads of the final values (a set call before this checks each value alone).
+        validation::check_loads(&self.inputs, &self.rates, &self.params)?;
         let mut config = config_of(&self.params, &self.experiment)?;
         if self.interface == Interface::ModelExchange {
             check_model_exchange(&self.params)?;
         }
         let init = FmuError::Initialisation;
+        self.accuracy_unmet = None;
         self.choose_modes(&mut config).map_err(init)?;
         let mut sim = Simulation::new(config).map_err(init)?;
         let i = self.inputs;
         sim.set_loads(i.v, self.params.p_per_ba * i.ba, i.alpha, false).map_err(init)?;
-        self.initial_unstable = false;
+        self.initial_unstable = None;
         if self.params.initial_state == 1 && !sim.start_at_equilibrium().map_err(init)? {
-            self.initial_unstable = true;
-            let l = sim.state().loads;
-            let below = if self.physical.is_some() { "critical_flow_speed is below U" } else { "critical_velocity is below v" };
-            self.warn(&format!(
-                "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} ({below}); the pipe starts at rest in the unstable one",
-                l.v, l.p, l.alpha
-            ));
+            self.initial_unstable = Some(sim.state().loads);
         }
         if self.params.initial_perturbation != 0.0 {
             let mut q = sim.q().to_vec();
@@ -352,8 +358,9 @@ impl Instance {
     }
 
     /// `target_accuracy`: in co-simulation the N it needs at the start inputs replaces N (the
-    /// default quadrature of that N); in Model Exchange (N fixed by the build) a warning if N
-    /// misses it. Logged either way.
+    /// default quadrature of that N); in Model Exchange (N fixed by the build) N is checked
+    /// against it. Logged either way; where the N in use misses it (even the largest N that
+    /// target_accuracy chooses, or the build's), exiting initialisation warns with the errors.
     fn choose_modes(&mut self, config: &mut SimConfig) -> Result<(), SimError> {
         let target = self.params.target_accuracy;
         if target <= 0.0 {
@@ -363,20 +370,32 @@ impl Instance {
         let loads = Loads { v: i.v, v_rate: 0.0, p: self.params.p_per_ba * i.ba, alpha: i.alpha, ..Loads::default() };
         match self.interface {
             Interface::CoSimulation => {
-                let (n, e) = accuracy::modes_for_accuracy(config, &loads, target)?;
+                let choice = accuracy::modes_for_accuracy(config, &loads, target)?;
+                let (n, e) = (choice.modes, choice.estimate);
                 config.disc = Discretisation::for_modes(n);
                 self.log(Level::Ok, Category::Solver, || {
                     format!(
-                        "target_accuracy = {target}: N = {n} (estimated errors: critical_velocity {:.2e}, tip {:.2e} L)",
-                        e.critical_velocity, e.tip
+                        "target_accuracy = {}: N = {n} (estimated errors: critical_velocity {:.2e}, tip {:.2e} L)",
+                        Num(target),
+                        e.critical_velocity,
+                        e.tip
                     )
                 });
+                if !choice.met {
+                    self.accuracy_unmet = Some(format!(
+                        "target_accuracy = {} cannot be met: N = {n}, the most modes target_accuracy chooses, reaches estimated relative errors of {:.2e} (critical_velocity) and {:.2e} (tip); the simulation runs with N = {n}",
+                        Num(target),
+                        choice.relative_critical_velocity_error(),
+                        e.tip
+                    ));
+                }
             }
             Interface::ModelExchange => {
                 let (x, e) = accuracy::error_estimate(config, &loads)?;
                 if !e.meets(target, x.critical_velocity) {
-                    self.warn(&format!(
-                        "target_accuracy = {target} is not met by this build's N = {} (estimated relative errors: critical_velocity {:.2e}, tip {:.2e}); build one with more modes: cargo xtask fmu --modes N",
+                    self.accuracy_unmet = Some(format!(
+                        "target_accuracy = {} is not met by this build's N = {} (estimated relative errors: critical_velocity {:.2e}, tip {:.2e}); build one with more modes: cargo xtask fmu --modes N",
+                        Num(target),
                         config.disc.modes,
                         e.critical_velocity / x.critical_velocity.abs(),
                         e.tip

@@ -6,6 +6,7 @@
 //! - [`calls`]: the one table of which call is allowed in which phase;
 //! - [`instance`]: the instance and its life cycle; [`config`]: the simulation it configures;
 //! - [`validation`]: which values are accepted; [`values`]: getting and setting them;
+//! - [`plausibility`]: the warnings for results the FMU cannot vouch for, where values are used;
 //! - [`stepping`]: co-simulation steps; [`model_exchange`]: Model Exchange;
 //! - [`snapshots`] and [`state`]: FMU states and their byte format;
 //! - [`physical`]: MagPipePhysical.fmu's pipe in SI units mapped onto the dimensionless groups;
@@ -21,6 +22,7 @@ pub mod instance;
 pub mod logging;
 pub mod model_exchange;
 pub mod physical;
+pub mod plausibility;
 pub mod snapshots;
 pub mod state;
 pub mod stepping;

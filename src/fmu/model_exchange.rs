@@ -68,11 +68,12 @@ impl Instance {
         Ok(Outcome::Ok)
     }
 
-    /// A completed integrator step: never asks for an event or to terminate.
+    /// A completed integrator step: never asks for an event or to terminate; fmi2Warning where
+    /// the step's inputs left the validated ranges (src/fmu/plausibility.rs, once per excursion).
     pub fn completed_integrator_step(&mut self) -> FmuResult {
         self.begin(Call::CompletedIntegratorStep)?;
         self.last_successful_time = self.time;
-        Ok(Outcome::Ok)
+        Ok(self.check_inputs_in_use())
     }
 
     /// Set the time (s). The model is autonomous: time only labels the state.

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::data::{InputRates, Inputs, Parameters};
 use super::error::{FmuError, Outcome};
 use super::instance::Instance;
+use super::plausibility::millitesla_hint;
 use super::state::Snapshot;
 use super::validation::{check_real_parameter, loads_of};
 use super::variables::{
@@ -185,11 +186,12 @@ pub(super) fn map(side: &PhysicalSide, params: &Parameters, inputs: &Inputs, rat
                 FmuError::bad("dU/dt", side.du_dt, format!("dv/dtau = T0 dU/dt / ({per_v} m/s) = {value} of this pipe is outside {range}"))
             }
             "P" | "dP/dtau" => {
-                let what = if name == "P" { "P = P_per_Ba Ba" } else { "dP/dtau = T0 P_per_Ba dBa/dt" };
+                let (what, hint) =
+                    if name == "P" { ("P = P_per_Ba Ba", millitesla_hint(i.ba)) } else { ("dP/dtau = T0 P_per_Ba dBa/dt", String::new()) };
                 FmuError::bad(
                     "Ba",
                     i.ba,
-                    format!("{what} = {value} of this pipe (P_per_Ba = {} per tesla) is outside {range}", Num(six(p.p_per_ba))),
+                    format!("{what} = {value} of this pipe (P_per_Ba = {} per tesla) is outside {range}{hint}", Num(six(p.p_per_ba))),
                 )
             }
             _ => FmuError::bad("alpha", i.alpha, e),
@@ -314,7 +316,7 @@ pub(super) fn check_physical(side: &PhysicalSide, s: &Snapshot) -> Result<(), Fm
 }
 
 /// `x` to six significant digits, for a message.
-fn six(x: f64) -> f64 {
+pub(super) fn six(x: f64) -> f64 {
     format!("{x:.5e}").parse().unwrap_or(x)
 }
 

@@ -55,7 +55,14 @@ impl Instance {
                 Err(_) => {}
             }
         }
-        loads_of(&self.inputs, &rates, &self.params).validate().map_err(|e| FmuError::bad("input derivative", rates.dv_dt, e))?;
+        // Until the parameters are final, the ramps they give are checked at initialisation
+        // (with the inputs, src/fmu/validation.rs); after it, when they are set.
+        if self.parameters_final() {
+            loads_of(&self.inputs, &rates, &self.params).validate().map_err(|e| FmuError::bad("input derivative", rates.dv_dt, e))?;
+        }
+        if !self.parameters_final() && rates != self.rates {
+            self.sim_dirty = true;
+        }
         (self.rates, self.physical) = (rates, physical);
         Ok(Outcome::Ok)
     }
@@ -83,6 +90,8 @@ impl Instance {
         let dtau = h / self.params.t0;
         // MagPipePhysical: U per unit of v, for U at the end of a ramp.
         let u_per_v = self.flow_speed_per_v()?;
+        // The inputs this step starts from, against the validated ranges (src/fmu/plausibility.rs).
+        let inputs_outcome = self.check_inputs_in_use();
         let result = self
             .push_inputs()
             .and_then(|()| self.sim.as_mut().ok_or_else(|| SimError::InvalidState("no simulation".into()))?.advance(dtau));
@@ -110,7 +119,7 @@ impl Instance {
                 self.rates = Default::default();
                 self.invalidate_outputs();
                 self.log_switches(current);
-                let outcome = self.check_quasistatic_validity();
+                let outcome = self.check_quasistatic_validity().worst(inputs_outcome);
                 self.log(super::logging::Level::Ok, super::logging::Category::Solver, || {
                     format!(
                         "step to t = {} s (tau + {dtau}): {} right-hand sides, {} accepted and {} rejected steps",

@@ -1,14 +1,18 @@
 //! Which values the FMU accepts: every parameter within the bounds of the variable list (the
 //! generated `bounds()`), plus the few conditions that bounds cannot say; the inputs as the
 //! model's own validation (`Loads::validate`) allows them. Used when values are set and when an
-//! FMU state is read back.
+//! FMU state is read back. Before the end of initialisation an input is checked alone when it is
+//! set ([`check_input_alone`]), and the loads that inputs and parameters give together once they
+//! are final ([`check_loads`], at initialisation), so the order of the set calls does not matter;
+//! after it the parameters are fixed and every input is checked with them when it is set.
 
 use super::config::model_rung;
 use super::data::{InputRates, Inputs, Parameters};
 use super::error::FmuError;
-use super::variables::{lookup, IntegerParameter, RealParameter, VarType};
+use super::plausibility::millitesla_hint;
+use super::variables::{lookup, IntegerParameter, RealInput, RealParameter, VarType};
 use crate::model::params::Num;
-use crate::model::Loads;
+use crate::model::{Loads, ParamError};
 use crate::solver::Method;
 
 /// `[min, max]` of the model description, in words.
@@ -60,12 +64,55 @@ pub(super) fn check_integer_parameter(var: IntegerParameter, x: i32) -> Result<(
     }
 }
 
-/// The loads that the inputs (with their rates) and the parameters give, as the model checks them.
+/// The loads that the inputs (with their rates) and the parameters give, as the model checks
+/// them, when `name` is set to `x` (after initialisation: the parameters are final).
 pub(super) fn check_inputs(name: &'static str, x: f64, inputs: &Inputs, rates: &InputRates, params: &Parameters) -> Result<(), FmuError> {
     if !x.is_finite() {
         return Err(FmuError::bad(name, x, "not a finite number"));
     }
-    loads_of(inputs, rates, params).validate().map_err(|e| FmuError::bad(name, x, e))
+    loads_of(inputs, rates, params).validate().map_err(|e| {
+        let hint = if name == "Ba" && names_p(&e) { millitesla_hint(x) } else { String::new() };
+        FmuError::bad(name, x, format!("{e}{hint}"))
+    })
+}
+
+/// An input set before the end of initialisation, alone: finite, and v and alpha within the
+/// model's bounds (theirs do not depend on a parameter; P = P_per_Ba Ba does, and is checked by
+/// [`check_loads`] once the parameters are final).
+pub(super) fn check_input_alone(var: RealInput, x: f64) -> Result<(), FmuError> {
+    if !x.is_finite() {
+        return Err(FmuError::bad(var.name(), x, "not a finite number"));
+    }
+    let alone = match var {
+        RealInput::V => Loads::steady(x, 0.0, 0.0),
+        RealInput::Ba => return Ok(()),
+        RealInput::Alpha => Loads::steady(0.0, 0.0, x),
+    };
+    alone.validate().map_err(|e| FmuError::bad(var.name(), x, e))
+}
+
+/// The loads of the final inputs, rates and parameters (at initialisation), an error naming
+/// the input or rate that takes them out of the model's bounds.
+pub(super) fn check_loads(i: &Inputs, rates: &InputRates, p: &Parameters) -> Result<(), FmuError> {
+    loads_of(i, rates, p).validate().map_err(|e| {
+        let name = match &e {
+            ParamError::OutOfRange { name, .. } | ParamError::NotFinite { name, .. } => *name,
+            ParamError::Segment { .. } => "",
+        };
+        match name {
+            "v" => FmuError::bad("v", i.v, e),
+            "dv/dtau" => FmuError::bad("dv/dt", rates.dv_dt, format!("{e} (dv/dtau = T0 dv/dt)")),
+            "P" => FmuError::bad("Ba", i.ba, format!("{e}{}", millitesla_hint(i.ba))),
+            "dP/dtau" => FmuError::bad("dBa/dt", rates.dba_dt, format!("{e} (dP/dtau = T0 P_per_Ba dBa/dt)")),
+            "dalpha/dtau" => FmuError::bad("dalpha/dt", rates.dalpha_dt, format!("{e} (dalpha/dtau = T0 dalpha/dt)")),
+            _ => FmuError::bad("alpha", i.alpha, e),
+        }
+    })
+}
+
+/// Whether a refusal is about the magnetic load P.
+fn names_p(e: &ParamError) -> bool {
+    matches!(e, ParamError::OutOfRange { name: "P", .. } | ParamError::NotFinite { name: "P", .. })
 }
 
 /// The loads of the inputs and their ramps: P = P_per_Ba Ba, d/dtau = T0 d/dt.

@@ -7,18 +7,12 @@ use super::data::{Inputs, Parameters, Phase};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::{Instance, OutputCache};
 use super::logging::{Category, Level};
-use super::validation::{check_inputs, check_integer_parameter, check_real_parameter};
-use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealInput, RealOutput, RealVariable, VarType, SHAPE_POINTS};
+use super::validation::{check_input_alone, check_inputs, check_integer_parameter, check_real_parameter};
+use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealOutput, RealVariable, VarType, SHAPE_POINTS};
 use crate::accuracy::ErrorEstimate;
 use crate::analysis::OutputAnalysis;
 use crate::model::branches::Instability;
-use crate::model::params::Num;
 use crate::model::Loads;
-
-/// The largest |P| over which the model and its numerics were verified (the paper's P <= 15;
-/// statics, branches and quadrature tests up to P = 20; docs/fmu.md, "Validated ranges"). The
-/// validated range of v is the min and max of `v` in the variable list.
-pub const VALIDATED_P: f64 = 20.0;
 
 impl Instance {
     /// Set Real variables.
@@ -34,13 +28,18 @@ impl Instance {
             match RealVariable::from_vr(r).ok_or(FmuError::UnknownVariable { vr: r, ty: VarType::Real })? {
                 RealVariable::Input(var) => {
                     inputs.set_real(var, x);
-                    check_inputs(var.name(), x, &inputs, &self.rates, &params)?;
+                    // Until the parameters are final, the loads they give with the inputs are
+                    // checked at initialisation (src/fmu/validation.rs).
+                    if self.parameters_final() {
+                        check_inputs(var.name(), x, &inputs, &self.rates, &params)?;
+                    } else {
+                        check_input_alone(var, x)?;
+                    }
                 }
                 RealVariable::Parameter(var) => {
                     self.check_parameter_settable(var.name())?;
                     params.set_real(var, x);
                     check_real_parameter(var, x, &params)?;
-                    check_inputs(var.name(), x, &inputs, &self.rates, &params)?;
                 }
                 other => return Err(FmuError::NotSettable { name: other.name(), why: "at all (it is an output)" }),
             }
@@ -61,44 +60,9 @@ impl Instance {
                 self.sim_dirty = true;
             }
         }
-        Ok(self.check_validated_range())
-    }
-
-    /// fmi2Warning and a message, once per excursion, when v or the magnetic load P of the inputs
-    /// leave the range in which the model and its numerics were verified (the bounds of `v`,
-    /// [`VALIDATED_P`]) but stay meaningful (their refusal bounds are `Loads::validate`'s).
-    fn check_validated_range(&mut self) -> Outcome {
-        let (v, p) = (self.inputs.v, self.params.p_per_ba * self.inputs.ba);
-        let (v_min, v_max) = RealInput::V.bounds();
-        let (v_min, v_max) = (v_min.unwrap_or(f64::NEG_INFINITY), v_max.unwrap_or(f64::INFINITY));
-        let mut outcome = Outcome::Ok;
-        let v_out = !(v_min..=v_max).contains(&v);
-        if v_out && !self.warned.range.0 {
-            let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
-            // MagPipePhysical names its input U.
-            let flow = self.physical.map_or(String::new(), |side| format!("U = {} m/s gives ", Num(side.u)));
-            self.warn(&format!(
-                "{flow}v = {} is outside the validated range [{v_min}, {v_max}]{why}; the results are computed but not verified there",
-                Num(v)
-            ));
-            outcome = Outcome::Warning;
-        }
-        let p_out = p.abs() > VALIDATED_P;
-        if p_out && !self.warned.range.1 {
-            let ba = self.inputs.ba;
-            self.warn(&format!(
-                "Ba = {} T gives the magnetic load P = {}, outside the validated |P| <= {VALIDATED_P} (|Ba| <= {} T for P_per_Ba = {}); the results are computed but not verified there (Ba is in tesla: {} mT would be Ba = {})",
-                Num(ba),
-                Num(p),
-                Num(VALIDATED_P / self.params.p_per_ba.abs()),
-                Num(self.params.p_per_ba),
-                Num(ba),
-                Num(ba * 1e-3)
-            ));
-            outcome = Outcome::Warning;
-        }
-        self.warned.range = (v_out, p_out);
-        outcome
+        // Warnings for results the FMU cannot vouch for come where the values are used, with the
+        // values in use (src/fmu/plausibility.rs): a set call only refuses.
+        Ok(Outcome::Ok)
     }
 
     /// Set Integer (and Enumeration) parameters.
@@ -139,6 +103,11 @@ impl Instance {
             Some(&r) => Err(FmuError::UnknownVariable { vr: r, ty: VarType::String }),
             None => Ok(Outcome::Ok),
         }
+    }
+
+    /// Whether the parameters are fixed (initialisation is over).
+    pub(super) fn parameters_final(&self) -> bool {
+        !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode)
     }
 
     pub(super) fn check_parameter_settable(&self, name: &'static str) -> Result<(), FmuError> {

@@ -163,14 +163,6 @@ impl Fmu {
     pub fn exit_init(&mut self) -> fmi2Status {
         unsafe { fmi2ExitInitializationMode(self.c) }
     }
-    /// setup + enter + exit where the start is the unstable equilibrium (initial_state = 1
-    /// past v_cr): fmi2ExitInitializationMode warns.
-    pub fn init_unstable(&mut self) {
-        assert_eq!(self.setup(), OK);
-        assert_eq!(self.enter_init(), OK);
-        assert_eq!(self.exit_init(), fmi2Status_fmi2Warning);
-        self.time = 0.0;
-    }
     /// setup + enter + exit, all OK.
     pub fn init(&mut self) {
         assert_eq!(self.setup(), OK);
@@ -237,6 +229,12 @@ impl Fmu {
         let mut t = f64::NAN;
         let s = unsafe { fmi2GetRealStatus(self.c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut t) };
         (s, t)
+    }
+    /// fmi2SetDebugLogging(on) for these categories (all of them if empty).
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> fmi2Status {
+        let names: Vec<CString> = categories.iter().map(|c| CString::new(*c).unwrap()).collect();
+        let ptrs: Vec<fmi2String> = names.iter().map(|c| c.as_ptr()).collect();
+        unsafe { fmi2SetDebugLogging(self.c, on as fmi2Boolean, ptrs.len(), if ptrs.is_empty() { ptr::null() } else { ptrs.as_ptr() }) }
     }
     pub fn set_input_derivative(&mut self, r: u32, d: f64) -> fmi2Status {
         unsafe { fmi2SetRealInputDerivatives(self.c, &r, 1, &1, &d) }

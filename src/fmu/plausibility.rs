@@ -1,0 +1,162 @@
+//! Warnings for results the FMU computes but cannot vouch for, each checked where the values
+//! are used and with the values in use, so the order in which an importer set them never
+//! matters: at `fmi2ExitInitializationMode` (the final parameters and the start inputs) and at
+//! each step (the inputs the step starts from: `fmi2DoStep`, Model Exchange's
+//! `fmi2CompletedIntegratorStep`). A set call only refuses values the model cannot use
+//! (src/fmu/validation.rs); it never warns.
+//!
+//! - inputs outside the validated ranges (v outside the bounds of `v`, |P| above
+//!   [`VALIDATED_P`]), once per excursion;
+//! - plausibility hints with the numbers: an angle that looks like degrees ([`degrees_hint`]),
+//!   a field that looks like millitesla ([`millitesla_hint`]), and for MagPipePhysical a pipe
+//!   too short or thick for the slender-beam model ([`MIN_SLENDERNESS`]);
+//! - a `target_accuracy` that the largest N cannot meet (found by `Instance::choose_modes`).
+
+use super::error::Outcome;
+use super::instance::Instance;
+use super::logging::{Category, Level};
+use super::physical::six;
+use super::variables::RealInput;
+use crate::model::params::Num;
+
+/// The largest |P| over which the model and its numerics were verified (the paper's P <= 15;
+/// statics, branches and quadrature tests up to P = 20; docs/fmu.md, "Validated ranges"). The
+/// validated range of v is the min and max of `v` in the variable list.
+pub const VALIDATED_P: f64 = 20.0;
+
+/// From this |Ba| (tesla) on, a field is more likely millitesla typed as tesla than meant: the
+/// validated |P| <= 20 is |Ba| <= 0.083 T for the default pipe, and lab coils give tens of mT.
+pub const MILLITESLA_FROM: f64 = 1.0;
+
+/// The smallest length over outer diameter for which the slender (Euler-Bernoulli) beam of the
+/// model describes a pipe; shorter or thicker pipes shear and their sections deform.
+pub const MIN_SLENDERNESS: f64 = 10.0;
+
+/// What a message on `Ba` adds where the value looks like millitesla (|Ba| >= [`MILLITESLA_FROM`]):
+/// ` (Ba is in tesla: 10 mT would be Ba = 0.01)`; nothing otherwise.
+pub fn millitesla_hint(ba: f64) -> String {
+    if ba.abs() >= MILLITESLA_FROM {
+        format!(" (Ba is in tesla: {} mT would be Ba = {})", Num(ba), Num(ba * 1e-3))
+    } else {
+        String::new()
+    }
+}
+
+/// The warning for an angle `alpha` beyond +-2 pi, which looks like degrees:
+/// `alpha = 45 rad is more than 2 pi: did you mean degrees? (45 degrees = 0.785 rad)`.
+pub fn degrees_hint(alpha: f64) -> Option<String> {
+    let turn = 2.0 * std::f64::consts::PI;
+    let beyond = if alpha > turn {
+        "more than 2 pi"
+    } else if alpha < -turn {
+        "less than -2 pi"
+    } else {
+        return None;
+    };
+    Some(format!("alpha = {} rad is {beyond}: did you mean degrees? ({} degrees = {:.3} rad)", Num(alpha), Num(alpha), alpha.to_radians()))
+}
+
+impl Instance {
+    /// `fmi2ExitInitializationMode`, once the simulation is built: the inputs and the pipe with
+    /// the final values, the target accuracy, and the start in the unstable equilibrium that
+    /// `initial_state = 1` was asked for (an informational line, logSolver).
+    pub(super) fn check_at_initialisation(&mut self) -> Outcome {
+        if let Some(l) = self.initial_unstable {
+            let below = if self.physical.is_some() { "critical_flow_speed is below U" } else { "critical_velocity is below v" };
+            self.log(Level::Ok, Category::Solver, || {
+                format!(
+                    "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} ({below}); the pipe starts at rest in the unstable one",
+                    l.v, l.p, l.alpha
+                )
+            });
+        }
+        let mut outcome = self.check_inputs_in_use();
+        if let Some(message) = self.slenderness_warning() {
+            self.warn(&message);
+            outcome = Outcome::Warning;
+        }
+        if let Some(message) = self.accuracy_unmet.take() {
+            self.warn(&message);
+            outcome = Outcome::Warning;
+        }
+        outcome
+    }
+
+    /// The inputs a step uses (and those of initialisation): fmi2Warning and a message, once
+    /// per excursion, when v or the magnetic load P leave the range in which the model and its
+    /// numerics were verified (the bounds of `v`, [`VALIDATED_P`]) but stay meaningful (their
+    /// refusal bounds are `Loads::validate`'s), and when alpha looks like degrees.
+    pub(super) fn check_inputs_in_use(&mut self) -> Outcome {
+        let (v, ba, alpha) = (self.inputs.v, self.inputs.ba, self.inputs.alpha);
+        let p = self.params.p_per_ba * ba;
+        let (v_min, v_max) = RealInput::V.bounds();
+        let (v_min, v_max) = (v_min.unwrap_or(f64::NEG_INFINITY), v_max.unwrap_or(f64::INFINITY));
+        let mut outcome = Outcome::Ok;
+        let v_out = !(v_min..=v_max).contains(&v);
+        if v_out && !self.warned.range.0 {
+            let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
+            let range = format!("[{v_min}, {v_max}]");
+            let message = match (self.physical, self.flow_speed_per_v()) {
+                // MagPipePhysical names its input U, and the range of U for this pipe.
+                (Some(side), Ok(per_v)) => format!(
+                    "U = {} m/s gives v = U / ({} m/s) = {}, outside the validated range {range} (U in [{}, {}] m/s for this pipe){why}",
+                    Num(side.u),
+                    Num(six(per_v)),
+                    Num(six(v)),
+                    Num(six(v_min * per_v)),
+                    Num(six(v_max * per_v))
+                ),
+                _ => format!("v = {} is outside the validated range {range}{why}", Num(v)),
+            };
+            self.warn(&format!("{message}; the results are computed but not verified there"));
+            outcome = Outcome::Warning;
+        }
+        let p_out = p.abs() > VALIDATED_P;
+        if p_out && !self.warned.range.1 {
+            self.warn(&format!(
+                "Ba = {} T gives the magnetic load P = {}, outside the validated |P| <= {VALIDATED_P} (|Ba| <= {} T for P_per_Ba = {}); the results are computed but not verified there{}",
+                Num(ba),
+                Num(p),
+                Num(VALIDATED_P / self.params.p_per_ba.abs()),
+                Num(self.params.p_per_ba),
+                millitesla_hint(ba)
+            ));
+            outcome = Outcome::Warning;
+        }
+        let degrees = degrees_hint(alpha);
+        if let (Some(message), false) = (&degrees, self.warned.degrees) {
+            self.warn(message);
+            outcome = Outcome::Warning;
+        }
+        self.warned.range = (v_out, p_out);
+        self.warned.degrees = degrees.is_some();
+        outcome
+    }
+
+    /// MagPipePhysical: a pipe shorter than [`MIN_SLENDERNESS`] outer diameters, with the numbers
+    /// (and the unit where the diameter looks like millimetres typed as metres).
+    fn slenderness_warning(&self) -> Option<String> {
+        let pipe = &self.physical?.pipe;
+        let (length, outer) = (pipe.length, pipe.outer_diameter);
+        let ratio = length / outer;
+        if ratio >= MIN_SLENDERNESS {
+            return None;
+        }
+        let mm = if outer >= 1.0 {
+            format!(" (the diameters are in metres: {} mm would be outer_diameter = {})", Num(outer), Num(outer * 1e-3))
+        } else {
+            String::new()
+        };
+        Some(format!(
+            "L / outer_diameter = {} / {} = {} is below {MIN_SLENDERNESS}: the slender-beam model is not valid for so short or thick a pipe; the results are computed but not verified{mm}",
+            Num(length),
+            Num(outer),
+            Num(four_digits(ratio))
+        ))
+    }
+}
+
+/// `x` to four significant digits, for a message.
+fn four_digits(x: f64) -> f64 {
+    format!("{x:.3e}").parse().unwrap_or(x)
+}
