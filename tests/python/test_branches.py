@@ -43,10 +43,14 @@ def test_a_fold_with_nothing_stable_reports_divergence(slave, start):
     assert instability == 2
 
 
-def test_initial_state_past_v_cr_warns_and_starts_in_the_unstable_equilibrium(slave, start):
+def test_initial_state_past_v_cr_starts_in_the_unstable_equilibrium_and_says_so(slave, start):
+    # A scene asked for, not a fault: fmi2ExitInitializationMode returns fmi2OK (FMPy would
+    # raise on an error, and a strict master on a warning) and says so in logSolver.
     s = slave(logging_on=True)
     s.init(v=10.0, Ba=P(start, 10.0), alpha=math.pi / 3, initial_state=1)
-    assert "no stable static equilibrium is left" in s.text()
+    said = [(status, category) for status, category, m in s.messages if "no stable static equilibrium is left" in m]
+    assert said == [(0, "logSolver")], s.messages
+    assert not any(status != 0 for status, _, _ in s.messages), s.messages
     assert s.get("stability_margin")[0] > 0
 
 
@@ -83,12 +87,19 @@ def test_the_quasistatic_rung_snaps_through_the_fold_and_logs_it(slave, start, T
     assert "snapped" in s.text() and "alpha = 3." in s.text(), s.text()[-500:]
 
 
-def test_inputs_outside_the_validated_ranges_warn_once(slave, start):
+def test_inputs_outside_the_validated_ranges_warn_once_at_the_steps_that_use_them(slave, start):
     s = slave(logging_on=True)
     s.init()
+    s.messages.clear()
     s.set(v=-1.0)
+    assert all(status == 0 for status, _, _ in s.messages), "a set call never warns"
+    s.step(0.01)
     s.set(v=-2.0)  # the same excursion: no second message
+    s.step(0.01)
     s.set(Ba=10.0)  # 10 mT typed as tesla
-    text = s.text()
+    s.step(0.01)
+    warnings = [m for status, _, m in s.messages if status == 1]
+    text = "\n".join(warnings)
+    assert len(warnings) == 2, warnings
     assert text.count("outside the validated range [0, 20]") == 1 and "aspirating" in text
     assert "outside the validated |P| <= 20" in text and "10 mT would be Ba = 0.01" in text

@@ -53,6 +53,22 @@ def test_bad_integer_parameters(slave, name, value, words):
     usable(s)
 
 
+def test_simulate_fmu_sets_inputs_before_parameters_and_nothing_warns(fmu_path, start):
+    # FMPy sets the inputs (Ba) before the parameters (P_per_Ba): Ba = 14 T would be P = 3379 with
+    # the default P_per_Ba and Ba = 50 T beyond the refusal bound, but the final P_per_Ba makes
+    # P = 14 and 10. The ranges are checked with the final values: no warning, no error.
+    for ba, p_per_ba in [(14.0, 1.0), (50.0, 0.2)]:
+        messages = []
+        r = simulate_fmu(fmu_path, stop_time=0.5, output_interval=0.05, output=["eta1", "critical_velocity"],
+                         start_values={"v": 2.0, "Ba": ba, "P_per_Ba": p_per_ba, "alpha": ALPHA},
+                         logger=lambda c, n, st, cat, msg: messages.append((st, msg.decode())))
+        assert not [m for st, m in messages if st != 0], messages
+        same = simulate_fmu(fmu_path, stop_time=0.5, output_interval=0.05, output=["eta1", "critical_velocity"],
+                            start_values={"v": 2.0, "Ba": ba * p_per_ba / start["P_per_Ba"], "alpha": ALPHA})
+        assert np.allclose(r["eta1"], same["eta1"], rtol=0, atol=1e-12) and np.ptp(r["eta1"]) > 1e-3
+        assert abs(r["critical_velocity"][0] - same["critical_velocity"][0]) < 1e-9
+
+
 def test_bad_parameter_in_simulate_fmu_raises_without_crash(fmu_path):
     with pytest.raises(FMICallException):
         simulate_fmu(fmu_path, stop_time=1.0, start_values={"N": 0})

@@ -219,7 +219,6 @@ def test_length_alone_changes_the_groups_and_the_equilibrium(slave, pslave, defa
         ("gravity", 2e3, "gravity = 2000 rejected: must be in [-1000, 1000]"),
         ("L", 0.0, "L = 0 rejected: must be in [1e-6, 10000]"),
         ("U", float("nan"), "U = NaN rejected: not a finite number"),
-        ("Ba", 50.0, "Ba = 50 rejected: P = 12067"),
         ("gamma", 20.0, "gamma cannot be set at all (a calculated parameter: set the pipe's properties)"),
         ("T0", 1.0, "T0 cannot be set at all (a calculated parameter"),
     ],
@@ -239,6 +238,8 @@ def test_bad_properties_are_refused_when_set(pslave, name, value, words):
         ({"L": 10.0}, "this pipe gives gamma = (m+M) L^3 g / EI = 18"),
         ({"kelvin_voigt_coefficient": 20.0}, "this pipe gives mu = kelvin_voigt_coefficient / T0 = 21"),
         ({"U": 200.0}, "U = 200 rejected: v = U / (1.31069 m/s) = 152.592 of this pipe is outside [-100, 100]"),
+        # (with the default remanence: a smaller one could still make P = P_per_Ba Ba acceptable)
+        ({"Ba": 50.0}, "Ba = 50 rejected: P = P_per_Ba Ba = 12067.9 of this pipe (P_per_Ba = 241.359 per tesla) is outside [-1e4, 1e4] (Ba is in tesla: 50 mT would be Ba = 0.05)"),
     ],
 )
 def test_pipes_that_cannot_exist_are_refused_at_initialisation(pslave, values, words):
@@ -278,6 +279,24 @@ def test_properties_may_be_set_in_any_order(phys_path):
     assert close(r["beta"][-1], want["beta"], 1e-13) and close(r["T0"][-1], want["T0"], 1e-13)
 
 
+def test_a_pipe_too_short_for_a_slender_beam_warns_at_initialisation(pslave):
+    # Diameters typed in millimetres for a 0.3 m pipe: 6 m and 3 m. The pipe can be computed (its
+    # groups are within MagPipe's ranges), but L / outer_diameter = 0.05 is far from a beam.
+    s = pslave(logging_on=True)
+    s.init(L=0.3, outer_diameter=6.0, inner_diameter=3.0)
+    warned = [m for status, _, m in s.messages if status == 1]
+    assert warned == ["L / outer_diameter = 0.3 / 6 = 0.05 is below 10: the slender-beam model is not valid for so short or "
+                      "thick a pipe; the results are computed but not verified (the diameters are in metres: 6 mm would be "
+                      "outer_diameter = 0.006)"], s.messages
+    s.step(0.01)
+    assert not [m for status, _, m in s.messages if status == 1][1:], "once, at initialisation"
+    # The default pipe is 30 outer diameters long: no warning.
+    t = pslave(logging_on=True)
+    t.init(U=3.0, Ba=0.03, alpha=ALPHA)
+    t.step(0.01)
+    assert all(status == 0 for status, _, _ in t.messages), t.messages
+
+
 def read_physical_defaults(path):
     return {v.name: float(v.start) for v in read_model_description(path).modelVariables if v.name in PIPE}
 
@@ -289,6 +308,11 @@ def test_after_initialisation_a_bad_flow_speed_is_refused_at_once(pslave):
     expect_error(lambda: s.set(U=500.0))
     assert "U = 500 rejected: v = U / (1.31069 m/s) = 381.48 of this pipe" in s.text(), s.text()
     assert s.get("U")[0] == 5.0
+    usable(s)
+    # The field too: after initialisation P_per_Ba is final.
+    s.step(0.01)
+    expect_error(lambda: s.set(Ba=50.0))
+    assert "Ba = 50 rejected: P = 12067.9" in s.text() and "(Ba is in tesla: 50 mT would be Ba = 0.05)" in s.text(), s.text()
     usable(s)
     # Parameters are fixed after initialisation, the pipe's properties too.
     s.messages.clear()
