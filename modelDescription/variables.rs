@@ -68,8 +68,8 @@ pub struct Variable {
     /// Start value as written in the XML (`@MODES` = N of the build); None for outputs.
     pub start: Option<&'static str>,
     /// Inclusive bounds as written in the XML. For parameters they are enforced (fmi2Error
-    /// outside); for inputs they are the validated range (fmi2Warning outside; the model's own
-    /// validation refuses meaningless values).
+    /// outside); for inputs they are the validated range (fmi2Warning outside, from the call that
+    /// uses them; the model's own validation refuses meaningless values).
     pub min: Option<&'static str>,
     pub max: Option<&'static str>,
     pub dependencies: Dependencies,
@@ -222,7 +222,7 @@ pub const VARIABLES: &[Variable] = &[
     parameter("nodes_per_panel", "nodes_per_panel", 24, Kind::Integer, "0", (Some("0"), Some("64")),
         "Gauss-Legendre nodes per quadrature panel; 0 = the measured default for N"),
     parameter("initial_state", "initial_state", 25, Kind::Enumeration { declared_type: "InitialState" }, "0", (None, None),
-        "Initial condition: 0 = straight pipe at rest, 1 = at rest in the equilibrium of the start inputs by the branch rule (fmi2Warning where no stable one is left)"),
+        "Initial condition: 0 = straight pipe at rest, 1 = at rest in the equilibrium of the start inputs by the branch rule (where no stable one is left, the unstable one, said in logSolver)"),
     parameter("initial_perturbation", "initial_perturbation", 18, DIMENSIONLESS, "0", (Some("-10"), Some("10")),
         "Added to the first generalised coordinate q1 at initialisation (lets flutter start from an unstable equilibrium)"),
     parameter("flow_impulse", "flow_impulse", 30, Kind::Boolean, "true", (None, None),
