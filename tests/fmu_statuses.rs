@@ -4,7 +4,7 @@
 //! - the order of the set calls before initialisation never matters: every permutation of
 //!   setting v, Ba, P_per_Ba and alpha (and MagPipePhysical's U, Ba, remanence, L) gives the
 //!   same statuses, the same messages and the same trace, with no warning where the final
-//!   values are within the validated ranges;
+//!   values are within the validated ranges; the coil lag is checked against the final T0;
 //! - the README's scene (initial_state = 1 past v_cr) initialises and steps with fmi2OK only,
 //!   and says in logSolver that the pipe starts in the unstable equilibrium;
 //! - the plausibility hints (degrees, millitesla, a pipe too thick for a slender beam) carry
@@ -120,6 +120,27 @@ fn the_order_of_set_calls_never_matters() {
                 .to_string()
         )]
     );
+}
+
+#[test]
+fn the_coil_lag_is_checked_against_the_final_t0() {
+    // coil_time_constant = 1 s is at most 1e6 T0 for the default T0, not for T0 = 1e-7 s: refused
+    // at initialisation whichever of the two is set first; with T0 = 1e-5 s accepted either way.
+    let mut f = Fmu::logged("coil");
+    for order in [[0, 1], [1, 0]] {
+        let seen = run_in_order(&mut f, &[(vr::COIL_TIME_CONSTANT, 1.0), (vr::T0, 1e-7)], &order);
+        assert_eq!(seen.statuses, [OK, OK, OK, OK, ERROR], "{order:?}");
+        assert_eq!(
+            seen.messages,
+            [(
+                ERROR,
+                "fmi2ExitInitializationMode: coil_time_constant = 1 rejected: must be at most 1e6 T0 = 0.09999999999999999 s".to_string()
+            )],
+            "{order:?}"
+        );
+        let seen = run_in_order(&mut f, &[(vr::COIL_TIME_CONSTANT, 1.0), (vr::T0, 1e-5)], &order);
+        assert!(seen.statuses.iter().all(|&s| s == OK) && seen.messages.is_empty(), "{order:?}: {seen:?}");
+    }
 }
 
 #[test]

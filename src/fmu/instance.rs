@@ -309,8 +309,8 @@ impl Instance {
         }
         // MagPipePhysical: the groups of the pipe, checked as a whole (src/fmu/physical.rs).
         self.apply_physical()?;
-        // The loads of the final values (a set call before this checks each value alone).
-        validation::check_loads(&self.inputs, &self.rates, &self.params)?;
+        // What depends on two values, with the final ones (a set call checks each value alone).
+        validation::check_final_values(&self.inputs, &self.rates, &self.params)?;
         let mut config = config_of(&self.params, &self.experiment)?;
         if self.interface == Interface::ModelExchange {
             check_model_exchange(&self.params)?;

@@ -3,7 +3,7 @@
 //! model's own validation (`Loads::validate`) allows them. Used when values are set and when an
 //! FMU state is read back. Before the end of initialisation an input is checked alone when it is
 //! set ([`check_input_alone`]), and the loads that inputs and parameters give together once they
-//! are final ([`check_loads`], at initialisation), so the order of the set calls does not matter;
+//! are final ([`check_final_values`], at initialisation), so the order of the set calls does not matter;
 //! after it the parameters are fixed and every input is checked with them when it is set.
 
 use super::config::model_rung;
@@ -29,8 +29,21 @@ fn within(x: f64, (lo, hi): (Option<f64>, Option<f64>)) -> bool {
     lo.is_none_or(|lo| x >= lo) && hi.is_none_or(|hi| x <= hi)
 }
 
-/// A Real parameter: finite, within its bounds, and what the bounds cannot say.
+/// A Real parameter: finite, within its bounds, and what the bounds cannot say, with the other
+/// parameters `params` (`coil_time_constant` at most 1e6 T0).
 pub(super) fn check_real_parameter(var: RealParameter, x: f64, params: &Parameters) -> Result<(), FmuError> {
+    check_real_parameter_alone(var, x)?;
+    match var {
+        RealParameter::CoilTimeConstant if x / params.t0 > 1e6 => {
+            Err(FmuError::bad(var.name(), x, format!("must be at most 1e6 T0 = {} s", 1e6 * params.t0)))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// A Real parameter alone, as it is set: finite, within its bounds, and what the bounds cannot
+/// say of it alone.
+pub(super) fn check_real_parameter_alone(var: RealParameter, x: f64) -> Result<(), FmuError> {
     // An array element by its indexed name (segment_end[2]), a scalar by its name.
     let name = lookup(var.vr(), VarType::Real).map_or(var.name(), |v| v.name);
     let bad = |why: String| FmuError::bad(name, x, why);
@@ -45,7 +58,6 @@ pub(super) fn check_real_parameter(var: RealParameter, x: f64, params: &Paramete
         RealParameter::SegmentEnd(_) if x <= 0.0 => Err(bad("must be > 0: a segment ends past the clamped end".into())),
         RealParameter::Tolerance => Method::from_settings(2, x, 1.0).map(|_| ()).map_err(|e| bad(e.to_string())),
         RealParameter::Rk4Step => Method::from_settings(1, 1e-6, x).map(|_| ()).map_err(|e| bad(e.to_string())),
-        RealParameter::CoilTimeConstant if x / params.t0 > 1e6 => Err(bad(format!("must be at most 1e6 T0 = {} s", 1e6 * params.t0))),
         _ => Ok(()),
     }
 }
@@ -78,7 +90,7 @@ pub(super) fn check_inputs(name: &'static str, x: f64, inputs: &Inputs, rates: &
 
 /// An input set before the end of initialisation, alone: finite, and v and alpha within the
 /// model's bounds (theirs do not depend on a parameter; P = P_per_Ba Ba does, and is checked by
-/// [`check_loads`] once the parameters are final).
+/// [`check_final_values`] once the parameters are final).
 pub(super) fn check_input_alone(var: RealInput, x: f64) -> Result<(), FmuError> {
     if !x.is_finite() {
         return Err(FmuError::bad(var.name(), x, "not a finite number"));
@@ -91,9 +103,11 @@ pub(super) fn check_input_alone(var: RealInput, x: f64) -> Result<(), FmuError> 
     alone.validate().map_err(|e| FmuError::bad(var.name(), x, e))
 }
 
-/// The loads of the final inputs, rates and parameters (at initialisation), an error naming
-/// the input or rate that takes them out of the model's bounds.
-pub(super) fn check_loads(i: &Inputs, rates: &InputRates, p: &Parameters) -> Result<(), FmuError> {
+/// What depends on two values, with the final inputs, rates and parameters (at initialisation):
+/// `coil_time_constant` within 1e6 T0, and the loads within the model's bounds, an error naming
+/// the input or rate that takes them out.
+pub(super) fn check_final_values(i: &Inputs, rates: &InputRates, p: &Parameters) -> Result<(), FmuError> {
+    check_real_parameter(RealParameter::CoilTimeConstant, p.coil_time_constant, p)?;
     loads_of(i, rates, p).validate().map_err(|e| {
         let name = match &e {
             ParamError::OutOfRange { name, .. } | ParamError::NotFinite { name, .. } => *name,

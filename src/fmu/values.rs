@@ -7,7 +7,7 @@ use super::data::{Inputs, Parameters, Phase};
 use super::error::{FmuError, FmuResult, Outcome};
 use super::instance::{Instance, OutputCache};
 use super::logging::{Category, Level};
-use super::validation::{check_input_alone, check_inputs, check_integer_parameter, check_real_parameter};
+use super::validation::{check_input_alone, check_inputs, check_integer_parameter, check_real_parameter_alone};
 use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealOutput, RealVariable, VarType, SHAPE_POINTS};
 use crate::accuracy::ErrorEstimate;
 use crate::analysis::OutputAnalysis;
@@ -39,7 +39,7 @@ impl Instance {
                 RealVariable::Parameter(var) => {
                     self.check_parameter_settable(var.name())?;
                     params.set_real(var, x);
-                    check_real_parameter(var, x, &params)?;
+                    check_real_parameter_alone(var, x)?;
                 }
                 other => return Err(FmuError::NotSettable { name: other.name(), why: "at all (it is an output)" }),
             }
