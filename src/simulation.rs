@@ -588,6 +588,15 @@ pub fn check_warm(state: &IntegratorState, dim: usize) -> Result<(), SimError> {
     Ok(())
 }
 
+/// Whether `e` says that Newton's method found no equilibrium (rather than that the model
+/// failed: a mass matrix that is not positive definite, say).
+fn no_equilibrium_found(e: &SimError) -> bool {
+    matches!(
+        e,
+        SimError::Statics(StaticsError::NoConvergence { .. }) | SimError::Branch(BranchError::Statics(StaticsError::NoConvergence { .. }))
+    )
+}
+
 /// A simulation: model, integrator and state.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -748,7 +757,7 @@ impl Simulation {
         self.start_substitute = None;
         let q = match self.equilibrium() {
             Ok(q) => q,
-            Err(e) => {
+            Err(e) if no_equilibrium_found(&e) => {
                 // No equilibrium at the loads (past v_cr the unstable branch ends at a fold and the
                 // branch search finds none): the pipe starts at rest where the path's stable
                 // branch ends, the nearest state of rest the branch rule knows.
@@ -758,6 +767,7 @@ impl Simulation {
                 self.state.analysis.equilibrium_stable = false;
                 q
             }
+            Err(e) => return Err(e),
         };
         let stable = self.state.analysis.equilibrium_stable;
         let zero = vec![0.0; self.modes()];

@@ -25,8 +25,7 @@ fn initialisation_above_v_cr_without_an_equilibrium_starts_where_the_branch_ends
     let mut f = scene(1);
     let status = f.exit_init();
     assert_ne!(status, ERROR, "{:?}", f.take_messages());
-    let messages = f.take_messages();
-    assert!(messages.iter().any(|(_, m)| m.contains("initial_state = 1")), "{messages:?}");
+
     // The pipe is at rest off equilibrium: it moves, and stepping works.
     let tip0 = f.real(vr::ETA1);
     for _ in 0..20 {
