@@ -56,7 +56,8 @@ def test_alternating_pattern_is_the_s_parameter(ev, res):
         regular = vcr(ev, {"S": S}, Ba, alpha)
         as_pattern = vcr(ev, cd.Pattern.alternating(S).start_values(), Ba, alpha)
         assert as_pattern == pytest.approx(regular, rel=1e-12, abs=0), S
-        assert regular == pytest.approx(b["vcr"], rel=1e-9), S
+        # The committed value, to the path's own bisection tolerance of v_cr (1e-7).
+        assert regular == pytest.approx(b["vcr"], abs=2e-7), S
         # The field of each baseline is within the budget and not beaten nearby.
         assert 0.0 <= Ba <= cd.BA_BUDGET
         for dB, da in ((-5e-4, 0.0), (5e-4, 0.0), (0.0, -0.01), (0.0, 0.01)):
