@@ -48,6 +48,15 @@ fn main() {
                 a.tip_error(l).unwrap();
             }),
         ];
+        if only_output.as_deref() == Some("fresh") {
+            // critical_velocity from a fresh tracker at each of 50 points (the full search).
+            let t = Instant::now();
+            for l in points.iter().step_by(points.len() / 50).take(50) {
+                OutputAnalysis::new(&config).unwrap().critical(l).unwrap();
+            }
+            println!("{name} N = {n} fresh critical_velocity: {:.1} us per point", t.elapsed().as_secs_f64() / 50.0 * 1e6);
+            continue;
+        }
         for (label, read) in outputs {
             if only_output.as_ref().is_some_and(|o| o != label) {
                 continue;

@@ -75,3 +75,38 @@ fn every_start_succeeds_and_every_equilibrium_is_checked_up_to_p_100() {
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
     assert_eq!(points, 2 * 2 * 4 * 4 * 72);
 }
+
+/// The default quadrature at the strong fields' equilibria: the tip of the branch rule's
+/// equilibrium at half v_cr with the default rule of N = 3 equals the one with 4 panels of 24
+/// nodes per segment to 1e-7 of L (the default rule targets 1e-6 of the acceleration in a severe
+/// state), for S = 1..4, P = 60 and 100, alpha every 30 degrees.
+#[test]
+fn the_default_quadrature_holds_at_strong_fields() {
+    use magpipe::model::branches::PathOptions;
+    use magpipe::model::{Discretisation, Fidelity, Model};
+    use magpipe::simulation::DynamicSettle;
+    let mut worst = 0.0f64;
+    for s in 1..=4u32 {
+        let params = Params { segments: s, ..Params::PAPER };
+        for p in [60.0, 100.0] {
+            for deg in (0..360).step_by(30) {
+                let alpha = (deg as f64).to_radians();
+                let config = SimConfig { params, ..SimConfig::default() };
+                let v = 0.5 * OutputAnalysis::new(&config).unwrap().critical(&Loads::steady(0.0, p, alpha)).unwrap().critical_velocity;
+                let tip = |disc: Discretisation| {
+                    let mut m = Model::new(params, disc, Fidelity::Exact).unwrap();
+                    let q =
+                        m.path_equilibrium(&Loads::steady(v, p, alpha), &PathOptions::default(), &mut DynamicSettle::default()).unwrap().q;
+                    let t = m.tip_displacement(&q).unwrap();
+                    (t.zeta1, t.eta1)
+                };
+                let a = tip(Discretisation::for_modes(3));
+                let b = tip(Discretisation { modes: 3, nodes_per_panel: 24, panels_per_segment: 4 });
+                let d = (a.0 - b.0).hypot(a.1 - b.1);
+                assert!(d < 1e-7, "S = {s}, P = {p}, alpha = {deg} deg: tip differs by {d:e}");
+                worst = worst.max(d);
+            }
+        }
+    }
+    eprintln!("largest tip difference from the fine quadrature: {worst:e}");
+}
