@@ -240,6 +240,7 @@ pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, St
             Dependencies::Shape => join(&q_index),
             Dependencies::Field => format!("{ba} {alpha}"),
             Dependencies::Constant => String::new(),
+            Dependencies::Flow => v.clone(),
             Dependencies::Inputs | Dependencies::None => format!("{v} {ba} {alpha}"),
         };
         structure.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n", s.index));

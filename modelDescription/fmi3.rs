@@ -160,6 +160,7 @@ pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, St
             Dependencies::Shape => Q_VR_FIRST.to_string(),
             Dependencies::Field => format!("{ba} {alpha}"),
             Dependencies::Constant => String::new(),
+            Dependencies::Flow => v.clone(),
             Dependencies::Inputs | Dependencies::None => format!("{v} {ba} {alpha}"),
         };
         structure.push_str(&format!("    <Output valueReference=\"{}\" dependencies=\"{deps}\"/>\n", o.vr));

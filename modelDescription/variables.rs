@@ -52,6 +52,8 @@ pub enum Dependencies {
     Inputs,
     /// Nothing that changes after initialisation.
     Constant,
+    /// The flow input only (MagPipePhysical's v from U).
+    Flow,
 }
 
 /// One variable, or an array of `count` scalars `name[0]`..`name[count-1]` with consecutive
@@ -326,17 +328,21 @@ const FLOW_SPEED: Variable = Variable {
     min: Some("0"),
     max: None,
     ..input("U", "u", 3, VELOCITY, "0", ("0", "0"),
-        "Mean flow speed U of the fluid (m/s); the model's v = U L sqrt(M/EI) (paper eq. 20). Validated up to v = 20 (26.2 m/s for the default pipe; fmi2Warning beyond, with a message); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step")
+        "Mean flow speed U of the fluid (m/s); the model's v = U L sqrt(M/EI) = U / U_per_v (paper eq. 20). Validated up to 20 U_per_v (26.2 m/s for the default pipe; fmi2Warning beyond, with the range of this pipe in m/s); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step")
 };
+
+/// MagPipePhysical's dimensionless flow velocity, an output at MagPipe's value reference of v.
+const FLOW_VELOCITY: Variable = output("v", "v", 0, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, Dependencies::Flow, 1,
+    "Dimensionless flow velocity v = U L sqrt(M/EI) = U / U_per_v (eq. 20), calculated from U: the flow the model computes with (MagPipe.fmu's input v)");
 
 /// The variables of MagPipePhysical.fmu: [`VARIABLES`] with the rows whose `field` is named here
 /// replaced, in place, by the rows beside it (docs/fmu.md, "MagPipePhysical.fmu"): the flow speed
-/// U for v, the pipe's properties after L (the groups follow from them by paper eq. 20, 35, 36:
+/// U for the input v (v becomes an output calculated from U), the pipe's properties after L (the groups follow from them by paper eq. 20, 35, 36:
 /// `PhysicalPipe::derive` in src/model/params.rs), the groups and scales as calculated
-/// parameters at the value references of MagPipe's parameters, and the critical flow speed in
+/// parameters at the value references of MagPipe's parameters (with U_per_v after T0), and the critical flow speed in
 /// m/s for the dimensionless critical velocity (and its error estimate and derivatives). Defaults: `PhysicalPipe::ELASTOMER_WATER`.
 pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
-    ("v", &[FLOW_SPEED]),
+    ("v", &[FLOW_SPEED, FLOW_VELOCITY]),
     ("beta", &[calculated("beta", "beta", 10, DIMENSIONLESS,
         "Mass ratio beta = M/(m+M) of fluid to pipe plus fluid (eq. 20), calculated: m = rho pi (outer_diameter^2 - inner_diameter^2)/4 with rho = (1 - psi) matrix_density + psi particle_density (eq. 36), M = fluid_density pi inner_diameter^2/4")]),
     ("gamma", &[calculated("gamma", "gamma", 11, DIMENSIONLESS,
@@ -344,9 +350,13 @@ pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
     ("mu", &[calculated("mu", "mu", 12, DIMENSIONLESS,
         "Kelvin-Voigt damping group mu = sqrt(EI/(m+M)) a / L^2 = kelvin_voigt_coefficient / T0 (eq. 20), calculated")]),
     ("p_per_ba", &[calculated("P_per_Ba", "p_per_ba", 13, PER_TESLA,
-        "Magnetic load per tesla of applied field, P / Ba = A L^2 remanence / (EI mu_0) (eq. 20), calculated")]),
-    ("t0", &[calculated("T0", "t0", 14, TIME,
-        "Time scale T0 = L^2 sqrt((m+M)/EI), calculated: FMU time t = T0 tau")]),
+        "Magnetic load per tesla of applied field, P / Ba = A L^2 composite_remanence / (EI mu_0) (eq. 20), calculated")]),
+    ("t0", &[
+        calculated("T0", "t0", 14, TIME,
+            "Time scale T0 = L^2 sqrt((m+M)/EI), calculated: FMU time t = T0 tau"),
+        calculated("U_per_v", "u_per_v", 510, VELOCITY,
+            "Flow speed per unit of the dimensionless flow velocity, U / v = 1 / (L sqrt(M/EI)) (eq. 20), calculated: the scale of U, critical_flow_speed and its error and derivatives"),
+    ]),
     ("length", &[
         parameter("L", "length", 15, LENGTH, "0.47", (Some("1e-6"), Some("1e4")),
             "Pipe length L: gamma grows as L^3, T0 and P_per_Ba as L^2, v as L and mu as 1/L^2 (beta does not depend on it); scales tip_x, tip_y, shape_x, shape_y to metres"),
@@ -362,8 +372,8 @@ pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
             "Density rho_m of the rubber matrix (> 0); the filled rubber's rho = (1 - psi) rho_m + psi rho_p (eq. 36)"),
         parameter("particle_density", "particle_density", 505, DENSITY, "7500", (Some("0"), Some("1e5")),
             "Density rho_p of the hard-magnetic particles (> 0; eq. 36)"),
-        parameter("remanence", "remanence", 506, FLUX_DENSITY, "0.1", (Some("-10"), Some("10")),
-            "Residual magnetic flux density B^r of the magnetised rubber (the paper's magnetisation of strength 1); enters P_per_Ba"),
+        parameter("composite_remanence", "composite_remanence", 506, FLUX_DENSITY, "0.1", (Some("-10"), Some("10")),
+            "Remanent magnetic flux density B^r of the magnetised composite (the rubber with its particles), not of the particles alone: the B^r of P = A L^2 B^r Ba / (EI mu_0) (eq. 20), from which P_per_Ba is calculated. For particles of remanence B_p at volume fraction psi, magnetised to saturation along the pipe, the composite's is psi B_p (the volume average; 1 T particles at psi = 0.02 give 0.02 T)"),
         parameter("kelvin_voigt_coefficient", "kelvin_voigt_coefficient", 507, TIME, "0.004758", (Some("0"), Some("1e3")),
             "Kelvin-Voigt coefficient a of the rubber (viscous stress a dE/dt per unit of E); mu = a / T0"),
         parameter("fluid_density", "fluid_density", 508, DENSITY, "1000", (Some("1e-3"), Some("1e5")),

@@ -13,6 +13,10 @@
 //! The generator and the checks live in `tests/fuzz_harness/mod.rs`, shared with the
 //! cargo-fuzz targets (`fuzz/`) and their regression replay (`tests/fuzz_regressions.rs`).
 //!
+//! A quarter of the sequences drive MagPipePhysical instances with their own variables (the flow
+//! speed U, the pipe's properties, U_per_v and the outputs in m/s); `random_pipes_...` sets random
+//! pipes, and the bad-input table has MagPipePhysical's rows.
+//!
 //! `MAGPIPE_FUZZ_SEQUENCES=N` runs N sequences instead of the default (for a longer soak);
 //! `MAGPIPE_FUZZ_SEED=S` changes the seed. The bad-input table of docs/hardening.md is
 //! checked against `bad_input_table` (`MAGPIPE_BLESS=1` rewrites it).
@@ -44,6 +48,8 @@ fn thousands_of_random_call_sequences_keep_every_invariant() {
     assert!(stats.by_status[ERROR as usize] > stats.calls / 10, "{stats:?}");
     assert!(stats.deserialize_accepted > sequences / 50 && stats.deserialize_refused > sequences, "{stats:?}");
     assert!(stats.resets_checked >= sequences, "{stats:?}");
+    // A quarter of them on MagPipePhysical instances.
+    assert!(stats.physical > sequences / 8 && stats.physical < sequences / 2, "{stats:?}");
 }
 
 /// MagPipePhysical: random pipes (each property the default, a value within two decades of it,
@@ -74,7 +80,7 @@ fn random_pipes_are_refused_with_a_message_or_simulated() {
                     _ => match var {
                         PipeParameter::ParticleVolumeFraction => rng.uniform(0.0, 0.75),
                         PipeParameter::Gravity => rng.uniform(-20.0, 20.0),
-                        PipeParameter::Remanence => rng.uniform(-0.5, 0.5),
+                        PipeParameter::CompositeRemanence => rng.uniform(-0.5, 0.5),
                         _ => d * 10f64.powf(rng.uniform(-2.0, 2.0)),
                     },
                 };
@@ -121,7 +127,7 @@ fn random_pipes_are_refused_with_a_message_or_simulated() {
                 assert!(
                     warnings
                         .iter()
-                        .all(|(st, m)| *st == WARNING && (m.starts_with("L / outer_diameter = ") || m.contains(", outside the validated"))),
+                        .all(|(st, m)| *st == WARNING && (m.starts_with("L / outer_diameter = ") || m.contains(" outside the validated"))),
                     "pipe {k}: {warnings:?}"
                 );
                 warned += usize::from(s == WARNING);
@@ -631,7 +637,7 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ("MagPipePhysical: fmi2SetReal(particle_density = 0)", false, Box::new(set(vr::PARTICLE_DENSITY, 0.0))),
         ("MagPipePhysical: fmi2SetReal(fluid_density = 0, an empty pipe)", false, Box::new(set(vr::FLUID_DENSITY, 0.0))),
         ("MagPipePhysical: fmi2SetReal(fluid_density = NaN)", false, Box::new(set(vr::FLUID_DENSITY, nan))),
-        ("MagPipePhysical: fmi2SetReal(remanence = 11 T)", false, Box::new(set(vr::REMANENCE, 11.0))),
+        ("MagPipePhysical: fmi2SetReal(composite_remanence = 11 T)", false, Box::new(set(vr::COMPOSITE_REMANENCE, 11.0))),
         ("MagPipePhysical: fmi2SetReal(kelvin_voigt_coefficient = -1 ms)", false, Box::new(set(vr::KELVIN_VOIGT_COEFFICIENT, -1e-3))),
         ("MagPipePhysical: fmi2SetReal(gravity = NaN)", false, Box::new(set(vr::GRAVITY, nan))),
         ("MagPipePhysical: fmi2SetReal(L = 0)", false, Box::new(set(vr::L, 0.0))),
@@ -663,7 +669,30 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ),
         ("MagPipePhysical: fmi2SetReal(calculated parameter gamma)", false, Box::new(set(vr::GAMMA, 20.0))),
         ("MagPipePhysical: fmi2SetReal(output critical_flow_speed)", false, Box::new(set(vr::CRITICAL_FLOW_SPEED, 1.0))),
-        ("MagPipePhysical: fmi2SetReal(v, MagPipe's input)", false, Box::new(set(vr::V, 1.0))),
+        ("MagPipePhysical: fmi2SetReal(output v, MagPipe's input)", false, Box::new(set(vr::V, 1.0))),
+        ("MagPipePhysical: fmi2SetReal(calculated parameter U_per_v)", false, Box::new(set(vr::U_PER_V, 1.0))),
+        ("MagPipePhysical: fmi2GetReal(v) before initialisation", false, Box::new(|f| f.get_real(&[vr::V]).0)),
+        ("MagPipePhysical: fmi2SetRealInputDerivatives(output v)", true, Box::new(|f| f.set_input_derivative(vr::V, 1.0))),
+        (
+            "MagPipePhysical: fmi2SetRealInputDerivatives(calculated parameter U_per_v)",
+            true,
+            Box::new(|f| f.set_input_derivative(vr::U_PER_V, 1.0)),
+        ),
+        ("MagPipePhysical: fmi2SetRealInputDerivatives(dBa/dt = 1e9 T/s)", true, Box::new(|f| f.set_input_derivative(vr::BA, 1e9))),
+        ("MagPipePhysical: fmi2ExitInitializationMode(U = -1 m/s, an aspirating pipe)", false, Box::new(init_with(&[(vr::U, -1.0)]))),
+        (
+            "MagPipePhysical: fmi2ExitInitializationMode(Ba = 0.3 T: beyond the validated 0.0829 T of the default pipe)",
+            false,
+            Box::new(init_with(&[(vr::BA, 0.3)])),
+        ),
+        (
+            "MagPipePhysical: fmi2DoStep after fmi2SetReal(U = 30 m/s)",
+            true,
+            Box::new(|f| {
+                assert_eq!(f.set_real(&[vr::U], &[30.0]), OK);
+                f.step(0.01)
+            }),
+        ),
         ("MagPipePhysical: fmi2SetReal(outer_diameter after initialisation)", true, Box::new(set(vr::OUTER_DIAMETER, 0.02))),
         ("MagPipePhysical: fmi2GetReal(critical_velocity, MagPipe's output)", true, Box::new(|f| f.get_real(&[vr::CRITICAL_VELOCITY]).0)),
         (
@@ -695,6 +724,23 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
                 assert_eq!(f.set_real(&[vr::INNER_DIAMETER], &[0.02]), OK);
                 assert_eq!(f.enter_init(), OK);
                 f.get_real(&[vr::GAMMA]).0
+            }),
+        ),
+        (
+            "MagPipePhysical: fmi2GetReal(U_per_v) before initialisation, L = 1 mm: mu beyond 10",
+            false,
+            Box::new(|f| {
+                assert_eq!(f.set_real(&[vr::L], &[1e-3]), OK);
+                f.get_real(&[vr::U_PER_V]).0
+            }),
+        ),
+        (
+            "MagPipePhysical: fmi2GetReal(v) in initialisation mode, L = 10 m: gamma beyond 1e4",
+            false,
+            Box::new(|f| {
+                assert_eq!(f.set_real(&[vr::L], &[10.0]), OK);
+                assert_eq!(f.enter_init(), OK);
+                f.get_real(&[vr::V]).0
             }),
         ),
         (
@@ -886,7 +932,22 @@ fn fmi3_bad_inputs() -> Vec<(String, String, String)> {
                 fmi3ExitInitializationMode(c)
             }),
         ),
-        ("MagPipePhysical3: fmi3GetFloat64(v, MagPipe's input)", false, Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::V, 1, &mut 0.0, 1) })),
+        (
+            "MagPipePhysical3: fmi3GetFloat64(v, its output) before initialisation",
+            false,
+            Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::V, 1, &mut 0.0, 1) }),
+        ),
+        ("MagPipePhysical3: fmi3SetFloat64(output v)", false, Box::new(|c| unsafe { fmi3SetFloat64(c, &vr::V, 1, &1.0, 1) })),
+        (
+            "MagPipePhysical3: fmi3SetFloat64(calculated parameter U_per_v)",
+            false,
+            Box::new(|c| unsafe { fmi3SetFloat64(c, &vr::U_PER_V, 1, &1.0, 1) }),
+        ),
+        (
+            "MagPipePhysical3: fmi3GetFloat64(critical_velocity, MagPipe's output)",
+            false,
+            Box::new(|c| unsafe { fmi3GetFloat64(c, &vr::CRITICAL_VELOCITY, 1, &mut 0.0, 1) }),
+        ),
         (
             "MagPipePhysical3: fmi3ExitInitializationMode(L = 0.3 m, diameters 6 and 3 typed in mm: L / outer_diameter below 10)",
             false,

@@ -2,7 +2,7 @@
 //! found where the values are used, with the values in use (src/fmu/plausibility.rs).
 //!
 //! - the order of the set calls before initialisation never matters: every permutation of
-//!   setting v, Ba, P_per_Ba and alpha (and MagPipePhysical's U, Ba, remanence, L) gives the
+//!   setting v, Ba, P_per_Ba and alpha (and MagPipePhysical's U, Ba, composite_remanence, L) gives the
 //!   same statuses, the same messages and the same trace, with no warning where the final
 //!   values are within the validated ranges; the coil lag is checked against the final T0;
 //! - the README's scene (initial_state = 1 past v_cr) initialises and steps with fmi2OK only,
@@ -145,10 +145,10 @@ fn the_coil_lag_is_checked_against_the_final_t0() {
 
 #[test]
 fn the_physical_pipe_may_be_set_in_any_order() {
-    // Ba = 0.3 T with the default remanence 0.1 T is P = 72 (beyond the validated 20); with the
-    // final remanence 0.01 T and L = 0.5 m it is P = 8.2.
+    // Ba = 0.3 T with the default composite_remanence 0.1 T is P = 72 (beyond the validated 20); with the
+    // final composite_remanence 0.01 T and L = 0.5 m it is P = 8.2.
     let mut f = Fmu::logged_physical("order");
-    let values = [(vr::U, 5.0), (vr::BA, 0.3), (vr::REMANENCE, 0.01), (vr::L, 0.5)];
+    let values = [(vr::U, 5.0), (vr::BA, 0.3), (vr::COMPOSITE_REMANENCE, 0.01), (vr::L, 0.5)];
     let seen = same_in_every_order(&mut f, &values);
     assert!(seen.statuses.iter().all(|&s| s == OK), "{seen:?}");
     assert!(seen.messages.is_empty(), "false warnings: {:?}", seen.messages);

@@ -72,7 +72,7 @@ impl Tracker {
             Some(prev) if CENSUS_TRUST.contains(prev.anchor, key) => match self.track_census(prev, key, &followed) {
                 Ok(next) => Some(next),
                 Err(why) => {
-                    self.fell_back("the census of equilibria", key, why);
+                    self.fell_back(super::Tracked::Census, key, why);
                     None
                 }
             },

@@ -129,7 +129,7 @@ impl Tracker {
                 Ok(next) => Some(next),
                 Err(why) => {
                     if prev.trackable() && FIELD_TRUST.contains((0.0, prev.anchor.0, prev.anchor.1), (0.0, key.0, key.1)) {
-                        self.fell_back("the critical velocity", (f64::NAN, key.0, key.1), why);
+                        self.fell_back(super::Tracked::CriticalVelocity, (f64::NAN, key.0, key.1), why);
                     }
                     None
                 }
@@ -178,7 +178,7 @@ impl Tracker {
 
         let v = hopf.v_cr;
         if !(v > 0.0 && v < self.v_max) {
-            return Err("the tracked crossing left the scanned range of v");
+            return Err("the tracked crossing left the scanned range of the flow");
         }
         let report = StabilityReport::from_eigenvalues(hopf.eigenvalues);
         let lambda = hopf.point.eigenvalue;

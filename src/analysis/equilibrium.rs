@@ -78,7 +78,7 @@ impl Tracker {
                 Ok(next) => Some(next),
                 Err(why) => {
                     if self.field.as_ref().is_some_and(|f| f.trackable()) && EQUILIBRIUM_STEP.contains(prev.key, key) {
-                        self.fell_back("the followed equilibrium", key, why);
+                        self.fell_back(super::Tracked::Equilibrium, key, why);
                     }
                     None
                 }
@@ -211,7 +211,7 @@ impl Tracker {
             return Err("det K_q changed sign (a fold or branch point between the loads)");
         }
         if (v < v_cr) != stable {
-            return Err("the stability does not match the side of v_cr");
+            return Err("the stability does not match the side of the critical flow");
         }
         let before = Some((prev.key, q0.clone()));
         Ok(Followed { key, value: Equilibrium { q, stable, margin }, det_positive, stiffness, since_refresh, before })

@@ -48,7 +48,7 @@ pub struct Tracker {
     followed: Option<equilibrium::Followed>,
     census: Option<census::Census>,
     counts: Counts,
-    notes: Vec<String>,
+    notes: Vec<Note>,
     /// Whether equilibria come with their eigenvalues (false for the error estimate's
     /// trackers, which need the equilibrium's position only).
     margins: bool,
@@ -88,14 +88,46 @@ impl Tracker {
     }
 
     /// Why a tracker fell back to the full search since the last call (for a debug log).
-    pub fn take_notes(&mut self) -> Vec<String> {
+    pub fn take_notes(&mut self) -> Vec<Note> {
         std::mem::take(&mut self.notes)
     }
 
-    fn fell_back(&mut self, what: &str, loads: (f64, f64, f64), why: &str) {
+    fn fell_back(&mut self, what: Tracked, loads: (f64, f64, f64), why: &str) {
         self.counts.fallbacks += 1;
-        let (v, p, alpha) = loads;
-        self.notes.push(format!("N = {}: {what} at v = {v}, P = {p}, alpha = {alpha}: {why}; the full search is run", self.modes()));
+        self.notes.push(Note { modes: self.modes(), what, loads, why: why.to_string() });
+    }
+}
+
+/// The output a tracker follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tracked {
+    /// The critical velocity of a field (its loads have v = NaN).
+    CriticalVelocity,
+    /// The census of stable equilibria.
+    Census,
+    /// The followed equilibrium and its margin.
+    Equilibrium,
+}
+
+/// Why a tracker fell back to the full search: which output, at which loads `(v, P, alpha)`,
+/// and why (kept apart so that an FMU can name the loads in its own units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    pub modes: usize,
+    pub what: Tracked,
+    pub loads: (f64, f64, f64),
+    pub why: String,
+}
+
+impl std::fmt::Display for Note {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let what = match self.what {
+            Tracked::CriticalVelocity => "the critical velocity",
+            Tracked::Census => "the census of equilibria",
+            Tracked::Equilibrium => "the followed equilibrium",
+        };
+        let (v, p, alpha) = self.loads;
+        write!(f, "N = {}: {what} at v = {v}, P = {p}, alpha = {alpha}: {}; the full search is run", self.modes, self.why)
     }
 }
 
@@ -214,7 +246,7 @@ impl OutputAnalysis {
     }
 
     /// Why trackers fell back to the full search since the last call.
-    pub fn take_notes(&mut self) -> Vec<String> {
+    pub fn take_notes(&mut self) -> Vec<Note> {
         let mut notes = self.primary.take_notes();
         for t in [&mut self.coarse, &mut self.fine].into_iter().flatten() {
             notes.extend(t.take_notes());

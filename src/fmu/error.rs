@@ -48,7 +48,7 @@ impl FmuError {
 }
 
 /// What a failed step's message suggests beyond the reason.
-fn step_hint(source: &SimError) -> &'static str {
+pub(super) fn step_hint(source: &SimError) -> &'static str {
     match source {
         SimError::WorkLimit { .. } => ": use shorter communication steps or raise the parameter max_rhs_per_step",
         _ => "",

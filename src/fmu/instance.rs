@@ -187,14 +187,15 @@ impl Instance {
     /// Called by the FMI layer when a call failed: report it and move to the state it implies
     /// (StepFailed after a failed step, Error otherwise).
     pub fn fail(&mut self, function: &str, error: &FmuError) {
+        let message = self.units().fmu_error(error);
         match error {
             FmuError::StepFailed { .. } => {
-                self.logger.log(Level::Discard, Category::Error, &format!("{function}: {error}"));
+                self.logger.log(Level::Discard, Category::Error, &format!("{function}: {message}"));
                 self.phase = Phase::StepFailed;
                 self.terminated = true;
             }
             _ => {
-                self.logger.log(Level::Error, Category::Error, &format!("{function}: {error}"));
+                self.logger.log(Level::Error, Category::Error, &format!("{function}: {message}"));
                 self.phase = Phase::Error;
             }
         }
@@ -320,6 +321,7 @@ impl Instance {
         if let Err(e) = self.choose_modes(&mut config) {
             // The analysis behind target_accuracy failed: the simulation goes on with N as set.
             let at = self.inputs_in_own_units();
+            let e = self.units().sim_error(&e);
             self.warn(&format!(
                 "target_accuracy = {}: the error estimate failed at {at} ({e}); N = {} is used",
                 self.params.target_accuracy, config.disc.modes
@@ -334,7 +336,7 @@ impl Instance {
         }
         if sim.start_substitute().is_some() {
             let at = self.inputs_in_own_units();
-            let name = if self.physical.is_some() { "critical_flow_speed" } else { "critical_velocity" };
+            let (name, _) = self.units().critical_names();
             self.log(Level::Ok, Category::Solver, || {
                 format!("initial_state = 1: no static equilibrium was found at {at}; the pipe starts at rest where the stable branch ends, at {name}")
             });
@@ -382,6 +384,8 @@ impl Instance {
         }
         let i = self.inputs;
         let loads = Loads { v: i.v, v_rate: 0.0, p: self.params.p_per_ba * i.ba, alpha: i.alpha, ..Loads::default() };
+        let units = self.units();
+        let (critical, _) = units.critical_names();
         match self.interface {
             Interface::CoSimulation => {
                 let choice = accuracy::modes_for_accuracy(config, &loads, target)?;
@@ -389,15 +393,15 @@ impl Instance {
                 config.disc = Discretisation::for_modes(n);
                 self.log(Level::Ok, Category::Solver, || {
                     format!(
-                        "target_accuracy = {}: N = {n} (estimated errors: critical_velocity {:.2e}, tip {:.2e} L)",
+                        "target_accuracy = {}: N = {n} (estimated errors: {critical} {}, tip {:.2e} L)",
                         Num(target),
-                        e.critical_velocity,
+                        units.speed(e.critical_velocity),
                         e.tip
                     )
                 });
                 if !choice.met {
                     self.accuracy_unmet = Some(format!(
-                        "target_accuracy = {} cannot be met: N = {n}, the most modes target_accuracy chooses, reaches estimated relative errors of {:.2e} (critical_velocity) and {:.2e} (tip); the simulation runs with N = {n}",
+                        "target_accuracy = {} cannot be met: N = {n}, the most modes target_accuracy chooses, reaches estimated relative errors of {:.2e} ({critical}) and {:.2e} (tip); the simulation runs with N = {n}",
                         Num(target),
                         choice.relative_critical_velocity_error(),
                         e.tip
@@ -408,7 +412,7 @@ impl Instance {
                 let (x, e) = accuracy::error_estimate(config, &loads)?;
                 if !e.meets(target, x.critical_velocity) {
                     self.accuracy_unmet = Some(format!(
-                        "target_accuracy = {} is not met by this build's N = {} (estimated relative errors: critical_velocity {:.2e}, tip {:.2e}); build one with more modes: cargo xtask fmu --modes N",
+                        "target_accuracy = {} is not met by this build's N = {} (estimated relative errors: {critical} {:.2e}, tip {:.2e}); build one with more modes: cargo xtask fmu --modes N",
                         Num(target),
                         config.disc.modes,
                         e.critical_velocity / x.critical_velocity.abs(),

@@ -10,6 +10,7 @@
 //! - [`stepping`]: co-simulation steps; [`model_exchange`]: Model Exchange;
 //! - [`snapshots`] and [`state`]: FMU states and their byte format;
 //! - [`physical`]: MagPipePhysical.fmu's pipe in SI units mapped onto the dimensionless groups;
+//! - [`units`]: the names and units of messages (MagPipe's v, P; MagPipePhysical's U, Ba);
 //! - [`logging`]: log categories and the hand-over to the importer's logger.
 //!
 //! Physics lives in [`crate::simulation`] and [`crate::model`]; this layer maps calls onto them.
@@ -26,6 +27,7 @@ pub mod plausibility;
 pub mod snapshots;
 pub mod state;
 pub mod stepping;
+pub mod units;
 pub mod validation;
 pub mod values;
 pub mod variables;

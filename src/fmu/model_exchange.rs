@@ -160,7 +160,8 @@ impl Instance {
     /// The loads the right-hand side sees, after handing the inputs over.
     fn rhs_loads(&mut self) -> Result<Loads, FmuError> {
         self.state_sim()?;
-        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let units = self.units();
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {}", units.sim_error(&e))))?;
         let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
         Ok(Loads { v_rate: 0.0, ..sim.effective_loads() })
     }
@@ -168,10 +169,10 @@ impl Instance {
     fn derivative_vector(&mut self) -> Result<&[f64], FmuError> {
         let loads = self.rhs_loads()?;
         if !self.derivatives.as_ref().is_some_and(|(l, _)| *l == loads) {
-            let (t0, time) = (self.params.t0, self.time);
+            let (t0, time, units) = (self.params.t0, self.time, self.units());
             let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
             let mut d = vec![0.0; 2 * sim.modes()];
-            sim.derivatives(&mut d).map_err(|e| FmuError::BadArgument(format!("derivatives at t = {time} s: {e}")))?;
+            sim.derivatives(&mut d).map_err(|e| FmuError::BadArgument(format!("derivatives at t = {time} s: {}", units.sim_error(&e))))?;
             d.iter_mut().for_each(|x| *x /= t0);
             self.derivatives = Some((loads, d));
         }
@@ -239,9 +240,15 @@ impl Instance {
         let n = self.n_states() / 2;
         let jf = if rows.iter().any(|u| matches!(u, Unknown::Derivative(_))) { Some(self.derivative_jacobian()?) } else { None };
         let jy = if rows.iter().any(|u| matches!(u, Unknown::Tip { .. })) {
+            let units = self.units();
             let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
             let q = sim.q().to_vec();
-            Some(sim.model().output_jacobian(&q).map_err(|e| FmuError::BadArgument(format!("output Jacobian: {e}")))?.0)
+            Some(
+                sim.model()
+                    .output_jacobian(&q)
+                    .map_err(|e| FmuError::BadArgument(format!("output Jacobian: {}", units.model_error(&e))))?
+                    .0,
+            )
         } else {
             None
         };
@@ -266,10 +273,10 @@ impl Instance {
     fn derivative_jacobian(&mut self) -> Result<nalgebra::DMatrix<f64>, FmuError> {
         self.rhs_loads()?;
         let v_per_flow = 1.0 / self.flow_speed_per_v()?;
-        let (t0, p_per_ba, time) = (self.params.t0, self.params.p_per_ba, self.time);
+        let (t0, p_per_ba, time, units) = (self.params.t0, self.params.p_per_ba, self.time, self.units());
         let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
         let n = sim.modes();
-        let mut j = sim.jacobian().map_err(|e| FmuError::BadArgument(format!("Jacobian at t = {time} s: {e}")))?;
+        let mut j = sim.jacobian().map_err(|e| FmuError::BadArgument(format!("Jacobian at t = {time} s: {}", units.sim_error(&e))))?;
         j.column_mut(2 * n + 1).scale_mut(p_per_ba);
         j.column_mut(2 * n).scale_mut(v_per_flow);
         Ok(j / t0)

@@ -20,6 +20,7 @@ use super::error::{FmuError, Outcome};
 use super::instance::Instance;
 use super::plausibility::millitesla_hint;
 use super::state::Snapshot;
+use super::units::{Scales, Units};
 use super::validation::{check_real_parameter, loads_of};
 use super::variables::{
     CalculatedParameter, PhysicalInput, PhysicalOutput, PipeParameter, PipeParameters, RealOutput, RealParameter, VarType, MAGPIPE_ONLY,
@@ -57,7 +58,7 @@ impl PipeParameters {
             rho_matrix: self.matrix_density,
             rho_particles: self.particle_density,
             rho_fluid: self.fluid_density,
-            residual_flux: self.remanence,
+            residual_flux: self.composite_remanence,
             kelvin_voigt: self.kelvin_voigt_coefficient,
             g: self.gravity,
         }
@@ -86,10 +87,20 @@ impl PhysicalReal {
             .or_else(|| CalculatedParameter::from_vr(r).map(PhysicalReal::Calculated))
             .or_else(|| PhysicalOutput::from_vr(r).map(PhysicalReal::Output))
     }
+
+    /// Its name in the model description.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhysicalReal::Input(v) => v.name(),
+            PhysicalReal::Pipe(v) => v.name(),
+            PhysicalReal::Calculated(v) => v.name(),
+            PhysicalReal::Output(v) => v.name(),
+        }
+    }
 }
 
-/// Whether a value reference is one of MagPipe's that MagPipePhysical does not have (v,
-/// critical_velocity, critical_velocity_error).
+/// Whether a value reference is one of MagPipe's that MagPipePhysical does not have
+/// (critical_velocity, critical_velocity_error, dvcr_dBa, dvcr_dalpha).
 pub fn magpipe_only(vr: u32) -> bool {
     MAGPIPE_ONLY.contains(&vr)
 }
@@ -166,7 +177,7 @@ pub(super) fn map(side: &PhysicalSide, params: &Parameters, inputs: &Inputs, rat
     // Finite with the bounds of the properties (at least 1e-3 kg/m3 of fluid in a bore of at
     // least 1 nm: U per v below 1e29 m/s); checked all the same, outputs are never infinite.
     let u_per_v = d.u_per_v;
-    for (what, x) in [("U per v = 1 / (L sqrt(M/EI))", u_per_v), ("P_per_Ba = A L^2 B^r / (EI mu_0)", p.p_per_ba)] {
+    for (what, x) in [("U_per_v = 1 / (L sqrt(M/EI))", u_per_v), ("P_per_Ba = A L^2 B^r / (EI mu_0)", p.p_per_ba)] {
         if !(x.is_finite() && x.abs() < 1e200) {
             return Err(FmuError::PhysicalPipe(format!("this pipe gives {what} = {}, which the model cannot use", Num(x))));
         }
@@ -174,28 +185,28 @@ pub(super) fn map(side: &PhysicalSide, params: &Parameters, inputs: &Inputs, rat
     let i = Inputs { v: side.u / u_per_v, ..*inputs };
     let r = InputRates { dv_dt: side.du_dt / u_per_v, ..*rates };
     loads_of(&i, &r, &p).validate().map_err(|e| {
-        let (name, value, range) = match &e {
-            ParamError::OutOfRange { name, value, range } => (*name, *value, *range),
-            ParamError::NotFinite { name, value } => (*name, *value, "(-inf, inf)"),
-            ParamError::Segment { .. } => ("", 0.0, ""),
+        // The input (or rate) that gives the refused load, with the bound of this pipe in its units.
+        let name = match &e {
+            ParamError::OutOfRange { name, .. } | ParamError::NotFinite { name, .. } => *name,
+            ParamError::Segment { .. } => "",
         };
-        let (per_v, value) = (Num(six(u_per_v)), Num(six(value)));
-        match name {
-            "v" => FmuError::bad("U", side.u, format!("v = U / ({per_v} m/s) = {value} of this pipe is outside {range}")),
-            "dv/dtau" => {
-                FmuError::bad("dU/dt", side.du_dt, format!("dv/dtau = T0 dU/dt / ({per_v} m/s) = {value} of this pipe is outside {range}"))
-            }
-            "P" | "dP/dtau" => {
-                let (what, hint) =
-                    if name == "P" { ("P = P_per_Ba Ba", millitesla_hint(i.ba)) } else { ("dP/dtau = T0 P_per_Ba dBa/dt", String::new()) };
-                FmuError::bad(
-                    "Ba",
-                    i.ba,
-                    format!("{what} = {value} of this pipe (P_per_Ba = {} per tesla) is outside {range}{hint}", Num(six(p.p_per_ba))),
-                )
-            }
-            _ => FmuError::bad("alpha", i.alpha, e),
-        }
+        let units = Units { physical: Some(Scales { u_per_v, p_per_ba: p.p_per_ba, t0: p.t0 }) };
+        let value = match name {
+            "v" => side.u,
+            "dv/dtau" => side.du_dt,
+            "P" => i.ba,
+            "dP/dtau" => r.dba_dt,
+            "dalpha/dtau" => r.dalpha_dt,
+            _ => return FmuError::bad("alpha", i.alpha, e),
+        };
+        let Some((limit, _)) = units.limit(name) else { return FmuError::bad("alpha", i.alpha, e) };
+        let scale = match name {
+            "v" | "dv/dtau" => format!("U_per_v = {} m/s", Num(six(u_per_v))),
+            "P" | "dP/dtau" => format!("P_per_Ba = {} per tesla", Num(six(p.p_per_ba))),
+            _ => format!("T0 = {} s", Num(six(p.t0))),
+        };
+        let hint = if name == "P" { millitesla_hint(i.ba) } else { String::new() };
+        FmuError::bad(limit.input, value, format!("beyond {}, the most this pipe takes ({scale}){hint}", limit.text()))
     })?;
     Ok(Mapping { params: p, inputs: i, rates: r, u_per_v })
 }
@@ -223,6 +234,20 @@ impl Instance {
 
     fn take_mapping(&mut self, m: Mapping) {
         (self.params, self.inputs, self.rates) = (m.params, m.inputs, m.rates);
+    }
+
+    /// How this instance's messages name the loads and outputs (src/fmu/units.rs): MagPipe's
+    /// names, or MagPipePhysical's with the scales of its pipe (where the pipe does not map yet,
+    /// those of the groups in use: U / v = L / (sqrt(beta) T0)).
+    pub(super) fn units(&self) -> Units {
+        if self.physical.is_none() {
+            return Units::REGULAR;
+        }
+        let (p, u_per_v) = match self.physical_mapping() {
+            Ok(Some(m)) => (m.params, m.u_per_v),
+            _ => (self.params, self.params.length / (self.params.beta.sqrt() * self.params.t0)),
+        };
+        Units { physical: Some(Scales { u_per_v, p_per_ba: p.p_per_ba, t0: p.t0 }) }
     }
 
     /// MagPipePhysical's U per unit of v (m/s), for the outputs in m/s.
@@ -264,8 +289,19 @@ impl Instance {
             Some(PhysicalReal::Calculated(var)) => {
                 // Only a pipe that can be simulated has groups.
                 let m = self.physical_mapping()?.ok_or(FmuError::Unsupported("no physical pipe"))?;
-                let var = RealParameter::from_vr(var.vr()).ok_or(FmuError::Unsupported("a calculated parameter without its group"))?;
-                m.params.real(var)
+                if var == CalculatedParameter::UPerV {
+                    m.u_per_v
+                } else {
+                    let var = RealParameter::from_vr(var.vr()).ok_or(FmuError::Unsupported("a calculated parameter without its group"))?;
+                    m.params.real(var)
+                }
+            }
+            Some(PhysicalReal::Output(PhysicalOutput::V)) => {
+                // The flow velocity the model computes with (U over U per v; where a ramp of U
+                // ended, the ramp's end in v), of a pipe that can be simulated.
+                self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
+                self.physical_mapping()?;
+                self.inputs.v
             }
             Some(PhysicalReal::Output(var)) => {
                 let u_per_v = self.flow_speed_per_v()?;
@@ -274,6 +310,7 @@ impl Instance {
                     PhysicalOutput::CriticalFlowSpeedError => RealOutput::CriticalVelocityError,
                     PhysicalOutput::DucrDba => RealOutput::DvcrDba,
                     PhysicalOutput::DucrDalpha => RealOutput::DvcrDalpha,
+                    PhysicalOutput::V => unreachable!("v is read above"),
                 };
                 let (x, outcome) = self.output(regular)?;
                 // The unknown value of a failed analysis stays the unknown value.
@@ -309,18 +346,15 @@ pub(super) fn check_physical(side: &PhysicalSide, s: &Snapshot) -> Result<(), Fm
     let v_agrees = (m.inputs.v - s.inputs.v).abs() <= 1e-12 * s.inputs.v.abs().max(1.0);
     if groups(&m.params) != groups(p) || !v_agrees || m.rates.dv_dt != s.rates.dv_dt {
         return Err(FmuError::PhysicalPipe(format!(
-            "the groups and flow velocity (beta {}, gamma {}, mu {}, P_per_Ba {}, T0 {}, L {}, v {}) are not those of the pipe and U = {} m/s (beta {}, gamma {}, mu {}, P_per_Ba {}, T0 {}, L {}, v {})",
-            p.beta, p.gamma, p.mu, p.p_per_ba, p.t0, p.length, s.inputs.v, side.u,
-            m.params.beta, m.params.gamma, m.params.mu, m.params.p_per_ba, m.params.t0, m.params.length, m.inputs.v
+            "the state's groups (beta {}, gamma {}, mu {}, P_per_Ba {}, T0 {}, L {}) and flow are not those of its pipe and U = {} m/s (beta {}, gamma {}, mu {}, P_per_Ba {}, T0 {}, L {}, U_per_v {})",
+            p.beta, p.gamma, p.mu, p.p_per_ba, p.t0, p.length, side.u,
+            m.params.beta, m.params.gamma, m.params.mu, m.params.p_per_ba, m.params.t0, m.params.length, m.u_per_v
         )));
     }
     Ok(())
 }
 
-/// `x` to six significant digits, for a message.
-pub(super) fn six(x: f64) -> f64 {
-    format!("{x:.5e}").parse().unwrap_or(x)
-}
+pub(super) use super::units::six;
 
 /// `[lo, hi]` for a message, large and small bounds in exponent form (1e13, 1e-6).
 fn range((lo, hi): (Option<f64>, Option<f64>)) -> String {
@@ -389,7 +423,7 @@ mod tests {
         let mut side = PhysicalSide::default();
         let p = &mut side.pipe;
         (p.length, p.outer_diameter, p.inner_diameter, p.matrix_youngs_modulus) = (0.8, 0.02, 0.012, 2.0e6);
-        (p.particle_volume_fraction, p.matrix_density, p.particle_density, p.remanence) = (0.15, 1100.0, 7600.0, 0.12);
+        (p.particle_volume_fraction, p.matrix_density, p.particle_density, p.composite_remanence) = (0.15, 1100.0, 7600.0, 0.12);
         (p.kelvin_voigt_coefficient, p.fluid_density, p.gravity) = (0.01, 998.0, 9.8);
         let m = mapped(&side).unwrap();
         let pi = std::f64::consts::PI;
@@ -407,16 +441,18 @@ mod tests {
         assert!(close(m.u_per_v, 1.0 / (0.8 * (mf / (e * i)).sqrt())));
     }
 
-    /// MagPipePhysical's variables are its own or MagPipe's; MagPipe's v, critical velocity and its derivatives it lacks.
+    /// MagPipePhysical's variables are its own or MagPipe's; MagPipe's critical velocity, its error
+    /// and its derivatives it lacks (v is its output, at MagPipe's value reference).
     #[test]
     fn every_variable_is_mapped() {
         use crate::fmu::variables::{RealVariable, PHYSICAL_VARIABLES};
-        assert_eq!(MAGPIPE_ONLY, [vr::V, vr::CRITICAL_VELOCITY, vr::CRITICAL_VELOCITY_ERROR, vr::DVCR_DBA, vr::DVCR_DALPHA]);
+        assert_eq!(MAGPIPE_ONLY, [vr::CRITICAL_VELOCITY, vr::CRITICAL_VELOCITY_ERROR, vr::DVCR_DBA, vr::DVCR_DALPHA]);
+        assert_eq!(PhysicalReal::from_vr(vr::V), Some(PhysicalReal::Output(PhysicalOutput::V)));
         for v in PHYSICAL_VARIABLES.iter().filter(|v| v.ty == VarType::Real) {
             assert!(PhysicalReal::from_vr(v.vr).is_some() || RealVariable::from_vr(v.vr).is_some(), "{}", v.name);
         }
         assert_eq!(PipeParameter::ALL.len(), 11);
-        assert_eq!(CalculatedParameter::ALL.map(|c| c.name()), ["beta", "gamma", "mu", "P_per_Ba", "T0"]);
+        assert_eq!(CalculatedParameter::ALL.map(|c| c.name()), ["beta", "gamma", "mu", "P_per_Ba", "T0", "U_per_v"]);
     }
 
     /// Each property alone: finite, within its bounds, positive where a pipe needs it.
@@ -456,15 +492,18 @@ mod tests {
         assert!(long.contains("outside the range [-10000, 10000]"), "{long}");
         // A very damping rubber: mu = a / T0 = 20 > 10.
         assert!(with(&|s| s.pipe.kelvin_voigt_coefficient = 20.0).contains("this pipe gives mu = kelvin_voigt_coefficient / T0"));
-        // U beyond |v| <= 100 and Ba beyond |P| <= 1e4.
+        // U beyond the model's |v| <= 100 and Ba beyond |P| <= 1e4, in m/s and T of this pipe.
         let fast = with(&|s| s.u = 200.0);
-        assert_eq!(fast, "U = 200 rejected: v = U / (1.31069 m/s) = 152.592 of this pipe is outside [-100, 100]");
+        assert_eq!(fast, "U = 200 rejected: beyond |U| <= 131.069 m/s (100 U_per_v), the most this pipe takes (U_per_v = 1.31069 m/s)");
         let side = PhysicalSide::default();
         let e = map(&side, &Parameters::default(), &Inputs { ba: 50.0, ..Inputs::default() }, &InputRates::default()).unwrap_err();
-        assert!(
-            e.to_string().starts_with("Ba = 50 rejected: P = P_per_Ba Ba = 12067.9 of this pipe (P_per_Ba = 241.359 per tesla)"),
-            "{e}"
+        assert_eq!(
+            e.to_string(),
+            "Ba = 50 rejected: beyond |Ba| <= 41.4321 T (1e4 / P_per_Ba), the most this pipe takes (P_per_Ba = 241.359 per tesla) (Ba is in tesla: 50 mT would be Ba = 0.05)"
         );
+        // 1e4 / 241.358611401 = 41.43211 T, 100 x 1.3106896 = 131.069 m/s (docs/fmu.md).
+        let ramp = with(&|s| s.du_dt = 1e9);
+        assert!(ramp.starts_with("dU/dt = 1000000000 rejected: beyond |dU/dt| <= 1377350 m/s^2 (1e6 U_per_v / T0)"), "{ramp}");
         // A coil lag of more than 1e6 T0.
         let p = Parameters { coil_time_constant: 2e6, ..Parameters::default() };
         let e = map(&side, &p, &Inputs::default(), &InputRates::default()).unwrap_err();

@@ -24,6 +24,12 @@ use crate::model::params::Num;
 /// validated range of v is the min and max of `v` in the variable list.
 pub const VALIDATED_P: f64 = 20.0;
 
+/// The validated range of v: the bounds of MagPipe's input `v`.
+pub fn validated_flow() -> (f64, f64) {
+    let (lo, hi) = RealInput::V.bounds();
+    (lo.unwrap_or(f64::NEG_INFINITY), hi.unwrap_or(f64::INFINITY))
+}
+
 /// From this |Ba| (tesla) on, a field is more likely millitesla typed as tesla than meant: the
 /// validated |P| <= 20 is |Ba| <= 0.083 T for the default pipe, and lab coils give tens of mT.
 pub const MILLITESLA_FROM: f64 = 1.0;
@@ -61,12 +67,29 @@ impl Instance {
     /// the final values, the target accuracy, and the start in the unstable equilibrium that
     /// `initial_state = 1` was asked for (an informational line, logSolver).
     pub(super) fn check_at_initialisation(&mut self) -> Outcome {
+        let units = self.units();
         if let Some(l) = self.initial_unstable {
-            let below = if self.physical.is_some() { "critical_flow_speed is below U" } else { "critical_velocity is below v" };
+            let (critical, _) = units.critical_names();
+            let flow = if units.physical.is_some() { "U" } else { "v" };
             self.log(Level::Ok, Category::Solver, || {
                 format!(
-                    "initial_state = 1: no stable static equilibrium is left at v = {}, P = {}, alpha = {} ({below}); the pipe starts at rest in the unstable one",
-                    l.v, l.p, l.alpha
+                    "initial_state = 1: no stable static equilibrium is left at {} ({critical} is below {flow}); the pipe starts at rest in the unstable one",
+                    units.of(&l)
+                )
+            });
+        }
+        if let Some(s) = units.physical {
+            // The validated ranges of this pipe, in its units.
+            let (v_min, v_max) = validated_flow();
+            self.log(Level::Ok, Category::Solver, || {
+                format!(
+                    "this pipe: U_per_v = {} m/s, P_per_Ba = {} per tesla, T0 = {} s; the model is validated for U in [{}, {}] m/s and |Ba| <= {} T (the results outside are computed but not verified)",
+                    Num(six(s.u_per_v)),
+                    Num(six(s.p_per_ba)),
+                    Num(six(s.t0)),
+                    Num(six(v_min * s.u_per_v)),
+                    Num(six(v_max * s.u_per_v)),
+                    Num(six(VALIDATED_P / s.p_per_ba.abs()))
                 )
             });
         }
@@ -86,41 +109,53 @@ impl Instance {
     /// per excursion, when v or the magnetic load P leave the range in which the model and its
     /// numerics were verified (the bounds of `v`, [`VALIDATED_P`]) but stay meaningful (their
     /// refusal bounds are `Loads::validate`'s), and when alpha looks like degrees.
+    /// MagPipePhysical says it of U and Ba, with the ranges of its pipe in m/s and T.
     pub(super) fn check_inputs_in_use(&mut self) -> Outcome {
         let (v, ba, alpha) = (self.inputs.v, self.inputs.ba, self.inputs.alpha);
         let p = self.params.p_per_ba * ba;
-        let (v_min, v_max) = RealInput::V.bounds();
-        let (v_min, v_max) = (v_min.unwrap_or(f64::NEG_INFINITY), v_max.unwrap_or(f64::INFINITY));
+        let (v_min, v_max) = validated_flow();
+        let units = self.units();
         let mut outcome = Outcome::Ok;
         let v_out = !(v_min..=v_max).contains(&v);
         if v_out && !self.warned.range.0 {
-            let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
-            let range = format!("[{v_min}, {v_max}]");
-            let message = match (self.physical, self.flow_speed_per_v()) {
+            let message = match (self.physical, units.physical) {
                 // MagPipePhysical names its input U, and the range of U for this pipe.
-                (Some(side), Ok(per_v)) => format!(
-                    "U = {} m/s gives v = U / ({} m/s) = {}, outside the validated range {range} (U in [{}, {}] m/s for this pipe){why}",
-                    Num(side.u),
-                    Num(six(per_v)),
-                    Num(six(v)),
-                    Num(six(v_min * per_v)),
-                    Num(six(v_max * per_v))
-                ),
-                _ => format!("v = {} is outside the validated range {range}{why}", Num(v)),
+                (Some(side), Some(s)) => {
+                    let why = if v < 0.0 { " (a negative U is an aspirating pipe, which the model has not been checked for)" } else { "" };
+                    format!(
+                        "U = {} m/s is outside the validated range [{}, {}] m/s of this pipe ({v_min} to {v_max} U_per_v, U_per_v = {} m/s){why}",
+                        Num(side.u),
+                        Num(six(v_min * s.u_per_v)),
+                        Num(six(v_max * s.u_per_v)),
+                        Num(six(s.u_per_v))
+                    )
+                }
+                _ => {
+                    let why = if v < 0.0 { " (a negative v is an aspirating pipe, which the model has not been checked for)" } else { "" };
+                    format!("v = {} is outside the validated range [{v_min}, {v_max}]{why}", Num(v))
+                }
             };
             self.warn(&format!("{message}; the results are computed but not verified there"));
             outcome = Outcome::Warning;
         }
         let p_out = p.abs() > VALIDATED_P;
         if p_out && !self.warned.range.1 {
-            self.warn(&format!(
-                "Ba = {} T gives the magnetic load P = {}, outside the validated |P| <= {VALIDATED_P} (|Ba| <= {} T for P_per_Ba = {}); the results are computed but not verified there{}",
-                Num(ba),
-                Num(p),
-                Num(VALIDATED_P / self.params.p_per_ba.abs()),
-                Num(self.params.p_per_ba),
-                millitesla_hint(ba)
-            ));
+            let message = match units.physical {
+                Some(s) => format!(
+                    "Ba = {} T is outside the validated |Ba| <= {} T of this pipe ({VALIDATED_P} / P_per_Ba, P_per_Ba = {} per tesla)",
+                    Num(ba),
+                    Num(six(VALIDATED_P / s.p_per_ba.abs())),
+                    Num(six(s.p_per_ba))
+                ),
+                None => format!(
+                    "Ba = {} T gives the magnetic load P = {}, outside the validated |P| <= {VALIDATED_P} (|Ba| <= {} T for P_per_Ba = {})",
+                    Num(ba),
+                    Num(p),
+                    Num(VALIDATED_P / self.params.p_per_ba.abs()),
+                    Num(self.params.p_per_ba)
+                ),
+            };
+            self.warn(&format!("{message}; the results are computed but not verified there{}", millitesla_hint(ba)));
             outcome = Outcome::Warning;
         }
         let degrees = degrees_hint(alpha);

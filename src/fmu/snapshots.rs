@@ -94,10 +94,11 @@ impl Instance {
             let (state, this) = if s.physical.is_some() { ("MagPipePhysical", "MagPipe") } else { ("MagPipe", "MagPipePhysical") };
             return Err(bad(format!("a state of {state} cannot be set in an instance of {this}")));
         }
-        check_all(&s.params, &s.inputs, &s.rates).map_err(|e| bad(e.to_string()))?;
+        // MagPipePhysical's pipe and U first: its refusals name U and Ba.
         if let Some(side) = &s.physical {
             check_physical(side, s).map_err(|e| bad(e.to_string()))?;
         }
+        check_all(&s.params, &s.inputs, &s.rates).map_err(|e| bad(e.to_string()))?;
         if !(s.time.is_finite() && s.last_successful_time.is_finite() && s.experiment.start_time.is_finite()) {
             return Err(bad("non-finite time".into()));
         }

@@ -27,7 +27,9 @@ impl Instance {
                         side.du_dt = x;
                         continue;
                     }
-                    Some(_) => {}
+                    Some(other) => {
+                        return Err(FmuError::NotSettable { name: other.name(), why: "with fmi2SetRealInputDerivatives (not an input)" })
+                    }
                     None if magpipe_only(r) => return Err(FmuError::UnknownVariable { vr: r, ty: VarType::Real }),
                     None => {}
                 }
@@ -143,6 +145,7 @@ impl Instance {
     /// excursion, with fmi2Warning) where no stable equilibrium is left and the state is the
     /// unstable one.
     fn check_quasistatic_validity(&mut self) -> Outcome {
+        let units = self.units();
         let Some(sim) = self.sim.as_mut() else { return Outcome::Ok };
         let rung = match sim.config().reduction {
             Reduction::Quasistatic => "the quasistatic equilibrium",
@@ -158,14 +161,15 @@ impl Instance {
             Some(QuasistaticNote::Jump { loads, eta1_before, eta1 }) => {
                 self.warned.rung = false;
                 self.warn(&format!(
-                        "t = {} s: {rung} lost its branch (a fold or branch point) before v = {}, P = {}, alpha = {}; the pipe snapped from eta1 = {eta1_before:.6} to the stable equilibrium the dynamics settle on, eta1 = {eta1:.6}",
-                        self.time, loads.v, loads.p, loads.alpha
+                        "t = {} s: {rung} lost its branch (a fold or branch point) before {}; the pipe snapped from eta1 = {eta1_before:.6} to the stable equilibrium the dynamics settle on, eta1 = {eta1:.6}",
+                        self.time, units.of(&loads)
                     ));
                 Outcome::Ok
             }
             Some(QuasistaticNote::Unstable { loads }) => self.warn_rung_once(format!(
-                "t = {} s: no stable static equilibrium at v = {}, P = {}, alpha = {} (the dynamics do not come to rest): {advice}; use model = 0",
-                self.time, loads.v, loads.p, loads.alpha
+                "t = {} s: no stable static equilibrium at {} (the dynamics do not come to rest): {advice}; use model = 0",
+                self.time,
+                units.of(&loads)
             )),
             None => {
                 // Statically stable (the rung's own check); a Hopf crossing shows in the
@@ -179,15 +183,17 @@ impl Instance {
                 let margin = sim.model().stability_at(&q, &Loads { v_rate: 0.0, ..l }).map(|r| r.max_real);
                 match margin {
                     Ok(m) if m > 0.0 => self.warn_rung_once(format!(
-                        "t = {} s: {rung} at v = {}, P = {}, alpha = {} is unstable by flutter (largest real part {:.3e} per tau > 0): {advice}; use model = 0",
-                        self.time, l.v, l.p, l.alpha, m
+                        "t = {} s: {rung} at {} is unstable by flutter (largest real part {:.3e} per tau > 0): {advice}; use model = 0",
+                        self.time,
+                        units.of(&l),
+                        m
                     )),
                     Ok(_) => {
                         self.warned.rung = false;
                         Outcome::Ok
                     }
                     Err(e) => {
-                        self.warn(&format!("t = {} s: stability of {rung} unknown: {e}", self.time));
+                        self.warn(&format!("t = {} s: stability of {rung} unknown: {}", self.time, units.stability_error(&e)));
                         Outcome::Ok
                     }
                 }

@@ -39,8 +39,9 @@ impl Instance {
                 RealVariable::Input(var) => {
                     inputs.set_real(var, x);
                     // Until the parameters are final, the loads they give with the inputs are
-                    // checked at initialisation (src/fmu/validation.rs).
-                    if self.parameters_final() {
+                    // checked at initialisation (src/fmu/validation.rs); MagPipePhysical's by
+                    // its mapping below, in its units.
+                    if self.parameters_final() && physical.is_none() {
                         check_inputs(var.name(), x, &inputs, &self.rates, &params)?;
                     } else {
                         check_input_alone(var, x)?;
@@ -186,8 +187,9 @@ impl Instance {
         if let Some(t) = self.cache.tip {
             return Ok(t);
         }
+        let units = self.units();
         let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
-        let t = sim.tip().map_err(|e| FmuError::BadArgument(format!("tip of the current state: {e}")))?;
+        let t = sim.tip().map_err(|e| FmuError::BadArgument(format!("tip of the current state: {}", units.sim_error(&e))))?;
         self.cache.tip = Some(t);
         Ok(t)
     }
@@ -196,10 +198,12 @@ impl Instance {
         if let Some(s) = self.cache.shape {
             return Ok(s);
         }
+        let units = self.units();
         let sim = self.sim.as_mut().ok_or(FmuError::Unsupported("no simulation"))?;
         let sampler = self.sampler.as_ref().ok_or(FmuError::Unsupported("no shape sampler before initialisation"))?;
         let (mut xs, mut ys) = ([0.0; SHAPE_POINTS], [0.0; SHAPE_POINTS]);
-        sim.shape(sampler, &mut xs, &mut ys).map_err(|e| FmuError::BadArgument(format!("shape of the current state: {e}")))?;
+        sim.shape(sampler, &mut xs, &mut ys)
+            .map_err(|e| FmuError::BadArgument(format!("shape of the current state: {}", units.sim_error(&e))))?;
         self.cache.shape = Some((xs, ys));
         Ok((xs, ys))
     }
@@ -230,6 +234,7 @@ impl Instance {
                     }
                     Err(e) => {
                         let at = self.inputs_in_own_units();
+                        let e = self.units().analysis_error(&e);
                         self.warn(&format!(
                             "stable_equilibria could not be computed at {at} (the branch search failed: {e}); it reads -1 (unknown)"
                         ));
@@ -244,11 +249,13 @@ impl Instance {
     /// The trackers of the analysis outputs (built on first use) and the steady loads the pipe
     /// feels now, with the inputs handed to the simulation first (as a step would).
     fn output_analysis(&mut self) -> Result<Loads, FmuError> {
-        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {e}")))?;
+        let units = self.units();
+        self.push_inputs().map_err(|e| FmuError::BadArgument(format!("current inputs: {}", units.sim_error(&e))))?;
         let sim = self.sim.as_ref().ok_or(FmuError::Unsupported("no simulation"))?;
         let loads = sim.effective_loads().held();
         if self.analysis.is_none() {
-            self.analysis = Some(OutputAnalysis::new(sim.config()).map_err(|e| FmuError::BadArgument(format!("analysis: {e}")))?);
+            self.analysis =
+                Some(OutputAnalysis::new(sim.config()).map_err(|e| FmuError::BadArgument(format!("analysis: {}", units.model_error(&e))))?);
         }
         Ok(loads)
     }
@@ -269,19 +276,16 @@ impl Instance {
         format!("{flow}, Ba = {} T, alpha = {} rad", Num(i.ba), Num(i.alpha))
     }
 
-    /// This FMU's names of critical_velocity's error and of critical_velocity.
-    fn own_names(&self) -> (&'static str, &'static str) {
-        match self.physical {
-            Some(_) => ("critical_flow_speed_error", "critical_flow_speed"),
-            None => ("critical_velocity_error", "critical_velocity"),
-        }
-    }
-
-    /// Log (logSolver) why trackers fell back to the full search since the last call.
+    /// Log (logSolver) why trackers fell back to the full search since the last call, in this
+    /// FMU's names.
     fn log_analysis_notes(&mut self) {
         let notes = self.analysis.as_mut().map(|a| a.take_notes()).unwrap_or_default();
+        if notes.is_empty() {
+            return;
+        }
+        let units = self.units();
         for note in notes {
-            self.log(Level::Ok, Category::Solver, || note);
+            self.log(Level::Ok, Category::Solver, || units.note(&note));
         }
     }
 
@@ -309,11 +313,12 @@ impl Instance {
                 None => (last.critical_velocity, last.instability) = (UNKNOWN, UNKNOWN_INTEGER),
             }
             last.stability_margin = equilibrium.as_ref().ok().and_then(|e| finite(e.margin)).unwrap_or(0.0);
-            let (_, critical_name) = self.own_names();
+            let units = self.units();
+            let (critical_name, _) = units.critical_names();
             if let Err(e) = critical.as_ref() {
-                failure = Some((format!("{critical_name} and instability read -1 (unknown)"), e.to_string()));
+                failure = Some((format!("{critical_name} and instability read -1 (unknown)"), units.analysis_error(e)));
             } else if let Err(e) = equilibrium.as_ref() {
-                failure = Some(("stability_margin reads 0 (unknown)".to_string(), e.to_string()));
+                failure = Some(("stability_margin reads 0 (unknown)".to_string(), units.analysis_error(e)));
             }
             if failure.is_some() {
                 outcome = Outcome::Warning;
@@ -348,20 +353,23 @@ impl Instance {
         let held = self.output_analysis()?;
         let (key, loads) = ((held.p, held.alpha), (held.v, held.p, held.alpha));
         let first = self.sensitivity_noted_for != Some(key);
+        let units = self.units();
         let result = if self.analysis_failed_for == Some(loads) {
             Err("the stability analysis failed (see the warning above)".to_string())
         } else {
-            self.trackers().critical_velocity_sensitivity(&held).map_err(|e| e.to_string())
+            self.trackers().critical_velocity_sensitivity(&held).map_err(|e| units.analysis_error(&e))
         };
         let where_ = format!("Ba = {} T, alpha = {} rad", Num(self.inputs.ba), Num(self.inputs.alpha));
-        let (d_ba, d_alpha) = if self.physical.is_some() { ("dUcr_dBa", "dUcr_dalpha") } else { ("dvcr_dBa", "dvcr_dalpha") };
+        let (d_ba, d_alpha) = units.derivative_names();
+        let (critical, _) = units.critical_names();
         let value = match result {
             Ok(c) if c.kind == Instability::None || c.at_rest => {
                 if first {
                     let why = if c.at_rest {
-                        "no stable equilibrium is left at rest (critical_velocity = 0)"
+                        format!("no stable equilibrium is left at rest ({})", units.critical(0.0))
                     } else {
-                        "the pipe is stable up to v = 30 (critical_velocity = 30)"
+                        let end = crate::model::stability::CriticalOptions::default().v_max;
+                        format!("the pipe is stable up to {} ({})", units.flow(end), units.critical(end))
                     };
                     self.log(Level::Ok, Category::Solver, || format!("at {where_} {why}: {d_ba} and {d_alpha} are 0"));
                 }
@@ -369,11 +377,22 @@ impl Instance {
             }
             Ok(c) => {
                 let kinked = |k: usize| c.kink[k].then_some(c.derivatives[k]);
-                for (name, one_sided) in [("Ba", kinked(0)), ("alpha", kinked(1))] {
+                let per = match units.physical {
+                    Some(_) => "(in m/s per tesla of Ba or per rad)",
+                    None => "(per unit of P or rad)",
+                };
+                for (k, (name, one_sided)) in [("Ba", kinked(0)), ("alpha", kinked(1))].into_iter().enumerate() {
                     if let (Some(d), true) = (one_sided, first) {
+                        // MagPipe's dP of the core per tesla of Ba, per rad of alpha; MagPipePhysical's in m/s.
+                        let d = match units.physical {
+                            Some(s) if k == 0 => d * s.p_per_ba * s.u_per_v,
+                            Some(s) => d * s.u_per_v,
+                            None => d,
+                        };
+                        let derivative = if k == 0 { d_ba } else { d_alpha };
                         self.log(Level::Ok, Category::Solver, || {
                             format!(
-                                "at {where_} critical_velocity has a kink in {name}: the field is mirror-symmetric and the path took the buckling_side branch, the mirror image takes over on the other side; one-sided derivatives +-{d:e} (per unit of P or rad), dvcr_d{name} is their mean 0"
+                                "at {where_} {critical} has a kink in {name}: the field is mirror-symmetric and the path took the buckling_side branch, the mirror image takes over on the other side; one-sided derivatives +-{d:e} {per}, {derivative} is their mean 0"
                             )
                         });
                     }
@@ -410,7 +429,8 @@ impl Instance {
         let critical = analysis.critical_velocity_error(&loads);
         let tip = analysis.tip_error(&loads);
         self.log_analysis_notes();
-        let (critical_name, _) = self.own_names();
+        let units = self.units();
+        let (_, critical_name) = units.critical_names();
         let mut failed = Vec::new();
         let mut value = |r: Result<f64, crate::analysis::AnalysisError>, name: &str| match r {
             Ok(x) if x.is_finite() => x,
@@ -419,7 +439,7 @@ impl Instance {
                 UNKNOWN
             }
             Err(e) => {
-                failed.push(format!("{name} ({e})"));
+                failed.push(format!("{name} ({})", units.analysis_error(&e)));
                 UNKNOWN
             }
         };

@@ -287,6 +287,15 @@ pub struct Loads {
 }
 
 impl Loads {
+    /// The largest |v| the model accepts.
+    pub const MAX_V: f64 = 100.0;
+    /// The largest |P| the model accepts.
+    pub const MAX_P: f64 = 1e4;
+    /// The largest |alpha| (rad) the model accepts.
+    pub const MAX_ALPHA: f64 = 1e3;
+    /// The largest |dv/dtau|, |dP/dtau| and |dalpha/dtau| the model accepts.
+    pub const MAX_RATE: f64 = 1e6;
+
     /// Steady loads (all rates zero).
     pub fn steady(v: f64, p: f64, alpha: f64) -> Loads {
         Loads { v, p, alpha, ..Loads::default() }
@@ -317,15 +326,16 @@ impl Loads {
         l
     }
 
-    /// Validate the loads: finite, |v| <= 100, |dv/dtau| <= 1e6, |P| <= 1e4, |alpha| <= 1e3,
-    /// |dP/dtau| <= 1e6, |dalpha/dtau| <= 1e6.
+    /// Validate the loads: finite, |v| <= [`Loads::MAX_V`] (100), |P| <= [`Loads::MAX_P`] (1e4),
+    /// |alpha| <= [`Loads::MAX_ALPHA`] (1e3), every rate d/dtau at most [`Loads::MAX_RATE`] (1e6).
     pub fn validate(&self) -> Result<(), ParamError> {
-        check_range("v", self.v, -100.0, 100.0, "[-100, 100]")?;
-        check_range("dv/dtau", self.v_rate, -1e6, 1e6, "[-1e6, 1e6]")?;
-        check_range("P", self.p, -1e4, 1e4, "[-1e4, 1e4]")?;
-        check_range("alpha", self.alpha, -1e3, 1e3, "[-1e3, 1e3]")?;
-        check_range("dP/dtau", self.p_rate, -1e6, 1e6, "[-1e6, 1e6]")?;
-        check_range("dalpha/dtau", self.alpha_rate, -1e6, 1e6, "[-1e6, 1e6]")?;
+        let (v, p, alpha, rate) = (Loads::MAX_V, Loads::MAX_P, Loads::MAX_ALPHA, Loads::MAX_RATE);
+        check_range("v", self.v, -v, v, "[-100, 100]")?;
+        check_range("dv/dtau", self.v_rate, -rate, rate, "[-1e6, 1e6]")?;
+        check_range("P", self.p, -p, p, "[-1e4, 1e4]")?;
+        check_range("alpha", self.alpha, -alpha, alpha, "[-1e3, 1e3]")?;
+        check_range("dP/dtau", self.p_rate, -rate, rate, "[-1e6, 1e6]")?;
+        check_range("dalpha/dtau", self.alpha_rate, -rate, rate, "[-1e6, 1e6]")?;
         Ok(())
     }
 }

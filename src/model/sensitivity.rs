@@ -82,9 +82,20 @@ pub enum SensitivityError {
     /// M35), so it has no derivative.
     #[error("the eigenvalue {re} + {im} i is not simple: it has no derivative")]
     DefectiveEigenvalue { re: f64, im: f64 },
-    /// v_cr has no derivative here (why).
-    #[error("the critical velocity is not differentiable here: {0}")]
-    NotDifferentiable(String),
+    /// A flutter loss came without the eigenvalues at its crossing (an inconsistent path).
+    #[error("the critical velocity is not differentiable here: a flutter loss without its report")]
+    FlutterWithoutReport,
+    /// The divergence loss at `v_cr` is not at a located singular point of K_q.
+    #[error(
+        "the critical velocity is not differentiable here: the loss at v = {v_cr} is not at a located singular point of K_q (smallest singular value {smallest:.2e} of {largest:.2e})"
+    )]
+    LossOffSingularPoint { v_cr: f64, smallest: f64, largest: f64 },
+    /// The loss at `v_cr` is at a branch point (`psi^T dK/dv = slope` vanishes), where v_cr has no
+    /// derivative in general.
+    #[error(
+        "the critical velocity is not differentiable here: the loss at v = {v_cr} is at a branch point (psi^T dK/dv = {slope:.2e}), where v_cr has no derivative in general"
+    )]
+    BranchPointLoss { v_cr: f64, slope: f64 },
     /// Newton's method on Re lambda(v) = 0 did not converge to the Hopf point.
     #[error("the Hopf point near v = {v} could not be refined (Re lambda = {re:.3e})")]
     HopfRefinement { v: f64, re: f64 },
@@ -643,8 +654,8 @@ impl Model {
     /// fold (divergence with nothing stable) `-psi^T dK/dp / psi^T dK/dv` with psi the left null
     /// vector of K_q; 0 where v_cr is constant nearby (lost at rest, or not lost up to v_max),
     /// and 0 for the flow velocity itself (v_cr is a function of the field and the design).
-    /// A divergence at a branch point (psi^T dK/dv = 0) or at an unlocated point is
-    /// [`SensitivityError::NotDifferentiable`]; kinks of a mirror-symmetric problem are flagged
+    /// A divergence at a branch point (psi^T dK/dv = 0) is [`SensitivityError::BranchPointLoss`],
+    /// at an unlocated point [`SensitivityError::LossOffSingularPoint`]; kinks of a mirror-symmetric problem are flagged
     /// in [`CriticalSensitivity::kink`].
     pub fn critical_velocity_sensitivity(
         &mut self,
@@ -669,8 +680,7 @@ impl Model {
         }
         match crit.kind {
             Instability::Flutter => {
-                let rep =
-                    crit.report.as_ref().ok_or_else(|| SensitivityError::NotDifferentiable("a flutter loss without its report".into()))?;
+                let rep = crit.report.as_ref().ok_or(SensitivityError::FlutterWithoutReport)?;
                 let top = rep.eigenvalues[0];
                 let lambda = if top.im < 0.0 { top.conj() } else { top };
                 let pt = self.refine_hopf(path.p, path.alpha, v_cr, &crit.q_s, lambda)?;
@@ -692,19 +702,17 @@ impl Model {
                 let svd = kq.svd(true, false);
                 let k = svd.singular_values.imin();
                 if svd.singular_values[k] > SINGULAR_TOL * svd.singular_values.max() {
-                    return Err(SensitivityError::NotDifferentiable(format!(
-                        "the loss at v = {v_cr} is not at a located singular point of K_q (smallest singular value {:.2e} of {:.2e})",
-                        svd.singular_values[k],
-                        svd.singular_values.max()
-                    )));
+                    return Err(SensitivityError::LossOffSingularPoint {
+                        v_cr,
+                        smallest: svd.singular_values[k],
+                        largest: svd.singular_values.max(),
+                    });
                 }
                 let psi = svd.u.expect("requested").column(k).into_owned();
                 let kv = self.load_derivative(&q, &loads, Parameter::FlowVelocity)?;
                 let slope = psi.dot(&kv);
                 if slope.abs() <= SINGULAR_TOL * kv.norm() || kv.norm() == 0.0 {
-                    return Err(SensitivityError::NotDifferentiable(format!(
-                        "the loss at v = {v_cr} is at a branch point (psi^T dK/dv = {slope:.2e}), where v_cr has no derivative in general"
-                    )));
+                    return Err(SensitivityError::BranchPointLoss { v_cr, slope });
                 }
                 let mut derivatives = Vec::with_capacity(pars.len());
                 for &par in pars {

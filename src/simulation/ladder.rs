@@ -96,7 +96,7 @@ impl Reason {
                 format!("the motion about the stable equilibrium is small: nonlinear remainder's tip effect {remainder:.2e} L within {:.1e} L", ENTRY_SHARE * tolerance)
             }
             Reason::NoEquilibrium => "no stable equilibrium near the state (past a fold, or a large excursion)".into(),
-            Reason::Unstable { growth } => format!("the equilibrium is unstable (largest real part {growth:.3e} per tau >= 0: above v_cr)"),
+            Reason::Unstable { growth } => format!("the equilibrium is unstable (largest real part {growth:.3e} per tau >= 0: past the critical flow)"),
             Reason::NearCritical { decay, to_critical } => format!(
                 "a Hopf point or fold is {to_critical:.3e} tau ahead at the present rates, fewer than {ADIABATIC} relaxation times 1/{decay:.3e} (or two steps)"
             ),

@@ -9,6 +9,11 @@
 //! libFuzzer's byte mutations become mutations of the call sequence. [`Rng::recording`] runs the
 //! seeded stream and writes down the bytes that replay it: the seed corpus of `call_sequence`.
 //!
+//! A quarter of the sequences drive MagPipePhysical instances (the same library under its GUID
+//! and instantiation token) with their own variables: the flow speed U, the pipe's properties
+//! (plausible values near the default pipe, and any others), the calculated parameters and
+//! the outputs in m/s; their reset check compares with a fresh MagPipePhysical instance.
+//!
 //! Invariants checked on every call: the status is a valid fmi2Status, no panic happened inside
 //! the FMU (a panic hook counts them, even the ones `catch_unwind` turns into fmi2Error; under
 //! cargo-fuzz, libfuzzer-sys's own hook aborts on them first), every fmi2GetReal (and Model
@@ -26,7 +31,7 @@ use crate::fmu_common::*;
 use magpipe::fmi2::ffi::*;
 use magpipe::fmi2::*;
 use magpipe::fmu::state::{self, HEADER_LEN};
-use magpipe::fmu::variables::{vr, GUID};
+use magpipe::fmu::variables::{vr, GUID, PHYSICAL_GUID};
 use magpipe::fmu::Phase;
 
 // ----- the source of choices --------------------------------------------------------------------
@@ -157,19 +162,38 @@ pub fn is_status(s: fmi2Status) -> bool {
 
 /// Instantiate a co-simulation (or Model Exchange) instance with the given logger.
 pub fn instantiate(ty: fmi2Type, cb: Option<&fmi2CallbackFunctions>) -> fmi2Component {
+    instantiate_variant(ty, cb, false)
+}
+
+/// The GUID of MagPipe (`physical` false) or MagPipePhysical.
+pub fn guid_of(physical: bool) -> &'static str {
+    if physical {
+        PHYSICAL_GUID
+    } else {
+        GUID
+    }
+}
+
+/// Instantiate MagPipe or (`physical`) MagPipePhysical with the given logger.
+pub fn instantiate_variant(ty: fmi2Type, cb: Option<&fmi2CallbackFunctions>, physical: bool) -> fmi2Component {
     let name = CString::new("fuzz").unwrap();
-    let guid = CString::new(GUID).unwrap();
+    let guid = CString::new(guid_of(physical)).unwrap();
     let cb = cb.map_or(ptr::null(), |c| c as *const _);
     unsafe { fmi2Instantiate(name.as_ptr(), ty, guid.as_ptr(), ptr::null(), cb, 0, 0) }
 }
 
 /// The outputs the reference run compares: all of them (`full`), or all but the critical
 /// velocity and the stability margin, whose eigenvalue sweep on a fresh instance took some
-/// 90 % of the fuzz targets' time under ASan (the seeded test compares them).
-pub fn reference_vrs(full: bool) -> Vec<u32> {
+/// 90 % of the fuzz targets' time under ASan (the seeded test compares them). MagPipePhysical's
+/// critical output is critical_flow_speed, and it has v as an output.
+pub fn reference_vrs(full: bool, physical: bool) -> Vec<u32> {
     let mut v = output_vrs();
+    if physical {
+        v.iter_mut().filter(|r| **r == vr::CRITICAL_VELOCITY).for_each(|r| *r = vr::CRITICAL_FLOW_SPEED);
+        v.push(vr::V);
+    }
     if !full {
-        v.retain(|&r| r != vr::CRITICAL_VELOCITY && r != vr::STABILITY_MARGIN);
+        v.retain(|&r| r != vr::CRITICAL_VELOCITY && r != vr::CRITICAL_FLOW_SPEED && r != vr::STABILITY_MARGIN);
     }
     v
 }
@@ -178,6 +202,11 @@ pub fn reference_vrs(full: bool) -> Vec<u32> {
 /// most of what was left of the fuzz targets' time), the outputs of `reference_vrs(full)` (as
 /// bits).
 pub fn reference_run(c: fmi2Component, full: bool) -> Result<Vec<u64>, String> {
+    reference_run_of(c, full, false)
+}
+
+/// [`reference_run`] of a MagPipe or (`physical`) MagPipePhysical instance.
+pub fn reference_run_of(c: fmi2Component, full: bool, physical: bool) -> Result<Vec<u64>, String> {
     unsafe {
         let check = |what: &str, s: fmi2Status| if s == OK { Ok(()) } else { Err(format!("{what} returned {s}")) };
         check("fmi2SetupExperiment", fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0))?;
@@ -188,18 +217,50 @@ pub fn reference_run(c: fmi2Component, full: bool) -> Result<Vec<u64>, String> {
             check("fmi2DoStep", fmi2DoStep(c, t, 0.01, 0))?;
             t += 0.01;
         }
-        let vrs = reference_vrs(full);
+        let vrs = reference_vrs(full, physical);
         let mut out = vec![f64::NAN; vrs.len()];
         check("fmi2GetReal", fmi2GetReal(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()))?;
         Ok(out.iter().map(|x| x.to_bits()).collect())
     }
 }
 
-pub fn fresh_reference(full: bool) -> Vec<u64> {
-    let c = instantiate(fmi2Type_fmi2CoSimulation, None);
-    let r = reference_run(c, full).expect("reference run of a fresh instance");
+pub fn fresh_reference(full: bool, physical: bool) -> Vec<u64> {
+    let c = instantiate_variant(fmi2Type_fmi2CoSimulation, None, physical);
+    let r = reference_run_of(c, full, physical).expect("reference run of a fresh instance");
     unsafe { fmi2FreeInstance(c) };
     r
+}
+
+/// MagPipePhysical's own Real value references (its input U, the pipe, the calculated U_per_v,
+/// the outputs in m/s).
+pub const PHYSICAL_REAL_VRS: [u32; 17] = [
+    vr::U,
+    vr::L,
+    vr::OUTER_DIAMETER,
+    vr::INNER_DIAMETER,
+    vr::MATRIX_YOUNGS_MODULUS,
+    vr::PARTICLE_VOLUME_FRACTION,
+    vr::MATRIX_DENSITY,
+    vr::PARTICLE_DENSITY,
+    vr::COMPOSITE_REMANENCE,
+    vr::KELVIN_VOIGT_COEFFICIENT,
+    vr::FLUID_DENSITY,
+    vr::GRAVITY,
+    vr::U_PER_V,
+    vr::CRITICAL_FLOW_SPEED,
+    vr::CRITICAL_FLOW_SPEED_ERROR,
+    vr::DUCR_DBA,
+    vr::DUCR_DALPHA,
+];
+
+/// Real value references of MagPipe or (`physical`) MagPipePhysical: every valid one and some
+/// invalid ones (MagPipePhysical's list holds MagPipe's, some of which it has not).
+pub fn real_vrs_of(physical: bool) -> Vec<u32> {
+    let mut v = real_vrs();
+    if physical {
+        v.extend(PHYSICAL_REAL_VRS);
+    }
+    v
 }
 
 /// Real value references: every valid one and some invalid ones.
@@ -273,9 +334,20 @@ pub fn weird_real(rng: &mut Rng) -> f64 {
     }
 }
 
-/// A plausible value for a Real variable (so that sequences get past the checks often).
+/// A plausible value for a Real variable (so that sequences get past the checks often); the
+/// pipe's properties within a factor of 1.5 of the default pipe's (docs/fmu.md).
 pub fn plausible_real(rng: &mut Rng, r: u32) -> f64 {
+    use magpipe::fmu::variables::{PipeParameter, PipeParameters};
+    if let Some(var) = PipeParameter::from_vr(r) {
+        return match var {
+            PipeParameter::CompositeRemanence => rng.uniform(-0.2, 0.2),
+            PipeParameter::Gravity => rng.uniform(-10.0, 10.0),
+            PipeParameter::ParticleVolumeFraction => rng.uniform(0.0, 0.3),
+            _ => PipeParameters::default().real(var) * rng.uniform(1.0 / 1.5, 1.5),
+        };
+    }
     match r {
+        vr::U => rng.uniform(0.0, 16.0),
         vr::V => rng.uniform(0.0, 12.0),
         vr::BA => rng.uniform(-0.06, 0.06),
         vr::ALPHA => rng.uniform(-4.0, 4.0),
@@ -430,6 +502,8 @@ pub struct Stats {
     pub resets_checked: usize,
     pub deserialize_refused: usize,
     pub deserialize_accepted: usize,
+    /// Sequences on MagPipePhysical instances.
+    pub physical: usize,
 }
 
 pub struct Fuzzer {
@@ -440,8 +514,10 @@ pub struct Fuzzer {
     states: Vec<fmi2FMUstate>,
     good_bytes: Option<Vec<u8>>,
     reference: Vec<u64>,
-    /// The reset check compares all outputs (else `reference_vrs(false)`).
+    /// The reset check compares all outputs (else `reference_vrs(false, ..)`).
     full: bool,
+    /// The instances are MagPipePhysical's.
+    physical: bool,
     stats: Stats,
     trace: Vec<String>,
     /// A block of memory that is not a component (a "wrong instance pointer").
@@ -483,7 +559,7 @@ impl Fuzzer {
         if s != OK {
             self.fail(format!("fmi2Reset after fmi2Error returned {s}"));
         }
-        match reference_run(self.c, self.full) {
+        match reference_run_of(self.c, self.full, self.physical) {
             Ok(bits) if bits == self.reference => {}
             Ok(_) => self.fail("after fmi2Reset the reference run differs from a fresh instance's".into()),
             Err(e) => self.fail(format!("after fmi2Reset the reference run failed: {e}")),
@@ -516,7 +592,7 @@ impl Fuzzer {
                     // Re-instantiate (sometimes with bad arguments: NULL is returned, the old
                     // instance stays).
                     let name = CString::new("fuzz").unwrap();
-                    let guid = CString::new(GUID).unwrap();
+                    let guid = CString::new(guid_of(self.physical)).unwrap();
                     let bad_guid = CString::new("{not-the-guid}").unwrap();
                     let ty =
                         self.rng.pick(&[fmi2Type_fmi2CoSimulation, fmi2Type_fmi2CoSimulation, fmi2Type_fmi2ModelExchange, 2, u32::MAX]);
@@ -572,7 +648,7 @@ impl Fuzzer {
                     self.status(format!("fmi2DoStep({t}, {h})"), s, p);
                 }
                 7 | 8 => {
-                    let all = real_vrs();
+                    let all = real_vrs_of(self.physical);
                     let n = self.rng.below(5);
                     let vrs: Vec<u32> = (0..n).map(|_| self.rng.pick(&all)).collect();
                     let vals: Vec<f64> = vrs
@@ -584,7 +660,7 @@ impl Fuzzer {
                     self.status(format!("fmi2SetReal({vrs:?}, {vals:?}) [vr {vp:?}, value {xp:?}]"), s, p);
                 }
                 9..=11 => {
-                    let all = real_vrs();
+                    let all = real_vrs_of(self.physical);
                     let n = self.rng.below(6);
                     let vrs: Vec<u32> = (0..n).map(|_| self.rng.pick(&all)).collect();
                     // Canaries after the n values: nothing may be written there.
@@ -723,7 +799,7 @@ impl Fuzzer {
                     // Free and instantiate again (the stored states go with the instance).
                     fmi2FreeInstance(c);
                     if c == self.c {
-                        self.c = instantiate(fmi2Type_fmi2CoSimulation, None);
+                        self.c = instantiate_variant(fmi2Type_fmi2CoSimulation, None, self.physical);
                         self.ty = fmi2Type_fmi2CoSimulation;
                         self.time = 0.0;
                         self.states.clear();
@@ -745,7 +821,11 @@ impl Fuzzer {
                     let mut b = 0;
                     let s = fmi2GetBooleanStatus(c, fmi2StatusKind_fmi2Terminated, &mut b);
                     self.status("fmi2GetBooleanStatus".into(), s, p);
-                    let r = self.rng.pick(&[vr::V, vr::BA, vr::ALPHA, vr::BETA, 77]);
+                    let r = if self.physical {
+                        self.rng.pick(&[vr::U, vr::V, vr::BA, vr::ALPHA, vr::BETA, 77])
+                    } else {
+                        self.rng.pick(&[vr::V, vr::BA, vr::ALPHA, vr::BETA, 77])
+                    };
                     let order = self.rng.pick(&[1, 1, 0, 2, -1]);
                     let d = if self.rng.chance(2) { self.rng.uniform(-1.0, 1.0) } else { weird_real(&mut self.rng) };
                     let s = fmi2SetRealInputDerivatives(c, &r, 1, &order, &d);
@@ -806,7 +886,7 @@ impl Fuzzer {
                     self.status("fmi2CompletedIntegratorStep".into(), s, p);
                 }
                 9 => {
-                    let all = real_vrs();
+                    let all = real_vrs_of(self.physical);
                     let (nu, nk) = (self.rng.below(4), self.rng.below(4));
                     let unknowns: Vec<u32> = (0..nu).map(|_| self.rng.pick(&all)).collect();
                     let knowns: Vec<u32> = (0..nk).map(|_| self.rng.pick(&all)).collect();
@@ -873,7 +953,7 @@ impl Fuzzer {
             1 => self.c,
             _ => self.c3,
         };
-        let vrs3 = [
+        let mut vrs3 = vec![
             vr::V,
             vr::BA,
             vr::ALPHA,
@@ -888,6 +968,9 @@ impl Fuzzer {
             vr::N,
             vr::MODEL,
         ];
+        if self.physical {
+            vrs3.extend([vr::U, vr::INNER_DIAMETER, vr::U_PER_V, vr::CRITICAL_FLOW_SPEED]);
+        }
         let status = |f: &mut Self, what: String, s: i32| {
             if !(0..=3).contains(&s) {
                 f.fail(format!("{what} returned {s}, not an fmi3Status"));
@@ -1051,10 +1134,16 @@ impl Fuzzer {
 pub const SEEDED_OPS: usize = 24;
 pub const ALL_OPS: usize = SEEDED_OPS + 16;
 
-/// The outputs of the reference run on a fresh instance (computed once per process).
+/// The outputs of the reference run on a fresh MagPipe instance (computed once per process).
 pub fn reference(full: bool) -> &'static [u64] {
-    static R: [OnceLock<Vec<u64>>; 2] = [OnceLock::new(), OnceLock::new()];
-    R[full as usize].get_or_init(|| fresh_reference(full))
+    reference_of(full, false)
+}
+
+/// The outputs of the reference run on a fresh MagPipe or (`physical`) MagPipePhysical
+/// instance (computed once per process).
+pub fn reference_of(full: bool, physical: bool) -> &'static [u64] {
+    static R: [OnceLock<Vec<u64>>; 4] = [OnceLock::new(), OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    R[2 * physical as usize + full as usize].get_or_init(|| fresh_reference(full, physical))
 }
 
 /// One sequence: an instance of a type the source picks, half the time initialised, then
@@ -1065,9 +1154,13 @@ fn sequence(rng: Rng, ops: usize, calls: usize, stats: Stats, label: String) -> 
     let full = ops == SEEDED_OPS;
     install_panic_counter();
     let mut rng = rng;
+    let physical = rng.chance(4);
     let ty = if rng.chance(8) { fmi2Type_fmi2ModelExchange } else { fmi2Type_fmi2CoSimulation };
-    let c = instantiate(ty, None);
+    let c = instantiate_variant(ty, None, physical);
     assert!(!c.is_null());
+    let mut stats = stats;
+    stats.physical += usize::from(physical);
+    let variant = if physical { "MagPipePhysical" } else { "MagPipe" };
     let mut f = Fuzzer {
         rng,
         c,
@@ -1075,13 +1168,14 @@ fn sequence(rng: Rng, ops: usize, calls: usize, stats: Stats, label: String) -> 
         time: 0.0,
         states: Vec::new(),
         good_bytes: None,
-        reference: reference(full).to_vec(),
+        reference: reference_of(full, physical).to_vec(),
         full,
+        physical,
         stats,
-        trace: vec![format!("{label}, type {ty}")],
+        trace: vec![format!("{label}, {variant}, type {ty}")],
         foreign: Box::new([0x5a5a_5a5a_5a5a_5a5a; 64]),
         ops,
-        c3: instantiate3(),
+        c3: instantiate3(physical),
         states3: Vec::new(),
     };
     // Start from an initialised instance half of the time (reaches the step code sooner).
@@ -1116,10 +1210,12 @@ fn sequence(rng: Rng, ops: usize, calls: usize, stats: Stats, label: String) -> 
     f
 }
 
-/// A fresh FMI 3.0 co-simulation instance without a logger.
-fn instantiate3() -> *mut std::ffi::c_void {
+/// A fresh FMI 3.0 co-simulation instance of MagPipe3 or (`physical`) MagPipePhysical3 without
+/// a logger.
+fn instantiate3(physical: bool) -> *mut std::ffi::c_void {
     let name = CString::new("fuzz3").unwrap();
-    let token = CString::new(magpipe::fmu::variables::INSTANTIATION_TOKEN).unwrap();
+    let token = if physical { magpipe::fmu::variables::PHYSICAL_INSTANTIATION_TOKEN } else { magpipe::fmu::variables::INSTANTIATION_TOKEN };
+    let token = CString::new(token).unwrap();
     let c = unsafe {
         magpipe::fmi3::fmi3InstantiateCoSimulation(
             name.as_ptr(),

@@ -1,7 +1,8 @@
 """MagPipePhysical.fmu against MagPipe.fmu: the same library under another modelIdentifier, with
 the pipe's properties in SI units as parameters and the groups as calculated parameters. The
 groups are checked against the paper's eq. 20, 35, 36 written out here; traces against MagPipe
-given those groups; bad pipes against fmi2Error with a message."""
+given those groups; the flow velocity v (an output) and U_per_v (a calculated parameter) against
+the same groups by hand; bad pipes against fmi2Error with a message."""
 
 import math
 import os
@@ -24,11 +25,11 @@ PHYSICAL3 = pathlib.Path(os.environ.get("MAGPIPE_PHYSICAL_FMU3", ROOT / "target"
 ERROR = 3
 MU_0 = 1.25663706212e-6
 PIPE = ["L", "outer_diameter", "inner_diameter", "matrix_youngs_modulus", "particle_volume_fraction", "matrix_density",
-        "particle_density", "remanence", "kelvin_voigt_coefficient", "fluid_density", "gravity"]
+        "particle_density", "composite_remanence", "kelvin_voigt_coefficient", "fluid_density", "gravity"]
 GROUPS = ["beta", "gamma", "mu", "P_per_Ba", "T0"]
 # Another pipe than the default: longer, thicker, more particles, heavier fluid, stronger magnet.
 OTHER = {"L": 0.5, "outer_diameter": 0.02, "inner_diameter": 0.012, "matrix_youngs_modulus": 2.0e6,
-         "particle_volume_fraction": 0.15, "matrix_density": 1100.0, "particle_density": 7600.0, "remanence": 0.12,
+         "particle_volume_fraction": 0.15, "matrix_density": 1100.0, "particle_density": 7600.0, "composite_remanence": 0.12,
          "kelvin_voigt_coefficient": 0.01, "fluid_density": 998.0, "gravity": 9.8}
 
 
@@ -44,7 +45,7 @@ def scales(p):
         "beta": big_m / (m + big_m),
         "gamma": (m + big_m) / ei * length**3 * p["gravity"],
         "mu": math.sqrt(ei / (m + big_m)) * p["kelvin_voigt_coefficient"] / length**2,
-        "P_per_Ba": area * length**2 * p["remanence"] / (ei * MU_0),
+        "P_per_Ba": area * length**2 * p["composite_remanence"] / (ei * MU_0),
         "T0": length**2 * math.sqrt((m + big_m) / ei),
         "U_per_v": 1 / (math.sqrt(big_m / ei) * length),
     }
@@ -104,11 +105,18 @@ def test_fmpy_validation_and_the_variables(phys_path, phys_md):
     assert all(by[g].causality == "calculatedParameter" and by[g].start is None for g in GROUPS)
     assert all(by[p].causality == "parameter" for p in PIPE)
     assert by["critical_flow_speed"].unit == "m/s" and by["matrix_youngs_modulus"].unit == "Pa"
-    for gone in ("v", "critical_velocity", "critical_velocity_error"):
+    for gone in ("critical_velocity", "critical_velocity_error", "dvcr_dBa", "remanence"):
         assert gone not in by
+    # v is an output calculated from U alone, at MagPipe's value reference of its input v;
+    # U_per_v a calculated parameter in m/s.
+    assert by["v"].causality == "output" and by["v"].valueReference == 0 and by["v"].unit == "1"
+    assert by["U_per_v"].causality == "calculatedParameter" and by["U_per_v"].unit == "m/s" and by["U_per_v"].start is None
+    deps = {u.variable.name: [d.name for d in u.dependencies] for u in phys_md.outputs}
+    assert deps["v"] == ["U"]
+    assert "composite" in by["composite_remanence"].description and "eq. 20" in by["composite_remanence"].description
     # The calculated parameters are initial unknowns, as FMI 2.0 requires.
     unknowns = {u.variable.name for u in phys_md.initialUnknowns}
-    assert set(GROUPS) <= unknowns
+    assert set(GROUPS) | {"U_per_v", "v"} <= unknowns
 
 
 @pytest.mark.parametrize("pipe", ["default", "other"])
@@ -128,6 +136,48 @@ def test_calculated_parameters_are_the_papers_groups(pslave, default_pipe, pipe)
     if pipe == "default":
         # The elastomer pipe of docs/fmu.md: the paper's groups to three digits.
         assert close(got[0], 0.142, 5e-4) and close(got[1], 18.9, 5e-4) and close(got[2], 5e-3, 5e-3)
+
+
+@pytest.mark.parametrize("pipe", ["default", "other"])
+def test_flow_velocity_and_U_per_v_are_the_groups_by_hand(pslave, default_pipe, pipe):
+    # U_per_v = 1 / (L sqrt(M/EI)) and v = U / U_per_v (eq. 20), to 1e-12: before and after
+    # initialisation, after a new U between steps and where a ramp of U ended.
+    values = default_pipe if pipe == "default" else OTHER
+    want = scales(values)["U_per_v"]
+    s = pslave()
+    s.set(**values, U=4.0)
+    assert close(s.get("U_per_v")[0], want, 1e-12)
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    assert close(s.get("v")[0], 4.0 / want, 1e-12)
+    s.fmu.exitInitializationMode()
+    k, v = s.get("U_per_v", "v")
+    assert close(k, want, 1e-12) and close(v, 4.0 / want, 1e-12)
+    s.set(U=6.5)
+    s.step(0.01)
+    assert close(s.get("v")[0], 6.5 / want, 1e-12)
+    s.fmu.setRealInputDerivatives([s.vr["U"]], [1], [2.0])
+    s.step(0.5)
+    u, v = s.get("U", "v")
+    assert close(u, 7.5, 1e-14) and close(v, 7.5 / want, 1e-12)
+    # A calculated parameter and an output: neither can be set.
+    for name in ("U_per_v", "v"):
+        expect_error(lambda: s.set(**{name: 1.0}))
+
+
+def test_flow_velocity_and_U_per_v_in_fmi3(phys_path):
+    # MagPipePhysical3.fmu: the same variables from the same list, v and U_per_v recorded by FMPy.
+    if not PHYSICAL3.is_file():
+        pytest.fail(f"{PHYSICAL3} is missing: build it with `cargo xtask fmu --physical --fmi3`")
+    md3 = read_model_description(str(PHYSICAL3))
+    by = {v.name: v for v in md3.modelVariables}
+    assert by["v"].causality == "output" and by["v"].valueReference == 0
+    assert by["U_per_v"].causality == "calculatedParameter" and by["U_per_v"].unit == "m/s"
+    assert "composite_remanence" in by and "remanence" not in by
+    want = scales({**read_physical_defaults(phys_path), **OTHER})
+    r = simulate_fmu(str(PHYSICAL3), stop_time=0.1, output_interval=0.05, start_values={**OTHER, "U": 3.0}, output=["v", "U_per_v"])
+    assert all(close(x, want["U_per_v"], 1e-12) for x in r["U_per_v"])
+    assert all(close(x, 3.0 / want["U_per_v"], 1e-12) for x in r["v"])
 
 
 def regular_twin(slave, groups, L, **inputs):
@@ -215,7 +265,7 @@ def test_length_alone_changes_the_groups_and_the_equilibrium(slave, pslave, defa
         ("particle_volume_fraction", 1.0, "must be in [0, 0.7]"),
         ("particle_volume_fraction", -0.1, "must be in [0, 0.7]"),
         ("kelvin_voigt_coefficient", -1e-3, "kelvin_voigt_coefficient = -0.001 rejected: must be in [0, 1000]"),
-        ("remanence", float("inf"), "remanence = inf rejected: not a finite number"),
+        ("composite_remanence", float("inf"), "composite_remanence = inf rejected: not a finite number"),
         ("gravity", 2e3, "gravity = 2000 rejected: must be in [-1000, 1000]"),
         ("L", 0.0, "L = 0 rejected: must be in [1e-6, 10000]"),
         ("U", float("nan"), "U = NaN rejected: not a finite number"),
@@ -237,9 +287,9 @@ def test_bad_properties_are_refused_when_set(pslave, name, value, words):
         ({"inner_diameter": 0.0157}, "must be below outer_diameter"),
         ({"L": 10.0}, "this pipe gives gamma = (m+M) L^3 g / EI = 18"),
         ({"kelvin_voigt_coefficient": 20.0}, "this pipe gives mu = kelvin_voigt_coefficient / T0 = 21"),
-        ({"U": 200.0}, "U = 200 rejected: v = U / (1.31069 m/s) = 152.592 of this pipe is outside [-100, 100]"),
-        # (with the default remanence: a smaller one could still make P = P_per_Ba Ba acceptable)
-        ({"Ba": 50.0}, "Ba = 50 rejected: P = P_per_Ba Ba = 12067.9 of this pipe (P_per_Ba = 241.359 per tesla) is outside [-1e4, 1e4] (Ba is in tesla: 50 mT would be Ba = 0.05)"),
+        ({"U": 200.0}, "U = 200 rejected: beyond |U| <= 131.069 m/s (100 U_per_v), the most this pipe takes (U_per_v = 1.31069 m/s)"),
+        # (with the default composite_remanence: a smaller one could still make Ba acceptable)
+        ({"Ba": 50.0}, "Ba = 50 rejected: beyond |Ba| <= 41.4321 T (1e4 / P_per_Ba), the most this pipe takes (P_per_Ba = 241.359 per tesla) (Ba is in tesla: 50 mT would be Ba = 0.05)"),
     ],
 )
 def test_pipes_that_cannot_exist_are_refused_at_initialisation(pslave, values, words):
@@ -306,13 +356,13 @@ def test_after_initialisation_a_bad_flow_speed_is_refused_at_once(pslave):
     s.init(U=5.0)
     s.step(0.01)
     expect_error(lambda: s.set(U=500.0))
-    assert "U = 500 rejected: v = U / (1.31069 m/s) = 381.48 of this pipe" in s.text(), s.text()
+    assert "U = 500 rejected: beyond |U| <= 131.069 m/s (100 U_per_v)" in s.text(), s.text()
     assert s.get("U")[0] == 5.0
     usable(s)
     # The field too: after initialisation P_per_Ba is final.
     s.step(0.01)
     expect_error(lambda: s.set(Ba=50.0))
-    assert "Ba = 50 rejected: P = 12067.9" in s.text() and "(Ba is in tesla: 50 mT would be Ba = 0.05)" in s.text(), s.text()
+    assert "Ba = 50 rejected: beyond |Ba| <= 41.4321 T" in s.text() and "(Ba is in tesla: 50 mT would be Ba = 0.05)" in s.text(), s.text()
     usable(s)
     # Parameters are fixed after initialisation, the pipe's properties too.
     s.messages.clear()

@@ -240,7 +240,7 @@ def test_the_start_values_are_all_ok(master, fmu):
 def scales_of(m):
     return scales({n: float(m.by[n].start) for n in ("L", "outer_diameter", "inner_diameter", "matrix_youngs_modulus",
                                                       "particle_volume_fraction", "matrix_density", "particle_density",
-                                                      "remanence", "kelvin_voigt_coefficient", "fluid_density", "gravity")})
+                                                      "composite_remanence", "kelvin_voigt_coefficient", "fluid_density", "gravity")})
 
 
 @pytest.mark.parametrize("fmu", ["MagPipePhysical.fmu", "MagPipePhysical3.fmu"])
