@@ -8,10 +8,15 @@ Conventions (FMU units, time in seconds):
 A step dv of the flow between FMU steps (the FMU's flow impulse) is the jump x += E dv followed
 by the v column of B.
 
+MagPipePhysical.fmu's units (`linearise_physical`, `cargo xtask linearise --physical`): inputs
+du = (U, Ba, alpha) - u_s in (m/s, T, rad), outputs y = (tip_x, tip_y, theta1) in (m, m, rad),
+E per m/s^2 of dU/dt (a step dU of U is the jump x += E dU); states and time as above.
+
     import magpipe_linear as ml
     lin = ml.linearise(v=4.0, Ba=0.02, alpha=1.0)          # runs cargo xtask linearise
     t = np.linspace(0, 5, 501)
     y = ml.step_response(lin, "Ba", 1e-3, t)                # y - y_s for a step of Ba by 1 mT
+    phys = ml.linearise_physical(U=5.0, Ba=0.02, alpha=1.0, L=0.5)  # a 0.5 m pipe, U in m/s
 """
 
 from __future__ import annotations
@@ -96,9 +101,25 @@ def linearise(v: float, Ba: float, alpha: float, S: int | None = None, N: int | 
 
     Extra keyword arguments: beta, gamma, mu, P_per_Ba, T0 (the FMU's defaults otherwise).
     """
+    return _run(["--v", repr(float(v))], Ba, alpha, S, N, params)
+
+
+def linearise_physical(U: float, Ba: float, alpha: float, S: int | None = None, N: int | None = None, **pipe) -> LinearModel:
+    """Run `cargo xtask linearise --physical` for these inputs (U in m/s, Ba in T, alpha in rad)
+    and load the result, in MagPipePhysical.fmu's units.
+
+    Extra keyword arguments: the pipe's properties by their names in MagPipePhysical.fmu (L,
+    outer_diameter, inner_diameter, matrix_youngs_modulus, particle_volume_fraction,
+    matrix_density, particle_density, composite_remanence, kelvin_voigt_coefficient,
+    fluid_density, gravity; its defaults otherwise).
+    """
+    return _run(["--physical", "--U", repr(float(U))], Ba, alpha, S, N, pipe)
+
+
+def _run(flow: list, Ba: float, alpha: float, S, N, params: dict) -> LinearModel:
     with tempfile.TemporaryDirectory() as d:
         out = pathlib.Path(d) / "lin.json"
-        cmd = [os.environ.get("CARGO", "cargo"), "xtask", "linearise", "--v", repr(float(v)), "--Ba", repr(float(Ba)), "--alpha", repr(float(alpha))]
+        cmd = [os.environ.get("CARGO", "cargo"), "xtask", "linearise", *flow, "--Ba", repr(float(Ba)), "--alpha", repr(float(alpha))]
         if S is not None:
             cmd += ["--S", str(int(S))]
         if N is not None:
@@ -170,7 +191,7 @@ def discretise(A: np.ndarray, B: np.ndarray, h: float):
 
 def step_response(lin: LinearModel, input_name, du: float, t: np.ndarray, outputs=None) -> np.ndarray:
     """y(t) - y_s for a step of one input by du at t = 0 from the equilibrium (exact, by the
-    matrix exponential). A step of v includes the flow-impulse jump x(0+) = E dv.
+    matrix exponential). A step of v (or U) includes the flow-impulse jump x(0+) = E dv.
     Returns an array of shape (len(t), number of outputs)."""
     j = lin.input_index(input_name)
     n = lin.n
@@ -179,7 +200,7 @@ def step_response(lin: LinearModel, input_name, du: float, t: np.ndarray, output
     M[:n, n] = lin.B[:, j] * du
     z0 = np.zeros(n + 1)
     z0[n] = 1.0
-    if lin.inputs[j] == "v":
+    if lin.inputs[j] in ("v", "U"):
         z0[:n] = lin.E * du
     rows = [lin.C @ (expm(M * ti) @ z0)[:n] for ti in t]
     y = np.array(rows)

@@ -17,23 +17,39 @@
 //! `E = [0; E2 / T0]` (per 1/s of dv/dt). A step of v by dv between two FMU steps (the FMU's
 //! flow impulse) is the jump `x(0+) = x(0-) + E dv` followed by the B column of v.
 //! The eigenvalues of A are those of the core's matrix divided by T0.
+//!
+//! `--physical` takes MagPipePhysical.fmu's parameters instead (the pipe's properties, by their
+//! names in that FMU; its defaults otherwise), derives the groups with `PhysicalPipe::derive`
+//! (paper eq. 20, 35, 36) and exports the same dimensionless model in SI units: inputs
+//! (U, Ba, alpha) in (m/s, T, rad), with v = U / U_per_v, so that the U column of B and E are
+//! those of v over U_per_v (E per m/s^2 of dU/dt; a step of U by dU is the jump x += E dU);
+//! outputs (tip_x, tip_y, theta1) in (m, m, rad), the C rows of zeta1 and eta1 times L and
+//! y_s = (L (1 + zeta1_s), L eta1_s, theta1_s). A, the states and the time are as above.
 
 use std::fs;
 use std::path::PathBuf;
 
-use magpipe::fmu::variables::start;
+use magpipe::fmu::variables::{start, PipeParameter, PipeParameters};
 use magpipe::model::branches::PathOptions;
+use magpipe::model::control::StateSpace;
+use magpipe::model::params::DerivedScales;
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
 use magpipe::simulation::DynamicSettle;
-use serde_json::json;
+use serde_json::{json, Map, Value};
 
 const USAGE: &str = "usage: cargo xtask linearise --v V --Ba BA --alpha ALPHA [--S S] [--N N] [--beta B] [--gamma G] [--mu MU] \
-[--P-per-Ba K] [--T0 T0] [--out FILE.json]   (defaults: the FMU's start values; without --out the JSON goes to stdout)";
+[--P-per-Ba K] [--T0 T0] [--out FILE.json]
+       cargo xtask linearise --physical --U U --Ba BA --alpha ALPHA [--S S] [--N N] [--L L] [--outer_diameter D] \
+[--inner_diameter D] [--matrix_youngs_modulus E0] [--particle_volume_fraction PSI] [--matrix_density RHO] [--particle_density RHO] \
+[--composite_remanence BR] [--kelvin_voigt_coefficient A] [--fluid_density RHO] [--gravity G] [--out FILE.json]
+(defaults: the FMU's start values; U in m/s, Ba in T, alpha in rad, the pipe's properties in SI units; without --out the JSON \
+goes to stdout)";
 
 /// Options of one linearisation (FMU names and units).
 #[derive(Debug, Clone)]
 struct Options {
-    v: f64,
+    /// The flow input: v, or U in m/s with `physical`.
+    flow: f64,
     ba: f64,
     alpha: f64,
     segments: u32,
@@ -43,12 +59,15 @@ struct Options {
     mu: f64,
     p_per_ba: f64,
     t0: f64,
+    /// MagPipePhysical's pipe (`--physical`).
+    physical: Option<PipeParameters>,
     out: Option<PathBuf>,
 }
 
 fn parse(args: &[String]) -> Result<Options, String> {
+    let physical = args.iter().any(|a| a == "--physical");
     let mut o = Options {
-        v: f64::NAN,
+        flow: f64::NAN,
         ba: f64::NAN,
         alpha: f64::NAN,
         segments: start::S as u32,
@@ -58,32 +77,47 @@ fn parse(args: &[String]) -> Result<Options, String> {
         mu: start::MU,
         p_per_ba: start::P_PER_BA,
         t0: start::T0,
+        physical: physical.then(PipeParameters::default),
         out: None,
     };
-    let mut it = args.iter();
+    let flow_flag = if physical { "--U" } else { "--v" };
+    let mut it = args.iter().filter(|a| *a != "--physical");
     while let Some(flag) = it.next() {
         let value = it.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))?;
         let num = || value.parse::<f64>().map_err(|e| format!("{flag} {value}: {e}"));
         let int = || value.parse::<u32>().map_err(|e| format!("{flag} {value}: {e}"));
+        let name = flag.trim_start_matches("--");
+        if let (Some(pipe), Some(var)) = (o.physical.as_mut(), PipeParameter::ALL.into_iter().find(|p| p.name() == name)) {
+            pipe.set_real(var, num()?);
+            continue;
+        }
         match flag.as_str() {
-            "--v" => o.v = num()?,
+            f if f == flow_flag => o.flow = num()?,
             "--Ba" => o.ba = num()?,
             "--alpha" => o.alpha = num()?,
             "--S" => o.segments = int()?,
             "--N" => o.modes = int()? as usize,
-            "--beta" => o.beta = num()?,
-            "--gamma" => o.gamma = num()?,
-            "--mu" => o.mu = num()?,
-            "--P-per-Ba" | "--P_per_Ba" => o.p_per_ba = num()?,
-            "--T0" => o.t0 = num()?,
+            "--beta" if !physical => o.beta = num()?,
+            "--gamma" if !physical => o.gamma = num()?,
+            "--mu" if !physical => o.mu = num()?,
+            "--P-per-Ba" | "--P_per_Ba" if !physical => o.p_per_ba = num()?,
+            "--T0" if !physical => o.t0 = num()?,
             "--out" => o.out = Some(PathBuf::from(value)),
+            "--beta" | "--gamma" | "--mu" | "--P-per-Ba" | "--P_per_Ba" | "--T0" => {
+                return Err(format!("{flag}: with --physical the groups follow from the pipe's properties\n{USAGE}"))
+            }
             _ => return Err(format!("unknown option {flag}\n{USAGE}")),
         }
     }
-    for (name, x) in [("--v", o.v), ("--Ba", o.ba), ("--alpha", o.alpha)] {
+    for (name, x) in [(flow_flag, o.flow), ("--Ba", o.ba), ("--alpha", o.alpha)] {
         if !x.is_finite() {
             return Err(format!("{name} is required and must be finite\n{USAGE}"));
         }
+    }
+    if let Some(pipe) = &o.physical {
+        // The groups of the pipe (PhysicalPipe::derive, paper eq. 20, 35, 36), as MagPipePhysical's.
+        let d = scales_of(pipe)?;
+        (o.beta, o.gamma, o.mu, o.p_per_ba, o.t0) = (d.beta, d.gamma, d.mu, d.p_per_tesla, d.t0);
     }
     if !(o.t0 > 0.0 && o.t0.is_finite()) {
         return Err(format!("--T0 must be positive, got {}", o.t0));
@@ -91,29 +125,61 @@ fn parse(args: &[String]) -> Result<Options, String> {
     Ok(o)
 }
 
+/// The groups and scales of a pipe; a pipe that conveys no fluid has no U per v.
+fn scales_of(pipe: &PipeParameters) -> Result<DerivedScales, String> {
+    let d = pipe.pipe().derive().map_err(|e| format!("the pipe's properties: {e}"))?;
+    if !(d.u_per_v.is_finite() && d.u_per_v > 0.0) {
+        return Err(format!("this pipe gives U per v = {}: it must convey fluid (inner_diameter, fluid_density > 0)", d.u_per_v));
+    }
+    Ok(d)
+}
+
 /// Row-major rows of an r x c matrix given by a closure.
 fn rows(r: usize, c: usize, f: impl Fn(usize, usize) -> f64) -> Vec<Vec<f64>> {
     (0..r).map(|i| (0..c).map(|j| f(i, j)).collect()).collect()
 }
 
-/// The linearisation as JSON text.
-fn linearise_json(o: &Options) -> Result<String, String> {
+/// The core's dimensionless model about the branch rule's equilibrium of steady (v, P, alpha),
+/// its eigenvalues per tau and the static residual there.
+struct Dimensionless {
+    ss: StateSpace,
+    eigenvalues: Vec<(f64, f64)>,
+    residual: f64,
+    loads: Loads,
+}
+
+fn dimensionless(o: &Options, v: f64) -> Result<Dimensionless, String> {
     let params = Params { beta: o.beta, gamma: o.gamma, mu: o.mu, segments: o.segments, ..Params::PAPER };
     let mut model = Model::new(params, Discretisation::for_modes(o.modes), Fidelity::Exact).map_err(|e| e.to_string())?;
     let p = o.p_per_ba * o.ba;
-    let loads = Loads::steady(o.v, p, o.alpha);
+    let loads = Loads::steady(v, p, o.alpha);
     // The branch rule's equilibrium (src/model/branches/), as the FMU's initial_state = 1.
     let sol = model
         .path_equilibrium(&loads, &PathOptions::default(), &mut DynamicSettle::default())
-        .map_err(|e| format!("no static equilibrium at v = {}, Ba = {} (P = {p}), alpha = {}: {e}", o.v, o.ba, o.alpha))?;
+        .map_err(|e| format!("no static equilibrium at Ba = {} T, alpha = {} rad and the flow given: {e}", o.ba, o.alpha))?;
     if !sol.stable {
         eprintln!("xtask linearise: no stable equilibrium is left at these inputs; linearising about the unstable one");
     }
     let ss = model.state_space(&sol.q, &loads).map_err(|e| e.to_string())?;
     let eig = model.linearise(&sol.q, &loads).map_err(|e| e.to_string())?.eigenvalues().map_err(|e| e.to_string())?;
-    let n = model.modes();
+    let residual = model.static_residual(&sol.q, &loads, None).map_err(|e| e.to_string())?.amax();
+    Ok(Dimensionless { ss, eigenvalues: eig.iter().map(|z| (z.re, z.im)).collect(), residual, loads })
+}
+
+/// The linearisation as JSON text, in MagPipe.fmu's units or (`--physical`) MagPipePhysical.fmu's.
+fn linearise_json(o: &Options) -> Result<String, String> {
+    let scales = o.physical.as_ref().map(scales_of).transpose()?;
+    // v of the core: MagPipe's input, or U / U_per_v.
+    let u_per_v = scales.map_or(1.0, |d| d.u_per_v);
+    let v = o.flow / u_per_v;
+    let core = dimensionless(o, v)?;
+    let ss = &core.ss;
+    let n = ss.q_s.len();
     let t0 = o.t0;
-    let input_scale = [1.0, o.p_per_ba, 1.0];
+    // Per unit of the FMU's inputs: v (or U), Ba, alpha; outputs zeta1, eta1, theta1 (or the tip in m).
+    let input_scale = [1.0 / u_per_v, o.p_per_ba, 1.0];
+    let length = o.physical.map_or(1.0, |p| p.length);
+    let output_scale = [length, length, 1.0];
     // A: q rows keep the identity (dq/dt = w); w rows scale A21 by 1/T0^2 and A22 by 1/T0.
     let a = rows(2 * n, 2 * n, |i, j| match (i < n, j < n) {
         (true, _) => ss.a[(i, j)],
@@ -121,40 +187,77 @@ fn linearise_json(o: &Options) -> Result<String, String> {
         (false, false) => ss.a[(i, j)] / t0,
     });
     let b = rows(2 * n, 3, |i, j| if i < n { 0.0 } else { ss.b[(i, j)] * input_scale[j] / (t0 * t0) });
-    let e: Vec<f64> = (0..2 * n).map(|i| if i < n { 0.0 } else { ss.e[i] / t0 }).collect();
-    let c = rows(3, 2 * n, |i, j| ss.c[(i, j)]);
-    let d = rows(3, 3, |i, j| ss.d[(i, j)]);
+    let e: Vec<f64> = (0..2 * n).map(|i| if i < n { 0.0 } else { ss.e[i] * input_scale[0] / t0 }).collect();
+    let c = rows(3, 2 * n, |i, j| ss.c[(i, j)] * output_scale[i]);
+    let d = rows(3, 3, |i, j| ss.d[(i, j)] * output_scale[i] * input_scale[j]);
     let states: Vec<String> = (1..=n).map(|i| format!("q{i} - q{i}_s")).chain((1..=n).map(|i| format!("dq{i}/dt"))).collect();
     let state_units: Vec<&str> = (0..2 * n).map(|i| if i < n { "1" } else { "1/s" }).collect();
-    let max_real = eig.first().map_or(f64::NAN, |z| z.re);
-    let doc = json!({
+    let max_real = core.eigenvalues.first().map_or(f64::NAN, |z| z.0);
+    let p = core.loads.p;
+    let mut parameters = Map::new();
+    if let Some(pipe) = &o.physical {
+        for var in PipeParameter::ALL {
+            parameters.insert(var.name().into(), json!(pipe.real(var)));
+        }
+    }
+    let groups = json!({
+        "beta": o.beta, "gamma": o.gamma, "mu": o.mu, "S": o.segments, "N": n,
+        "P_per_Ba": o.p_per_ba, "T0": t0, "model": "exact"
+    });
+    parameters.extend(groups.as_object().expect("an object").clone());
+    let (flow, flow_unit, outputs, output_units, about, operating_point, y_s) = match scales {
+        None => (
+            "v",
+            "1",
+            ["zeta1", "eta1", "theta1"],
+            ["1", "1", "rad"],
+            "dx/dt = A x + B (u - u_s) + E dv/dt, y = y_s + C x + D (u - u_s); x = (q - q_s, dq/dt), t in seconds \
+             (t = T0 tau); a step dv of v between FMU steps is the jump x += E dv (flow impulse) plus the B column of v. \
+             'dimensionless' holds the core's model in tau with inputs (v, P, alpha) and states (q - q_s, dq/dtau).",
+            json!({ "v": v, "Ba": o.ba, "alpha": o.alpha, "P": p }),
+            ss.y_s.clone(),
+        ),
+        Some(d) => {
+            parameters.insert("U_per_v".into(), json!(d.u_per_v));
+            (
+                "U",
+                "m/s",
+                ["tip_x", "tip_y", "theta1"],
+                ["m", "m", "rad"],
+                "MagPipePhysical.fmu's units: dx/dt = A x + B (u - u_s) + E dU/dt, y = y_s + C x + D (u - u_s); u = (U, Ba, alpha) \
+                 in (m/s, T, rad), y = (tip_x, tip_y, theta1) in (m, m, rad), x = (q - q_s, dq/dt), t in seconds (t = T0 tau); \
+                 a step dU of U between FMU steps is the jump x += E dU (flow impulse) plus the B column of U. 'dimensionless' \
+                 holds the core's model in tau with inputs (v, P, alpha), v = U / U_per_v, P = P_per_Ba Ba, and outputs \
+                 (zeta1, eta1, theta1) = (tip_x / L - 1, tip_y / L, theta1).",
+                json!({ "U": o.flow, "Ba": o.ba, "alpha": o.alpha, "v": v, "P": p }),
+                vec![length * (1.0 + ss.y_s[0]), length * ss.y_s[1], ss.y_s[2]],
+            )
+        }
+    };
+    let doc: Value = json!({
         "format": "magpipe-linearisation/1",
-        "about": "dx/dt = A x + B (u - u_s) + E dv/dt, y = y_s + C x + D (u - u_s); x = (q - q_s, dq/dt), t in seconds \
-                  (t = T0 tau); a step dv of v between FMU steps is the jump x += E dv (flow impulse) plus the B column of v. \
-                  'dimensionless' holds the core's model in tau with inputs (v, P, alpha) and states (q - q_s, dq/dtau).",
+        "about": about,
         "generator": format!("cargo xtask linearise (magpipe {})", env!("CARGO_PKG_VERSION")),
+        "fmu": if scales.is_some() { "MagPipePhysical" } else { "MagPipe" },
         "time_unit": "s",
-        "parameters": {
-            "beta": o.beta, "gamma": o.gamma, "mu": o.mu, "S": o.segments, "N": n,
-            "P_per_Ba": o.p_per_ba, "T0": t0, "model": "exact"
-        },
-        "operating_point": { "v": o.v, "Ba": o.ba, "alpha": o.alpha, "P": p },
+        "parameters": parameters,
+        "operating_point": operating_point,
         "states": states,
         "state_units": state_units,
-        "inputs": ["v", "Ba", "alpha"],
-        "input_units": ["1", "T", "rad"],
-        "outputs": ["zeta1", "eta1", "theta1"],
-        "output_units": ["1", "1", "rad"],
-        "u_s": [o.v, o.ba, o.alpha],
+        "inputs": [flow, "Ba", "alpha"],
+        "input_units": [flow_unit, "T", "rad"],
+        "outputs": outputs,
+        "output_units": output_units,
+        "u_s": [o.flow, o.ba, o.alpha],
         "q_s": ss.q_s,
-        "y_s": ss.y_s,
-        "static_residual": model.static_residual(&sol.q, &loads, None).map_err(|e| e.to_string())?.amax(),
+        "y_s": y_s,
+        "static_residual": core.residual,
         "A": a,
         "B": b,
         "E": e,
         "C": c,
         "D": d,
-        "eigenvalues_per_s": eig.iter().map(|z| [z.re / t0, z.im / t0]).collect::<Vec<_>>(),
+        "eigenvalues_per_s": core.eigenvalues.iter().map(|z| [z.0 / t0, z.1 / t0]).collect::<Vec<_>>(),
         "stability_margin_per_tau": max_real,
         "stable": max_real <= 0.0,
         "dimensionless": ss.to_rows(),

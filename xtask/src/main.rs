@@ -18,7 +18,8 @@
 //!   examples/analysis_cost.rs)
 //! - `memcheck` valgrind memcheck over the release build of examples/memcheck_cycles.rs (1000
 //!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
-//! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
+//! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs);
+//!   `linearise --physical` in MagPipePhysical.fmu's units (the pipe's properties, U in m/s)
 //! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
 //! - `fuzz` the cargo-fuzz targets of fuzz/, 60 s each under ASan (nightly + cargo-fuzz;
 //!   xtask/src/fuzz.rs)
@@ -70,7 +71,7 @@ fn main() -> ExitCode {
         Some("fuzz") => fuzz::run_fuzz(&args[1..]),
         Some("dist") => dist::run_dist(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
+            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise [--physical] ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
                 .into())
         }
     };
