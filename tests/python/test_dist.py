@@ -149,3 +149,31 @@ def test_fmi3_distribution_fmu_has_the_same_binaries_and_simulates(fmu_path):
     r3 = simulate_fmu(dist3, stop_time=10.0, output_interval=0.05, start_values=start, output=["eta1"])
     r2 = simulate_fmu(fmu_path, stop_time=10.0, output_interval=0.05, start_values=start, output=["eta1"])
     assert np.max(np.abs(r3["eta1"] - r2["eta1"])) <= 1e-9
+
+
+def test_physical_distribution_fmus_have_the_same_binaries_and_simulate():
+    """target/dist/MagPipePhysical.fmu and MagPipePhysical3.fmu: the same three libraries under
+    MagPipePhysical's identifiers, MagPipePhysical's descriptions (those of `cargo xtask fmu
+    --physical`), its index page, and the regular MagPipePhysical.fmu's trace on x86-64 Linux."""
+    regular = pathlib.Path(os.environ.get("MAGPIPE_PHYSICAL_FMU", ROOT / "target" / "fmu" / "MagPipePhysical.fmu"))
+    dist = pathlib.Path(DIST)
+    names = {
+        "MagPipePhysical.fmu": ["binaries/linux64/MagPipePhysical.so", "binaries/win64/MagPipePhysical.dll", "binaries/aarch64-linux/MagPipePhysical.so"],
+        "MagPipePhysical3.fmu": ["binaries/x86_64-linux/MagPipePhysical3.so", "binaries/x86_64-windows/MagPipePhysical3.dll", "binaries/aarch64-linux/MagPipePhysical3.so"],
+    }
+    for fmu, binaries in names.items():
+        path = str(dist.with_name(fmu))
+        assert validate_fmu(path) == [], fmu
+        with zipfile.ZipFile(path) as z, zipfile.ZipFile(DIST) as z2:
+            for name, magpipe in zip(binaries, BINARIES):
+                assert z.read(name) == z2.read(magpipe), name
+            assert {n for n in z.namelist() if n.startswith("binaries/") and not n.endswith("/")} == set(binaries)
+            page = z.read("documentation/index.html").decode()
+            assert "<b>MagPipePhysical</b>" in page and "<code>U_per_v</code>" in page
+    with zipfile.ZipFile(dist.with_name("MagPipePhysical.fmu")) as z, zipfile.ZipFile(regular) as r:
+        assert z.read("modelDescription.xml") == r.read("modelDescription.xml")
+    start = {"U": 10.0, "initial_perturbation": 0.01}
+    runs = [simulate_fmu(str(f), stop_time=5.0, output_interval=0.05, start_values=start, output=["eta1", "v"])
+            for f in (dist.with_name("MagPipePhysical.fmu"), regular)]
+    assert np.max(np.abs(runs[0]["eta1"] - runs[1]["eta1"])) <= 1e-9
+    assert np.array_equal(runs[0]["v"], runs[1]["v"])

@@ -1,4 +1,6 @@
-//! `cargo xtask dist`: `target/dist/MagPipe.fmu` for distribution, and the checks of it.
+//! `cargo xtask dist`: `target/dist/MagPipe.fmu` for distribution, and the checks of it; beside
+//! it `MagPipe3.fmu` (FMI 3.0), `MagPipePhysical.fmu` and `MagPipePhysical3.fmu` (the pipe in SI
+//! units), the same libraries under each FMU's modelIdentifier.
 //!
 //! The FMU holds the model description for the default N, a release build of the library for
 //! three platforms, built into `target/dist-build` (so the normal release build stays as it is)
@@ -18,8 +20,9 @@
 //! (exactly the 44 FMI 2.0 and the 75 FMI 3.0 functions: the library serves both FMUs), the newest glibc symbol version, the libraries the
 //! binaries need, stripping and size, and the default scene run through the FMI functions of each
 //! binary by the small driver of `dist/driver` (built for each platform): natively, under wine
-//! (with the `ProcessPrng` stand-in of `dist/wine/`) and under qemu-user. Their tip traces are
-//! compared with the native one. `MAGPIPE_DIST=1` turns a skipped check into a failure (CI);
+//! (with the `ProcessPrng` stand-in of `dist/wine/`) and under qemu-user, for MagPipe.fmu and for
+//! MagPipePhysical.fmu (its default pipe, U in m/s). Their tip traces are compared with the
+//! native one of the same FMU; every FMU holds the checked libraries byte for byte. `MAGPIPE_DIST=1` turns a skipped check into a failure (CI);
 //! `MAGPIPE_DIST=0` makes `cargo xtask test` skip the distribution build.
 
 use std::collections::BTreeSet;
@@ -30,6 +33,7 @@ use std::process::{Command, Stdio};
 
 use std::io::Write as _;
 
+use crate::variables::Variant;
 use crate::{cargo, fmi2, fmi3, root, run, target_dir, variables, Result};
 
 /// The 44 functions of FMI 2.0 (common, Model Exchange, co-simulation): each binary exports these
@@ -451,43 +455,68 @@ fn library_path(p: &Platform) -> PathBuf {
     dist_build_dir().join(p.triple).join("release").join(p.built)
 }
 
+/// The FMUs of the distribution: MagPipe and MagPipePhysical, each for FMI 2.0 and 3.0 (one
+/// library serves them all).
+const FMUS: [(Variant, bool); 4] =
+    [(Variant::Regular, false), (Variant::Regular, true), (Variant::Physical, false), (Variant::Physical, true)];
+
+/// The modelIdentifier of a distribution FMU (its file is `<id>.fmu`, its libraries `<id>.so`).
+fn identifier(variant: Variant, fmi3: bool) -> &'static str {
+    if fmi3 {
+        variant.model_identifier_fmi3()
+    } else {
+        variant.model_identifier()
+    }
+}
+
+/// `target/dist/<id>.fmu` of a distribution FMU.
+fn dist_fmu(variant: Variant, fmi3: bool) -> PathBuf {
+    target_dir().join("dist").join(format!("{}.fmu", identifier(variant, fmi3)))
+}
+
+/// The binaries/ folder and library name of a platform in the FMU of `variant` (FMI 2.0 or 3.0).
+fn library_entry(p: &Platform, variant: Variant, fmi3: bool) -> (String, String) {
+    let id = identifier(variant, fmi3);
+    if fmi3 {
+        fmi3_names(p, id)
+    } else {
+        (p.folder.to_string(), p.name.replace("MagPipe", id))
+    }
+}
+
 /// `target/dist/MagPipe.fmu` from the built libraries, and beside it the FMI 3.0
 /// `target/dist/MagPipe3.fmu` with the same binaries (the library exports both ABIs) in the
-/// FMI 3.0 platform folders, named by its modelIdentifier.
+/// FMI 3.0 platform folders, and MagPipePhysical.fmu and MagPipePhysical3.fmu with them too,
+/// each library named by its FMU's modelIdentifier.
 fn assemble() -> Result<PathBuf> {
     let read = |p: &Path| fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
-    let mut out = None;
-    for fmi3 in [false, true] {
-        let xml =
-            if fmi3 { fmi3::model_description(variables::DEFAULT_MODES)? } else { fmi2::model_description(variables::DEFAULT_MODES)? };
+    for (variant, fmi3) in FMUS {
+        let modes = variables::DEFAULT_MODES;
+        let xml = if fmi3 { fmi3::model_description_of(variant, modes)? } else { fmi2::model_description_of(variant, modes)? };
         let mut entries = vec![Entry::file("modelDescription.xml", xml.clone().into_bytes(), 0o644), Entry::dir("binaries/")];
         for p in &PLATFORMS {
-            let (folder, name) = if fmi3 { fmi3_names(p) } else { (p.folder.to_string(), p.name.to_string()) };
+            let (folder, name) = library_entry(p, variant, fmi3);
             entries.push(Entry::dir(&format!("binaries/{folder}/")));
             entries.push(Entry::file(&format!("binaries/{folder}/{name}"), read(&library_path(p))?, 0o755));
         }
         entries.push(Entry::dir("documentation/"));
         entries.push(Entry::file(
             "documentation/index.html",
-            documentation_index(&fmi2::model_description(variables::DEFAULT_MODES)?)?.into_bytes(),
+            documentation_index(&fmi2::model_description_of(variant, modes)?, variant)?.into_bytes(),
             0o644,
         ));
         entries.push(Entry::dir("documentation/licenses/"));
         licence_entries(&mut entries)?;
-        let path = target_dir().join("dist").join(if fmi3 { "MagPipe3.fmu" } else { "MagPipe.fmu" });
-        write_fmu(&path, &entries)?;
-        if !fmi3 {
-            out = Some(path);
-        }
+        write_fmu(&dist_fmu(variant, fmi3), &entries)?;
     }
-    Ok(out.expect("the FMI 2.0 FMU is written first"))
+    Ok(dist_fmu(Variant::Regular, false))
 }
 
-/// The FMI 3.0 platform folder (`<arch>-<os>`) and library name of a platform.
-fn fmi3_names(p: &Platform) -> (String, String) {
+/// The FMI 3.0 platform folder (`<arch>-<os>`) and library name of a platform in the FMU `id`.
+fn fmi3_names(p: &Platform, id: &str) -> (String, String) {
     let arch = p.triple.split('-').next().unwrap_or("x86_64");
     let os = if p.triple.contains("windows") { "windows" } else { "linux" };
-    (format!("{arch}-{os}"), p.name.replace("MagPipe", "MagPipe3"))
+    (format!("{arch}-{os}"), p.name.replace("MagPipe", id))
 }
 
 /// One member of an FMU archive: a directory (no contents) or a file with its Unix mode.
@@ -637,9 +666,20 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// What documentation/index.html says of MagPipePhysical beyond MagPipe's page.
+const PHYSICAL_NOTE: &str = "<p>This is <b>MagPipePhysical</b>: the same model and library with a physical pipe in SI \
+units. Its parameters are the pipe's properties (length <code>L</code>, diameters, the rubber's modulus and density, the \
+particles' volume fraction and density, the composite's remanence <code>composite_remanence</code>, the Kelvin-Voigt \
+coefficient, the fluid's density and gravity); the groups <code>beta</code>, <code>gamma</code>, <code>mu</code>, \
+<code>P_per_Ba</code>, <code>T0</code> and the flow speed per unit of v, <code>U_per_v</code>, are calculated parameters \
+(the paper's eq. 20, 35, 36). The flow input is the flow speed <code>U</code> in m/s (v = U / U_per_v is an output), and \
+the critical flow speed <code>critical_flow_speed</code> is in m/s. Where the text below speaks of v, P or the critical \
+velocity, read U = U_per_v v, Ba = P / P_per_Ba and critical_flow_speed; the validated ranges are 20 U_per_v and \
+20 / P_per_Ba, stated for the pipe at initialisation (logSolver).</p>";
+
 /// documentation/index.html: `dist/documentation/index.html.in` with the tables of the model
-/// description `xml` filled in.
-fn documentation_index(xml: &str) -> Result<String> {
+/// description `xml` of `variant` filled in.
+fn documentation_index(xml: &str, variant: Variant) -> Result<String> {
     let template_path = root().join("dist/documentation/index.html.in");
     let template = fs::read_to_string(&template_path).map_err(|e| format!("cannot read {}: {e}", template_path.display()))?;
     let doc = roxmltree::Document::parse(xml).map_err(|e| format!("the model description: {e}"))?;
@@ -756,18 +796,22 @@ fn documentation_index(xml: &str) -> Result<String> {
         .unwrap_or_else(|| "none".into());
     let platforms = PLATFORMS
         .iter()
-        .map(|p| format!("<li><code>binaries/{}/{}</code>: {}</li>", p.folder, p.name, p.what))
+        .map(|p| {
+            format!("<li><code>binaries/{}/{}</code>: {}</li>", p.folder, p.name.replace("MagPipe", variant.model_identifier()), p.what)
+        })
         .collect::<Vec<_>>()
         .join("\n");
 
     let replacements = [
         ("@VERSION@", escape(md.attribute("version").unwrap_or(""))),
         ("@GUID@", escape(md.attribute("guid").unwrap_or(""))),
+        ("@IDENTIFIER@", variant.model_identifier().to_string()),
+        ("@PHYSICAL@", if variant == Variant::Physical { PHYSICAL_NOTE.to_string() } else { String::new() }),
         ("@EXPERIMENT@", escape(&experiment)),
         ("@PLATFORMS@", platforms),
         ("@INPUTS@", table(&|v| causality(v) == "input")),
         ("@OUTPUTS@", table(&|v| causality(v) == "output")),
-        ("@PARAMETERS@", table(&|v| causality(v) == "parameter")),
+        ("@PARAMETERS@", table(&|v| matches!(causality(v), "parameter" | "calculatedParameter"))),
         ("@STATES@", table(&|v| causality(v) == "local")),
         ("@UNITS@", units),
         ("@TYPES@", types),
@@ -1102,12 +1146,13 @@ fn compare_ramp(native: &Trace, other: &Trace) -> (bool, String) {
 
 /// The sanity of the native trace itself: the flutter scene settles on the paper's limit cycle
 /// (eta1 in [-0.54, 0.56] at P = 10, alpha = pi/3, v = 10), and the ramp scene's pipe starts
-/// deflected and flutters by the end.
-fn check_native(report: &mut Report, ramp: &Trace, flutter: &Trace) {
+/// deflected and flutters by the end. `label` is the FMU's prefix of the check names ("" for
+/// MagPipe; MagPipePhysical's default pipe has the paper's groups to three digits).
+fn check_native(report: &mut Report, label: &str, ramp: &Trace, flutter: &Trace) {
     let stop = flutter.points.last().map_or(0.0, |p| p[0]);
     let (lo, hi) = eta1_extremes(flutter, stop - 10.0);
     report.check(
-        "limit cycle linux64",
+        format!("{label}limit cycle linux64"),
         (lo + 0.54).abs() < 0.01 && (hi - 0.56).abs() < 0.01,
         format!("flutter scene, last 10 s: eta1 in [{lo:.4}, {hi:.4}] (paper: [-0.54, 0.56], tolerance 0.01)"),
     );
@@ -1115,7 +1160,7 @@ fn check_native(report: &mut Report, ramp: &Trace, flutter: &Trace) {
     let stop = ramp.points.last().map_or(0.0, |p| p[0]);
     let (lo, hi) = eta1_extremes(ramp, stop - 5.0);
     report.check(
-        "ramp scene linux64",
+        format!("{label}ramp scene linux64"),
         first[2] > 0.1 && hi - lo > 0.5 && (7.0..7.1).contains(&ramp.critical_velocity),
         format!(
             "eta1(0) = {:.4} (the deflected equilibrium), v_cr = {:.4}, eta1 over the last 5 s in [{lo:.4}, {hi:.4}]",
@@ -1124,18 +1169,32 @@ fn check_native(report: &mut Report, ramp: &Trace, flutter: &Trace) {
     );
 }
 
-/// The scene runs of every platform, compared with the native one.
-fn check_runs(report: &mut Report, fmu: &Path, tools: &Path) -> Result<()> {
-    let unpacked = dist_build_dir().join("unpacked");
-    if unpacked.exists() {
-        fs::remove_dir_all(&unpacked).map_err(|e| format!("cannot remove {}: {e}", unpacked.display()))?;
+/// The prefix of a variant's check names: "" for MagPipe, "MagPipePhysical " for MagPipePhysical.
+fn label(variant: Variant) -> String {
+    match variant {
+        Variant::Regular => String::new(),
+        Variant::Physical => format!("{} ", variant.model_identifier()),
     }
-    let file = fs::File::open(fmu).map_err(|e| format!("cannot open {}: {e}", fmu.display()))?;
-    zip::ZipArchive::new(file).and_then(|mut z| z.extract(&unpacked)).map_err(|e| format!("cannot unpack {}: {e}", fmu.display()))?;
+}
 
-    // Each platform's driver, then its two scenes, one run at a time (the timings are each run's
-    // own; wine's first run also creates its prefix).
-    let mut traces: Vec<(&Platform, &str, Result<Trace>)> = Vec::new();
+/// The scene runs of every platform, for MagPipe.fmu and MagPipePhysical.fmu, each compared
+/// with the native one of its FMU.
+fn check_runs(report: &mut Report, tools: &Path) -> Result<()> {
+    let mut unpacked_dirs = Vec::new();
+    for variant in Variant::ALL {
+        let fmu = dist_fmu(variant, false);
+        let unpacked = dist_build_dir().join(format!("unpacked-{}", variant.model_identifier()));
+        if unpacked.exists() {
+            fs::remove_dir_all(&unpacked).map_err(|e| format!("cannot remove {}: {e}", unpacked.display()))?;
+        }
+        let file = fs::File::open(&fmu).map_err(|e| format!("cannot open {}: {e}", fmu.display()))?;
+        zip::ZipArchive::new(file).and_then(|mut z| z.extract(&unpacked)).map_err(|e| format!("cannot unpack {}: {e}", fmu.display()))?;
+        unpacked_dirs.push((variant, unpacked));
+    }
+
+    // Each platform's driver, then the two scenes of each FMU, one run at a time (the timings
+    // are each run's own; wine's first run also creates its prefix).
+    let mut traces: Vec<(Variant, &Platform, &str, Result<Trace>)> = Vec::new();
     for p in &PLATFORMS {
         let missing = missing_run_tools(p.run);
         if !missing.is_empty() {
@@ -1146,54 +1205,99 @@ fn check_runs(report: &mut Report, fmu: &Path, tools: &Path) -> Result<()> {
         if p.run == Run::Wine {
             wine_stub(&driver)?;
         }
-        let lib = unpacked.join("binaries").join(p.folder).join(p.name);
-        for scene in ["ramp", "flutter"] {
-            let out = dist_build_dir().join(format!("trace-{}-{scene}.txt", p.folder));
-            let err = dist_build_dir().join(format!("trace-{}-{scene}.log", p.folder));
-            let mut cmd = driver_command(p, &driver, &unpacked, &lib, scene);
-            let open = |f: &Path| fs::File::create(f).map_err(|e| format!("cannot create {}: {e}", f.display()));
-            cmd.stdout(open(&out)?).stderr(open(&err)?).stdin(Stdio::null());
-            let started = std::time::Instant::now();
-            let status = cmd.status().map_err(|e| format!("cannot run {cmd:?}: {e}"))?;
-            let seconds = started.elapsed().as_secs_f64();
-            let log = fs::read_to_string(&err).unwrap_or_default();
-            let trace = if status.success() {
-                fs::read_to_string(&out).map_err(|e| e.to_string()).and_then(|t| parse_trace(&t))
-            } else {
-                Err(format!("{status}: {}", log.lines().rev().take(5).collect::<Vec<_>>().join(" | ")))
-            };
-            match &trace {
-                Ok(t) => report.add(
-                    format!("run {} {scene}", p.folder),
-                    Outcome::Pass(format!("{} points in {seconds:.1} s ({})", t.points.len(), out.display())),
-                ),
-                Err(e) => report.add(format!("run {} {scene}", p.folder), Outcome::Fail(e.clone())),
+        for (variant, unpacked) in &unpacked_dirs {
+            let (folder, name) = library_entry(p, *variant, false);
+            let lib = unpacked.join("binaries").join(folder).join(name);
+            let id = variant.model_identifier();
+            for scene in ["ramp", "flutter"] {
+                let out = dist_build_dir().join(format!("trace-{id}-{}-{scene}.txt", p.folder));
+                let err = dist_build_dir().join(format!("trace-{id}-{}-{scene}.log", p.folder));
+                let mut cmd = driver_command(p, &driver, unpacked, &lib, scene);
+                let open = |f: &Path| fs::File::create(f).map_err(|e| format!("cannot create {}: {e}", f.display()));
+                cmd.stdout(open(&out)?).stderr(open(&err)?).stdin(Stdio::null());
+                let started = std::time::Instant::now();
+                let status = cmd.status().map_err(|e| format!("cannot run {cmd:?}: {e}"))?;
+                let seconds = started.elapsed().as_secs_f64();
+                let log = fs::read_to_string(&err).unwrap_or_default();
+                let trace = if status.success() {
+                    fs::read_to_string(&out).map_err(|e| e.to_string()).and_then(|t| parse_trace(&t))
+                } else {
+                    Err(format!("{status}: {}", log.lines().rev().take(5).collect::<Vec<_>>().join(" | ")))
+                };
+                let check = format!("{}run {} {scene}", label(*variant), p.folder);
+                match &trace {
+                    Ok(t) => report.add(check, Outcome::Pass(format!("{} points in {seconds:.1} s ({})", t.points.len(), out.display()))),
+                    Err(e) => report.add(check, Outcome::Fail(e.clone())),
+                }
+                traces.push((*variant, p, scene, trace));
             }
-            traces.push((p, scene, trace));
         }
     }
     if which("wineserver").is_some() {
         // wineserver lingers a few seconds after the last wine process; wait for it.
         let _ = Command::new("wineserver").arg("-w").env("WINEPREFIX", dist_build_dir().join("wine-prefix")).status();
     }
-    let find =
-        |folder: &str, scene: &str| traces.iter().find(|(p, s, _)| p.folder == folder && *s == scene).and_then(|(_, _, t)| t.as_ref().ok());
-    let (Some(ramp), Some(flutter)) = (find("linux64", "ramp"), find("linux64", "flutter")) else {
-        report.add("traces", Outcome::Fail("no native trace to compare with".into()));
-        return Ok(());
-    };
-    check_native(report, ramp, flutter);
-    for p in PLATFORMS.iter().filter(|p| p.run != Run::Native) {
-        if let Some(t) = find(p.folder, "ramp") {
-            let (ok, text) = compare_ramp(ramp, t);
-            report.check(format!("trace {} ramp", p.folder), ok, text);
-        }
-        if let Some(t) = find(p.folder, "flutter") {
-            let (ok, text) = compare_flutter(flutter, t);
-            report.check(format!("trace {} flutter", p.folder), ok, text);
+    for variant in Variant::ALL {
+        let find = |folder: &str, scene: &str| {
+            traces.iter().find(|(v, p, s, _)| *v == variant && p.folder == folder && *s == scene).and_then(|(_, _, _, t)| t.as_ref().ok())
+        };
+        let label = label(variant);
+        let (Some(ramp), Some(flutter)) = (find("linux64", "ramp"), find("linux64", "flutter")) else {
+            report.add(format!("{label}traces"), Outcome::Fail("no native trace to compare with".into()));
+            continue;
+        };
+        check_native(report, &label, ramp, flutter);
+        for p in PLATFORMS.iter().filter(|p| p.run != Run::Native) {
+            if let Some(t) = find(p.folder, "ramp") {
+                let (ok, text) = compare_ramp(ramp, t);
+                report.check(format!("{label}trace {} ramp", p.folder), ok, text);
+            }
+            if let Some(t) = find(p.folder, "flutter") {
+                let (ok, text) = compare_flutter(flutter, t);
+                report.check(format!("{label}trace {} flutter", p.folder), ok, text);
+            }
         }
     }
     Ok(())
+}
+
+/// Every distribution FMU holds the checked libraries, byte for byte, under its own
+/// modelIdentifier, and the model description of its variant and FMI version.
+fn check_archives(report: &mut Report) {
+    for (variant, fmi3) in FMUS {
+        let path = dist_fmu(variant, fmi3);
+        let name = format!("archive {}", path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+        let result = (|| -> Result<String> {
+            let file = fs::File::open(&path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+            let mut z = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", path.display()))?;
+            let mut read = |member: &str| -> Result<Vec<u8>> {
+                let mut f = z.by_name(member).map_err(|e| format!("{member}: {e}"))?;
+                let mut bytes = Vec::new();
+                std::io::Read::read_to_end(&mut f, &mut bytes).map_err(|e| format!("{member}: {e}"))?;
+                Ok(bytes)
+            };
+            let modes = variables::DEFAULT_MODES;
+            let xml = if fmi3 { fmi3::model_description_of(variant, modes)? } else { fmi2::model_description_of(variant, modes)? };
+            if read("modelDescription.xml")? != xml.into_bytes() {
+                return Err("modelDescription.xml is not the one of its variant".into());
+            }
+            let mut members = Vec::new();
+            for p in &PLATFORMS {
+                let (folder, lib) = library_entry(p, variant, fmi3);
+                let member = format!("binaries/{folder}/{lib}");
+                let built = fs::read(library_path(p)).map_err(|e| format!("{}: {e}", library_path(p).display()))?;
+                if read(&member)? != built {
+                    return Err(format!("{member} is not the checked library {}", library_path(p).display()));
+                }
+                members.push(member);
+            }
+            Ok(format!("the checked libraries as {}", members.join(", ")))
+        })();
+        match result {
+            Ok(text) => report.add(name, Outcome::Pass(text)),
+            Err(e) => report.add(name, Outcome::Fail(e)),
+        }
+    }
 }
 
 /// Build target/dist/MagPipe.fmu and check it; Err if a check fails.
@@ -1209,7 +1313,8 @@ fn build_and_check(mode: Mode) -> Result<PathBuf> {
     println!("xtask: wrote {} ({:.0} s)", fmu.display(), started.elapsed().as_secs_f64());
     let mut report = Report::default();
     check_binaries(&mut report);
-    check_runs(&mut report, &fmu, &tools)?;
+    check_archives(&mut report);
+    check_runs(&mut report, &tools)?;
     report.finish(mode)?;
     println!("xtask: built and checked {} in {:.0} s", fmu.display(), started.elapsed().as_secs_f64());
     Ok(fmu)
@@ -1320,17 +1425,52 @@ mod tests {
 
     #[test]
     fn the_index_lists_every_variable_and_has_no_links() {
-        let xml = fmi2::model_description(variables::DEFAULT_MODES).unwrap();
-        let html = documentation_index(&xml).unwrap();
-        let doc = roxmltree::Document::parse(&xml).unwrap();
-        for v in doc.descendants().filter(|n| n.has_tag_name("ScalarVariable")) {
-            let name = escape(v.attribute("name").unwrap());
-            assert!(html.contains(&format!("<code>{name}</code>")), "{name}");
+        for variant in Variant::ALL {
+            let xml = fmi2::model_description_of(variant, variables::DEFAULT_MODES).unwrap();
+            let html = documentation_index(&xml, variant).unwrap();
+            let doc = roxmltree::Document::parse(&xml).unwrap();
+            for v in doc.descendants().filter(|n| n.has_tag_name("ScalarVariable")) {
+                let name = escape(v.attribute("name").unwrap());
+                assert!(html.contains(&format!("<code>{name}</code>")), "{variant:?}: {name}");
+            }
+            for unit in ["1/T", "rad", "deg", "mT"] {
+                assert!(html.contains(unit), "{unit}");
+            }
+            assert!(!html.contains("href") && !html.contains("http"), "link-free");
+            let id = variant.model_identifier();
+            assert!(html.contains(&format!("binaries/aarch64-linux/{id}.so")) && html.contains("MIT OR Apache-2.0"));
+            assert!(html.contains(&format!("Model identifier <code>{id}</code>")));
+            assert_eq!(html.contains("<b>MagPipePhysical</b>"), variant == Variant::Physical);
         }
-        for unit in ["1/T", "rad", "deg", "mT"] {
-            assert!(html.contains(unit), "{unit}");
-        }
-        assert!(!html.contains("href") && !html.contains("http"), "link-free");
-        assert!(html.contains("binaries/aarch64-linux/MagPipe.so") && html.contains("MIT OR Apache-2.0"));
+        // MagPipePhysical's page lists its calculated parameters with the parameters.
+        let html = documentation_index(&fmi2::model_description_of(Variant::Physical, 3).unwrap(), Variant::Physical).unwrap();
+        assert!(html.contains("<code>U_per_v</code>") && html.contains("<code>composite_remanence</code>"));
+    }
+
+    #[test]
+    fn every_fmu_names_its_libraries_by_its_model_identifier() {
+        let names: Vec<String> = FMUS
+            .iter()
+            .flat_map(|&(variant, fmi3)| PLATFORMS.iter().map(move |p| library_entry(p, variant, fmi3)))
+            .map(|(folder, name)| format!("{folder}/{name}"))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "linux64/MagPipe.so",
+                "win64/MagPipe.dll",
+                "aarch64-linux/MagPipe.so",
+                "x86_64-linux/MagPipe3.so",
+                "x86_64-windows/MagPipe3.dll",
+                "aarch64-linux/MagPipe3.so",
+                "linux64/MagPipePhysical.so",
+                "win64/MagPipePhysical.dll",
+                "aarch64-linux/MagPipePhysical.so",
+                "x86_64-linux/MagPipePhysical3.so",
+                "x86_64-windows/MagPipePhysical3.dll",
+                "aarch64-linux/MagPipePhysical3.so",
+            ]
+        );
+        assert!(dist_fmu(Variant::Physical, true).ends_with("dist/MagPipePhysical3.fmu"));
     }
 }

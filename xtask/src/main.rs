@@ -25,7 +25,8 @@
 //!   xtask/src/fuzz.rs)
 //! - `dist` `target/dist/MagPipe.fmu` for distribution: stripped release builds for Linux x86-64
 //!   (glibc 2.17), Windows x86-64 and Linux AArch64, documentation and licences, then its checks
-//!   (exports, glibc version, size, the default scene under wine and qemu; xtask/src/dist.rs)
+//!   (exports, glibc version, size, the default scene under wine and qemu; xtask/src/dist.rs);
+//!   MagPipe3.fmu, MagPipePhysical.fmu and MagPipePhysical3.fmu beside it, the same binaries
 
 mod dist;
 mod figures;

@@ -12,6 +12,11 @@
 //! - `flutter`: v = 10 throughout and `initial_perturbation` = 1e-3 (the README's example), 30 s:
 //!   the flutter grows from that definite perturbation onto the limit cycle.
 //!
+//! MagPipePhysical.fmu (a description whose flow input is `U`, in m/s) runs the same scenes in its
+//! own units: the field Ba = 10 / P_per_Ba and the flow U = U_per_v v(t) from its calculated
+//! parameters `P_per_Ba` and `U_per_v` (read after instantiation), and `critical_velocity` printed
+//! as `critical_flow_speed / U_per_v`, so that its trace is read as MagPipe's.
+//!
 //! Output: comment lines starting with `#` (the platform, the library's fmi2GetVersion and
 //! fmi2GetTypesPlatform, the scene and `critical_velocity` at t = 0), then one line per
 //! communication point, `time zeta1 eta1`, each number in Rust's shortest round-trip form (so two
@@ -213,8 +218,11 @@ fn run(args: &Args) -> Result<(), String> {
     let xml_path = args.dir.join("modelDescription.xml");
     let xml = std::fs::read_to_string(&xml_path).map_err(|e| format!("cannot read {}: {e}", xml_path.display()))?;
     let md = Description::parse(&xml)?;
-    let (v, ba, alpha, initial_state) = (md.vr("v")?, md.vr("Ba")?, md.vr("alpha")?, md.vr("initial_state")?);
-    let (perturbation, critical_velocity) = (md.vr("initial_perturbation")?, md.vr("critical_velocity")?);
+    // MagPipePhysical: the flow speed U in m/s, the critical flow speed in m/s.
+    let physical = md.vr("U").is_ok();
+    let (flow_name, critical_name) = if physical { ("U", "critical_flow_speed") } else { ("v", "critical_velocity") };
+    let (v, ba, alpha, initial_state) = (md.vr(flow_name)?, md.vr("Ba")?, md.vr("alpha")?, md.vr("initial_state")?);
+    let (perturbation, critical_velocity) = (md.vr("initial_perturbation")?, md.vr(critical_name)?);
     // v at time t, and initial_perturbation.
     let (flow, q1): (Box<dyn Fn(f64) -> f64>, f64) = match args.scene {
         Scene::Ramp => {
@@ -225,7 +233,6 @@ fn run(args: &Args) -> Result<(), String> {
     };
     let tip = [md.vr("zeta1")?, md.vr("eta1")?];
     let p_field = 10.0;
-    let field = [p_field / md.start("P_per_Ba")?, std::f64::consts::FRAC_PI_3];
 
     // SAFETY: loading the FMU's library runs no initialiser of ours; the symbols are typed as the
     // FMI 2.0 standard declares them.
@@ -276,17 +283,32 @@ fn run(args: &Args) -> Result<(), String> {
         return Err("fmi2Instantiate returned NULL".into());
     }
     let result = (|| {
+        // The scales: MagPipe's P_per_Ba is a parameter with a start value, MagPipePhysical's
+        // P_per_Ba and U_per_v are calculated parameters of its default pipe.
+        let (p_per_ba, u_per_v) = if physical {
+            let (vrs, mut out) = ([md.vr("P_per_Ba")?, md.vr("U_per_v")?], [0.0; 2]);
+            check("fmi2GetReal(P_per_Ba, U_per_v)", unsafe { get_real(c, vrs.as_ptr(), 2, out.as_mut_ptr()) })?;
+            println!("# MagPipePhysical: P_per_Ba {:e} per tesla, U_per_v {:e} m/s", out[0], out[1]);
+            (out[0], out[1])
+        } else {
+            (md.start("P_per_Ba")?, 1.0)
+        };
+        let field = [p_field / p_per_ba, std::f64::consts::FRAC_PI_3];
+        let flow = |t: f64| flow(t) * u_per_v;
         check("fmi2SetupExperiment", unsafe { setup(c, FALSE, 0.0, 0.0, TRUE, args.stop) })?;
         check("fmi2SetInteger(initial_state)", unsafe { set_integer(c, &initial_state, 1, &1) })?;
         let starts = [field[0], field[1], flow(0.0), q1];
-        check("fmi2SetReal(Ba, alpha, v, initial_perturbation)", unsafe {
+        check(&format!("fmi2SetReal(Ba, alpha, {flow_name}, initial_perturbation)"), unsafe {
             set_real(c, [ba, alpha, v, perturbation].as_ptr(), 4, starts.as_ptr())
         })?;
         check("fmi2EnterInitializationMode", unsafe { enter_init(c) })?;
         check("fmi2ExitInitializationMode", unsafe { exit_init(c) })?;
         let mut vcr = 0.0;
-        check("fmi2GetReal(critical_velocity)", unsafe { get_real(c, &critical_velocity, 1, &mut vcr) })?;
-        println!("# critical_velocity {vcr:e}");
+        check(&format!("fmi2GetReal({critical_name})"), unsafe { get_real(c, &critical_velocity, 1, &mut vcr) })?;
+        if physical {
+            println!("# critical_flow_speed {vcr:e} m/s");
+        }
+        println!("# critical_velocity {:e}", vcr / u_per_v);
         println!("# time zeta1 eta1");
         let steps = (args.stop / args.step).round() as usize;
         let mut out = [0.0; 2];
@@ -297,7 +319,7 @@ fn run(args: &Args) -> Result<(), String> {
             if k == steps {
                 break;
             }
-            check("fmi2SetReal(v)", unsafe { set_real(c, &v, 1, &flow(t)) })?;
+            check(&format!("fmi2SetReal({flow_name})"), unsafe { set_real(c, &v, 1, &flow(t)) })?;
             check(&format!("fmi2DoStep at t = {t}"), unsafe { do_step(c, t, args.step, TRUE) })?;
         }
         check("fmi2Terminate", unsafe { terminate(c) })
@@ -345,6 +367,23 @@ mod tests {
         assert_eq!((md.vr("v").unwrap(), md.vr("P_per_Ba").unwrap(), md.vr("eta1").unwrap()), (0, 13, 101));
         assert_eq!(md.start("P_per_Ba").unwrap(), 241.358611401);
         assert!(md.start("eta1").is_err() && md.vr("nope").is_err());
+    }
+
+    /// The rows of MagPipePhysical's description the driver reads: its flow input U, the
+    /// calculated P_per_Ba and U_per_v without start values (read after instantiation).
+    #[test]
+    fn reads_the_physical_description() {
+        let xml = r#"<fmiModelDescription fmiVersion="2.0" guid="{p}">
+  <ModelVariables>
+    <ScalarVariable name="U" valueReference="3" causality="input"><Real start="0" unit="m/s"/></ScalarVariable>
+    <ScalarVariable name="v" valueReference="0" causality="output"><Real unit="1"/></ScalarVariable>
+    <ScalarVariable name="P_per_Ba" valueReference="13" causality="calculatedParameter"><Real unit="1/T"/></ScalarVariable>
+    <ScalarVariable name="U_per_v" valueReference="510" causality="calculatedParameter"><Real unit="m/s"/></ScalarVariable>
+  </ModelVariables>
+</fmiModelDescription>"#;
+        let md = Description::parse(xml).unwrap();
+        assert_eq!((md.vr("U").unwrap(), md.vr("v").unwrap(), md.vr("U_per_v").unwrap()), (3, 0, 510));
+        assert!(md.start("P_per_Ba").is_err(), "read after instantiation instead");
     }
 
     #[test]
