@@ -18,13 +18,15 @@
 //!   examples/analysis_cost.rs)
 //! - `memcheck` valgrind memcheck over the release build of examples/memcheck_cycles.rs (1000
 //!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
-//! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs)
+//! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs);
+//!   `linearise --physical` in MagPipePhysical.fmu's units (the pipe's properties, U in m/s)
 //! - `figures` the paper's figures through the FMU into docs/figures/ (xtask/src/figures.rs)
 //! - `fuzz` the cargo-fuzz targets of fuzz/, 60 s each under ASan (nightly + cargo-fuzz;
 //!   xtask/src/fuzz.rs)
 //! - `dist` `target/dist/MagPipe.fmu` for distribution: stripped release builds for Linux x86-64
 //!   (glibc 2.17), Windows x86-64 and Linux AArch64, documentation and licences, then its checks
-//!   (exports, glibc version, size, the default scene under wine and qemu; xtask/src/dist.rs)
+//!   (exports, glibc version, size, the default scene under wine and qemu; xtask/src/dist.rs);
+//!   MagPipe3.fmu, MagPipePhysical.fmu and MagPipePhysical3.fmu beside it, the same binaries
 
 mod dist;
 mod figures;
@@ -70,7 +72,7 @@ fn main() -> ExitCode {
         Some("fuzz") => fuzz::run_fuzz(&args[1..]),
         Some("dist") => dist::run_dist(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
+            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise [--physical] ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
                 .into())
         }
     };
