@@ -20,7 +20,7 @@ pub use ladder::{
     REUSE_DISTANCE, STALE_PER_DISTANCE,
 };
 
-/// The rung of the model ladder: how much of the dynamics a scene pays for (issue 4).
+/// The rung of the model ladder: how much of the dynamics a scene pays for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum Reduction {
     /// The full nonlinear dynamics (exact or cubic, per `SimConfig::fidelity`).
@@ -33,7 +33,7 @@ pub enum Reduction {
     /// last one (p = 0). Valid below v_cr for inputs slow against the first natural period.
     Quasistatic,
     /// At each communication step the cheapest of the three above (the exact model for Full)
-    /// whose tip error stays within [`SimConfig::model_tolerance`] (issue 16, src/simulation/ladder.rs,
+    /// whose tip error stays within [`SimConfig::model_tolerance`] (src/simulation/ladder.rs,
     /// docs/model_auto.md).
     Auto,
 }

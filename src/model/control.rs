@@ -1,4 +1,4 @@
-//! The linear state-space model about a static equilibrium, for controller design (issue 5):
+//! The linear state-space model about a static equilibrium, for controller design:
 //! states x = (q - q_s, p), inputs u = (v, P, alpha), outputs (zeta1, eta1, theta1),
 //! `x' = A x + B u + E dv/dtau`, `y = y_s + C x` (D = 0: the outputs depend on the state only).
 

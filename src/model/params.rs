@@ -570,7 +570,7 @@ mod tests {
         assert!((t - 3f64.sqrt()).abs() < 1e-15 && (n - 1.0).abs() < 1e-15);
     }
 
-    /// The example elastomer pipe: T0 = sqrt(gamma L / g) ~ 0.95 s, P per tesla ~ 235 (issue 3).
+    /// The example elastomer pipe: T0 = sqrt(gamma L / g) ~ 0.95 s, P per tesla ~ 235.
     #[test]
     fn elastomer_water_scales() {
         let d = PhysicalPipe::ELASTOMER_WATER.derive().unwrap();

@@ -1,4 +1,4 @@
-//! `model = auto` (issue 16): at each communication step the cheapest rung of the model ladder
+//! `model = auto`: at each communication step the cheapest rung of the model ladder
 //! whose tip error stays within [`SimConfig::model_tolerance`](super::SimConfig) (docs/model_auto.md):
 //! quasistatic where the equilibrium is stable, the inputs are slow against its relaxation and
 //! no Hopf point or fold is near (the state is the equilibrium plus its first-order lag, the
