@@ -33,13 +33,12 @@ pub(super) struct OutputCache {
     pub sensitivity: Option<(f64, f64, Outcome)>,
 }
 
-/// The last values of the analysis outputs.
+/// The analysis outputs that one analysis gives together (src/fmu/values.rs).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(super) struct LastAnalysis {
+pub(super) struct AnalysisValues {
     pub critical_velocity: f64,
     pub stability_margin: f64,
     pub instability: i32,
-    pub stable_equilibria: i32,
 }
 
 /// Loads for which the stability analysis failed (not retried until they change).
@@ -98,8 +97,9 @@ pub struct Instance {
     /// The analysis outputs' trackers (src/analysis/; derived data, not in FMU states: built
     /// with the simulation, emptied when a state is restored).
     pub(super) analysis: Option<OutputAnalysis>,
-    /// The last values the analysis outputs gave (kept, with a warning, where one fails).
-    pub(super) analysis_last: LastAnalysis,
+    /// critical_velocity, stability_margin and instability at the loads last analysed (their
+    /// unknown values where the analysis failed there).
+    pub(super) analysis_values: AnalysisValues,
     /// MagPipePhysical: the pipe and the flow speed that `params` and `inputs` are mapped from
     /// (src/fmu/physical.rs); None for MagPipe.
     pub(super) physical: Option<PhysicalSide>,
@@ -135,7 +135,7 @@ impl Instance {
             derivatives: None,
             error_cache: None,
             analysis: None,
-            analysis_last: LastAnalysis::default(),
+            analysis_values: AnalysisValues::default(),
             physical: (variant == Variant::Physical).then(PhysicalSide::default),
         };
         // MagPipePhysical's groups are those of its default pipe from the start.
@@ -367,7 +367,7 @@ impl Instance {
         self.derivatives = None;
         self.error_cache = None;
         self.analysis = None;
-        self.analysis_last = LastAnalysis::default();
+        self.analysis_values = AnalysisValues::default();
         self.analysis_failed_for = None;
         self.sensitivity_noted_for = None;
         Ok(())

@@ -209,8 +209,8 @@ impl Instance {
     }
 
     /// The Integer outputs of the branch rule: `instability` (with critical_velocity) and
-    /// `stable_equilibria` (the branch search at the current inputs). On failure the last
-    /// value with fmi2Warning and a logged reason.
+    /// `stable_equilibria` (the branch search at the current inputs). On failure
+    /// [`UNKNOWN_INTEGER`] with fmi2Warning and a logged reason.
     fn integer_output(&mut self, var: IntegerOutput) -> Result<(i32, Outcome), FmuError> {
         self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
         match var {
@@ -221,24 +221,20 @@ impl Instance {
             }
             IntegerOutput::Instability => {
                 let (_, _, outcome) = self.analysis_output()?;
-                Ok((self.analysis_last.instability, outcome))
+                Ok((self.analysis_values.instability, outcome))
             }
             IntegerOutput::StableEquilibria => {
                 let loads = self.output_analysis()?;
                 let result = self.trackers().stable_equilibria(&loads);
                 self.log_analysis_notes();
                 match result {
-                    Ok(k) => {
-                        self.analysis_last.stable_equilibria = k;
-                        Ok((k, Outcome::Ok))
-                    }
+                    Ok(k) => Ok((k, Outcome::Ok)),
                     Err(e) => {
                         let at = self.inputs_in_own_units();
                         let e = self.units().analysis_error(&e);
                         self.warn(&format!(
                             "stable_equilibria could not be computed at {at} (the branch search failed: {e}); it reads -1 (unknown)"
                         ));
-                        self.analysis_last.stable_equilibria = UNKNOWN_INTEGER;
                         Ok((UNKNOWN_INTEGER, Outcome::Warning))
                     }
                 }
@@ -307,7 +303,7 @@ impl Instance {
             let critical = analysis.critical(&loads);
             let equilibrium = analysis.equilibrium(&loads);
             let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
-            let last = &mut self.analysis_last;
+            let last = &mut self.analysis_values;
             match critical.as_ref().ok().and_then(|c| finite(c.critical_velocity).map(|v| (v, c.instability))) {
                 Some((v, kind)) => (last.critical_velocity, last.instability) = (v, kind),
                 None => (last.critical_velocity, last.instability) = (UNKNOWN, UNKNOWN_INTEGER),
@@ -325,14 +321,14 @@ impl Instance {
             }
         }
         self.log_analysis_notes();
-        let last = self.analysis_last;
+        let last = self.analysis_values;
         let a = (last.critical_velocity, last.stability_margin, outcome);
         if let Some((what, e)) = failure {
             self.analysis_failed_for = Some(key);
             let at = self.inputs_in_own_units();
             self.warn(&format!("the stability analysis failed at {at} ({e}); {what}"));
         } else if self.analysis_failed_for == Some(key) {
-            let last = &mut self.analysis_last;
+            let last = &mut self.analysis_values;
             (last.critical_velocity, last.instability, last.stability_margin) = (UNKNOWN, UNKNOWN_INTEGER, 0.0);
         }
         self.cache.analysis = Some(a);

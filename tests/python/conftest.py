@@ -29,6 +29,28 @@ FMU = pathlib.Path(os.environ.get("MAGPIPE_FMU", ROOT / "target" / "fmu" / "MagP
 P_FIELD = 10.0
 ALPHA = math.pi / 3
 
+# The magnetic constant (T m/A).
+MU_0 = 1.25663706212e-6
+
+
+def pipe_groups(p):
+    """The groups, T0, P_per_Ba and U per v of a pipe by hand, from the paper: eq. 35 (E), eq. 36 (rho), eq. 20
+    (the independent values the physical FMU and `linearise --physical` are checked against)."""
+    psi = p["particle_volume_fraction"]
+    e = p["matrix_youngs_modulus"] * math.exp(2.5 * psi / (1 - 1.35 * psi))
+    rho = (1 - psi) * p["matrix_density"] + psi * p["particle_density"]
+    do, di, length = p["outer_diameter"], p["inner_diameter"], p["L"]
+    area, inertia = math.pi / 4 * (do**2 - di**2), math.pi / 64 * (do**4 - di**4)
+    ei, m, big_m = e * inertia, rho * area, p["fluid_density"] * math.pi / 4 * di**2
+    return {
+        "beta": big_m / (m + big_m),
+        "gamma": (m + big_m) / ei * length**3 * p["gravity"],
+        "mu": math.sqrt(ei / (m + big_m)) * p["kelvin_voigt_coefficient"] / length**2,
+        "P_per_Ba": area * length**2 * p["composite_remanence"] / (ei * MU_0),
+        "T0": length**2 * math.sqrt((m + big_m) / ei),
+        "U_per_v": 1 / (math.sqrt(big_m / ei) * length),
+    }
+
 
 @pytest.fixture(scope="session")
 def fmu_path():

@@ -31,7 +31,7 @@ import magpipe_linear as ml  # noqa: E402
 from magpipe_fmu import Pipe  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
 
-from conftest import slaves, unzip  # noqa: E402
+from conftest import pipe_groups as pipe_scales, slaves, unzip  # noqa: E402
 
 OUT = ("zeta1", "eta1", "theta1")
 H, T_END = 0.01, 6.0
@@ -114,7 +114,6 @@ def test_step_response_matches_fmu_finite_difference(case, name):
 # ----- MagPipePhysical.fmu's units: cargo xtask linearise --physical -------------------------
 
 PHYSICAL = pathlib.Path(os.environ.get("MAGPIPE_PHYSICAL_FMU", pathlib.Path(__file__).resolve().parents[2] / "target" / "fmu" / "MagPipePhysical.fmu"))
-MU_0 = 1.25663706212e-6
 PIPE_OUT = ("tip_x", "tip_y", "theta1")
 OTHER_PIPE = {"L": 0.5, "outer_diameter": 0.02, "inner_diameter": 0.012, "matrix_youngs_modulus": 2.0e6,
               "particle_volume_fraction": 0.15, "matrix_density": 1100.0, "particle_density": 7600.0,
@@ -126,22 +125,6 @@ PHYSICAL_CASES = [
 ]
 
 
-def pipe_scales(p):
-    """T0, U_per_v, P_per_Ba and the groups of a pipe from the paper's eq. 35, 36 and 20."""
-    psi = p["particle_volume_fraction"]
-    e = p["matrix_youngs_modulus"] * math.exp(2.5 * psi / (1 - 1.35 * psi))
-    rho = (1 - psi) * p["matrix_density"] + psi * p["particle_density"]
-    do, di, length = p["outer_diameter"], p["inner_diameter"], p["L"]
-    area, inertia = math.pi / 4 * (do**2 - di**2), math.pi / 64 * (do**4 - di**4)
-    ei, m, big_m = e * inertia, rho * area, p["fluid_density"] * math.pi / 4 * di**2
-    return {
-        "beta": big_m / (m + big_m),
-        "gamma": (m + big_m) / ei * length**3 * p["gravity"],
-        "mu": math.sqrt(ei / (m + big_m)) * p["kelvin_voigt_coefficient"] / length**2,
-        "P_per_Ba": area * length**2 * p["composite_remanence"] / (ei * MU_0),
-        "T0": length**2 * math.sqrt((m + big_m) / ei),
-        "U_per_v": 1 / (math.sqrt(big_m / ei) * length),
-    }
 
 
 @pytest.fixture(scope="module")

@@ -17,13 +17,12 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
 from fmpy.validation import validate_fmu
 
-from conftest import ALPHA, slaves, unzip
+from conftest import ALPHA, pipe_groups as scales, slaves, unzip
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PHYSICAL = pathlib.Path(os.environ.get("MAGPIPE_PHYSICAL_FMU", ROOT / "target" / "fmu" / "MagPipePhysical.fmu"))
 PHYSICAL3 = pathlib.Path(os.environ.get("MAGPIPE_PHYSICAL_FMU3", ROOT / "target" / "fmu" / "MagPipePhysical3.fmu"))
 ERROR = 3
-MU_0 = 1.25663706212e-6
 PIPE = ["L", "outer_diameter", "inner_diameter", "matrix_youngs_modulus", "particle_volume_fraction", "matrix_density",
         "particle_density", "composite_remanence", "kelvin_voigt_coefficient", "fluid_density", "gravity"]
 GROUPS = ["beta", "gamma", "mu", "P_per_Ba", "T0"]
@@ -33,22 +32,6 @@ OTHER = {"L": 0.5, "outer_diameter": 0.02, "inner_diameter": 0.012, "matrix_youn
          "kelvin_voigt_coefficient": 0.01, "fluid_density": 998.0, "gravity": 9.8}
 
 
-def scales(p):
-    """The groups and U per v of a pipe, from the paper: eq. 35 (E), eq. 36 (rho), eq. 20."""
-    psi = p["particle_volume_fraction"]
-    e = p["matrix_youngs_modulus"] * math.exp(2.5 * psi / (1 - 1.35 * psi))
-    rho = (1 - psi) * p["matrix_density"] + psi * p["particle_density"]
-    do, di, length = p["outer_diameter"], p["inner_diameter"], p["L"]
-    area, inertia = math.pi / 4 * (do**2 - di**2), math.pi / 64 * (do**4 - di**4)
-    ei, m, big_m = e * inertia, rho * area, p["fluid_density"] * math.pi / 4 * di**2
-    return {
-        "beta": big_m / (m + big_m),
-        "gamma": (m + big_m) / ei * length**3 * p["gravity"],
-        "mu": math.sqrt(ei / (m + big_m)) * p["kelvin_voigt_coefficient"] / length**2,
-        "P_per_Ba": area * length**2 * p["composite_remanence"] / (ei * MU_0),
-        "T0": length**2 * math.sqrt((m + big_m) / ei),
-        "U_per_v": 1 / (math.sqrt(big_m / ei) * length),
-    }
 
 
 def close(a, b, rtol):
