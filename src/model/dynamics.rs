@@ -2,7 +2,7 @@
 //! `M(q) q_tt + N(q, p; v, dv/dtau, P, alpha) = 0` (docs/model.md, M9-M14;
 //! paper eq. 31-34), for the exact and the cubic-Taylor geometry.
 
-use nalgebra::{linalg::Cholesky, DMatrix, DVector};
+use nalgebra::{DMatrix, DVector};
 
 use super::{Fidelity, Loads, Model, ModelError};
 
@@ -63,6 +63,236 @@ pub(crate) fn cos2(x: f64) -> f64 {
     1.0 - 0.5 * x * x
 }
 
+/// The exact model's integrands at every node (node-major, [`super::Workspace::integrands`]):
+/// `phi_i cos th`, `phi_i sin th`, `th_t^2 cos th`, `th_t^2 sin th`. `N` is the number of modes
+/// at compile time (0: the run-time `n`), so that the short loops over the modes unroll.
+#[inline(always)]
+fn fill_integrands<const N: usize>(n: usize, phi_nodes: &[f64], ws: &mut super::Workspace) {
+    let n = if N > 0 { N } else { n };
+    let m = 2 * n + 2;
+    for (((f, row), &c), (&s, &w)) in ws.integrands.chunks_exact_mut(m).zip(phi_nodes.chunks_exact(n)).zip(&ws.c).zip(ws.s.iter().zip(&ws.w)) {
+        let (row, f) = (&row[..n], &mut f[..m]);
+        for i in 0..n {
+            f[i] = row[i] * c;
+            f[n + i] = row[i] * s;
+        }
+        f[2 * n] = w * w * c;
+        f[2 * n + 1] = w * w * s;
+    }
+}
+
+/// The mass matrix `M = sum_k W_k (a_k a_k^T + b_k b_k^T)` (a_k = Phi^c(xi_k), b_k =
+/// Phi^s(xi_k); M12) into `ws.mass` if `with_mass`, and `force += sum_k Phi^s coef_s + Phi^c
+/// coef_c + phi coef_phi` (the coefficients of [`Model::fill_force_coefficients`], M14), in one
+/// pass over the nodes. `N` as in [`fill_integrands`].
+#[inline(always)]
+fn assemble<const N: usize>(n: usize, phi_nodes: &[f64], weights: &[f64], ws: &mut super::Workspace, with_mass: bool) {
+    let n = if N > 0 { N } else { n };
+    let m = 2 * n + 2;
+    let force = &mut ws.force.as_mut_slice()[..n];
+    let coefficients = ws.psi_c.iter().zip(&ws.psi_s).zip(&ws.tmp);
+    for ((g, row), ((&cs, &cc), &cp)) in ws.cumulatives.chunks_exact(m).zip(phi_nodes.chunks_exact(n)).zip(coefficients) {
+        let (a, b, row) = (&g[..n], &g[n..2 * n], &row[..n]);
+        for i in 0..n {
+            force[i] += b[i] * cs + a[i] * cc + row[i] * cp;
+        }
+    }
+    if with_mass && N == 0 {
+        mass_tiles(n, &ws.cumulatives, weights, ws.mass.as_mut_slice());
+    } else if with_mass {
+        // The lower triangle, column by column (column-major), then mirrored.
+        let mass = &mut ws.mass.as_mut_slice()[..n * n];
+        mass.fill(0.0);
+        for (g, &wk) in ws.cumulatives.chunks_exact(m).zip(weights) {
+            let (a, b) = (&g[..n], &g[n..2 * n]);
+            for (j, col) in mass.chunks_exact_mut(n).enumerate() {
+                let (wa, wb) = (wk * a[j], wk * b[j]);
+                for ((x, ai), bi) in col[j..].iter_mut().zip(&a[j..]).zip(&b[j..]) {
+                    *x += wa * ai + wb * bi;
+                }
+            }
+        }
+        for j in 0..n {
+            for i in j + 1..n {
+                mass[i * n + j] = mass[j * n + i];
+            }
+        }
+    }
+}
+
+/// The mass matrix of [`assemble`] for many modes: `M_ij = sum_k W_k (a_ki a_kj + b_ki b_kj)`
+/// by tiles of 2 rows x 4 columns reduced over the nodes (the long axis), the lower triangle,
+/// then mirrored; column-major `mass`.
+#[inline(always)]
+fn mass_tiles(n: usize, cumulatives: &[f64], weights: &[f64], mass: &mut [f64]) {
+    let m = 2 * n + 2;
+    let entry = |i: usize, j: usize| -> f64 {
+        cumulatives.chunks_exact(m).zip(weights).map(|(g, wk)| wk * (g[i] * g[j] + g[n + i] * g[n + j])).sum()
+    };
+    let mut j0 = 0;
+    while j0 < n {
+        if j0 + 4 <= n {
+            let mut i0 = j0;
+            while i0 + 2 <= n {
+                let mut acc = [[0.0f64; 4]; 2];
+                for (g, &wk) in cumulatives.chunks_exact(m).zip(weights) {
+                    let aj: &[f64; 4] = g[j0..j0 + 4].try_into().expect("4 columns");
+                    let bj: &[f64; 4] = g[n + j0..n + j0 + 4].try_into().expect("4 columns");
+                    for (r, row) in acc.iter_mut().enumerate() {
+                        let (wa, wb) = (wk * g[i0 + r], wk * g[n + i0 + r]);
+                        for c in 0..4 {
+                            row[c] += wa * aj[c] + wb * bj[c];
+                        }
+                    }
+                }
+                for (r, row) in acc.iter().enumerate() {
+                    for (c, &x) in row.iter().enumerate() {
+                        if i0 + r >= j0 + c {
+                            mass[(j0 + c) * n + i0 + r] = x;
+                        }
+                    }
+                }
+                i0 += 2;
+            }
+            if i0 < n {
+                for j in j0..j0 + 4 {
+                    mass[j * n + i0] = entry(i0, j);
+                }
+            }
+        } else {
+            for j in j0..n {
+                for i in j..n {
+                    mass[j * n + i] = entry(i, j);
+                }
+            }
+        }
+        j0 += 4;
+    }
+    for j in 0..n {
+        for i in j + 1..n {
+            mass[i * n + j] = mass[j * n + i];
+        }
+    }
+}
+
+/// Cholesky factorisation `A = L L^T` in place of the column-major n x n `a` (its lower
+/// triangle; the strict upper one is left as it was); false unless A is positive definite.
+pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    match n {
+        1 => cholesky_fixed::<1>(a, n),
+        2 => cholesky_fixed::<2>(a, n),
+        3 => cholesky_fixed::<3>(a, n),
+        4 => cholesky_fixed::<4>(a, n),
+        5 => cholesky_fixed::<5>(a, n),
+        6 => cholesky_fixed::<6>(a, n),
+        7 => cholesky_fixed::<7>(a, n),
+        8 => cholesky_fixed::<8>(a, n),
+        _ => cholesky_any(a, n),
+    }
+}
+
+/// [`cholesky_in_place`] for `N` rows known at compile time.
+#[inline(always)]
+fn cholesky_fixed<const N: usize>(a: &mut [f64], _n: usize) -> bool {
+    let n = N;
+    let a = &mut a[..n * n];
+    for j in 0..n {
+        for k in 0..j {
+            let ljk = a[k * n + j];
+            for i in j..n {
+                a[j * n + i] -= ljk * a[k * n + i];
+            }
+        }
+        let d = a[j * n + j];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        let inv = 1.0 / d;
+        for i in j + 1..n {
+            a[j * n + i] *= inv;
+        }
+    }
+    true
+}
+
+/// Solve `L L^T x = b` in place with the lower factor of [`cholesky_in_place`].
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    match n {
+        1 => cholesky_solve_fixed::<1>(l, n, b),
+        2 => cholesky_solve_fixed::<2>(l, n, b),
+        3 => cholesky_solve_fixed::<3>(l, n, b),
+        4 => cholesky_solve_fixed::<4>(l, n, b),
+        5 => cholesky_solve_fixed::<5>(l, n, b),
+        6 => cholesky_solve_fixed::<6>(l, n, b),
+        7 => cholesky_solve_fixed::<7>(l, n, b),
+        8 => cholesky_solve_fixed::<8>(l, n, b),
+        _ => cholesky_solve_any(l, n, b),
+    }
+}
+
+/// [`cholesky_solve`] for `N` rows known at compile time.
+#[inline(always)]
+fn cholesky_solve_fixed<const N: usize>(l: &[f64], _n: usize, b: &mut [f64]) {
+    let n = N;
+    let (l, b) = (&l[..n * n], &mut b[..n]);
+    for j in 0..n {
+        b[j] /= l[j * n + j];
+        let bj = b[j];
+        for i in j + 1..n {
+            b[i] -= l[j * n + i] * bj;
+        }
+    }
+    for j in (0..n).rev() {
+        let mut dot = 0.0;
+        for i in j + 1..n {
+            dot += l[j * n + i] * b[i];
+        }
+        b[j] = (b[j] - dot) / l[j * n + j];
+    }
+}
+
+/// [`cholesky_in_place`] for any n: column j less the axpys of the columns before it.
+fn cholesky_any(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let (done, rest) = a.split_at_mut(j * n);
+        let col = &mut rest[..n];
+        for lk in done.chunks_exact(n) {
+            let ljk = lk[j];
+            for (x, l) in col[j..].iter_mut().zip(&lk[j..]) {
+                *x -= ljk * l;
+            }
+        }
+        let d = col[j];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        col[j] = d;
+        let inv = 1.0 / d;
+        for x in &mut col[j + 1..] {
+            *x *= inv;
+        }
+    }
+    true
+}
+
+/// [`cholesky_solve`] for any n.
+fn cholesky_solve_any(l: &[f64], n: usize, b: &mut [f64]) {
+    for (j, col) in l.chunks_exact(n).enumerate() {
+        b[j] /= col[j];
+        let bj = b[j];
+        for (x, lij) in b[j + 1..].iter_mut().zip(&col[j + 1..]) {
+            *x -= lij * bj;
+        }
+    }
+    for (j, col) in l.chunks_exact(n).enumerate().rev() {
+        let dot: f64 = col[j + 1..].iter().zip(&b[j + 1..]).map(|(a, x)| a * x).sum();
+        b[j] = (b[j] - dot) / col[j];
+    }
+}
+
 impl Model {
     /// Fill `ws.mass` (if `with_mass`) and `ws.force` at (q, p) under `loads`.
     pub(crate) fn evaluate(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
@@ -74,6 +304,7 @@ impl Model {
     }
 
     /// theta_t at the nodes into `ws.w`; returns whether p is identically zero.
+    #[inline(always)]
     pub(super) fn fill_rate(&mut self, p: &[f64]) -> bool {
         let nq = self.quad.len();
         let w = &mut self.ws.w;
@@ -91,49 +322,76 @@ impl Model {
     }
 
     /// Exact geometry: `M_ij = Int Phi^c_i Phi^c_j + Phi^s_i Phi^s_j` and the seven force terms
-    /// of docs/model.md M14, each nested integral turned into a single integral of cumulative ones.
+    /// of docs/model.md M14, each nested integral turned into a single integral of cumulative
+    /// ones; the 2N + 2 cumulative integrals (M13) in one pass, node-major.
     fn evaluate_exact(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            return unsafe { self.evaluate_exact_avx(q, p, loads, with_mass) };
+        }
+        self.evaluate_exact_any(q, p, loads, with_mass)
+    }
+
+    /// [`Model::evaluate_exact`] compiled for AVX: the same operations in the same order on
+    /// four lanes instead of two (no fused multiply-add), so bit-identical results.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn evaluate_exact_avx(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
+        self.evaluate_exact_any(q, p, loads, with_mass)
+    }
+
+    /// The body of [`Model::evaluate_exact`].
+    #[inline(always)]
+    fn evaluate_exact_any(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
         let (n, nq) = (self.disc.modes, self.quad.len());
+        let m = 2 * n + 2;
         let th1 = self.fill_theta(q);
-        let at_rest = self.fill_rate(p);
-        let (s1, c1) = th1.sin_cos();
+        self.fill_rate(p);
+        let (s1, c1) = sincos(th1);
         let ws = &mut self.ws;
-        for ((t, s), c) in ws.th.iter().zip(ws.s.iter_mut()).zip(ws.c.iter_mut()) {
-            (*s, *c) = sincos(*t);
+        super::trig::sincos_all(&ws.th, &mut ws.s, &mut ws.c);
+        match n {
+            1 => fill_integrands::<1>(n, &self.phi_nodes, ws),
+            2 => fill_integrands::<2>(n, &self.phi_nodes, ws),
+            3 => fill_integrands::<3>(n, &self.phi_nodes, ws),
+            4 => fill_integrands::<4>(n, &self.phi_nodes, ws),
+            5 => fill_integrands::<5>(n, &self.phi_nodes, ws),
+            6 => fill_integrands::<6>(n, &self.phi_nodes, ws),
+            7 => fill_integrands::<7>(n, &self.phi_nodes, ws),
+            8 => fill_integrands::<8>(n, &self.phi_nodes, ws),
+            _ => fill_integrands::<0>(n, &self.phi_nodes, ws),
         }
-        // Phi^c_i -> cum_a, Phi^s_i -> cum_b.
-        for ((row, ca), cb) in self.phi.chunks_exact(nq).zip(ws.cum_a.chunks_exact_mut(nq)).zip(ws.cum_b.chunks_exact_mut(nq)) {
-            for ((t, r), c) in ws.tmp.iter_mut().zip(row).zip(&ws.c) {
-                *t = r * c;
-            }
-            self.quad.cumulative(&ws.tmp, ca);
-            for ((t, r), s) in ws.tmp.iter_mut().zip(row).zip(&ws.s) {
-                *t = r * s;
-            }
-            self.quad.cumulative(&ws.tmp, cb);
-        }
-        self.fill_flow_cumulatives(at_rest);
-        let ws = &mut self.ws;
-        let weights = &self.quad.weights[..nq];
-        if with_mass {
-            for i in 0..n {
-                let (ai, bi) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq]);
-                for j in 0..=i {
-                    let (aj, bj) = (&ws.cum_a[j * nq..(j + 1) * nq], &ws.cum_b[j * nq..(j + 1) * nq]);
-                    let m = dot3(weights, ai, aj) + dot3(weights, bi, bj);
-                    ws.mass[(i, j)] = m;
-                    ws.mass[(j, i)] = m;
-                }
-            }
+        self.quad.cumulative_columns(&ws.integrands, &mut ws.cumulatives, m);
+        for (k, g) in ws.cumulatives.chunks_exact(m).enumerate() {
+            ws.psi_c[k] = g[2 * n];
+            ws.psi_s[k] = g[2 * n + 1];
         }
         self.fill_force_coefficients(loads, (s1, c1), false);
         let ws = &mut self.ws;
+        let weights = &self.quad.weights[..nq];
         let mu = self.params.mu;
-        for i in 0..n {
-            let (ai, bi, ph) = (&ws.cum_a[i * nq..(i + 1) * nq], &ws.cum_b[i * nq..(i + 1) * nq], &self.phi[i * nq..(i + 1) * nq]);
-            let f = dot2(bi, &ws.psi_c) + dot2(ai, &ws.psi_s) + dot2(ph, &ws.tmp);
-            ws.force[i] = self.half_lambda_sq[i] * (q[i] + mu * p[i]) + f;
+        for ((f, h), (qi, pi)) in ws.force.as_mut_slice().iter_mut().zip(&self.half_lambda_sq).zip(q.iter().zip(p)) {
+            *f = h * (qi + mu * pi);
         }
+        match n {
+            1 => assemble::<1>(n, &self.phi_nodes, weights, ws, with_mass),
+            2 => assemble::<2>(n, &self.phi_nodes, weights, ws, with_mass),
+            3 => assemble::<3>(n, &self.phi_nodes, weights, ws, with_mass),
+            4 => assemble::<4>(n, &self.phi_nodes, weights, ws, with_mass),
+            5 => assemble::<5>(n, &self.phi_nodes, weights, ws, with_mass),
+            6 => assemble::<6>(n, &self.phi_nodes, weights, ws, with_mass),
+            7 => assemble::<7>(n, &self.phi_nodes, weights, ws, with_mass),
+            8 => assemble::<8>(n, &self.phi_nodes, weights, ws, with_mass),
+            _ => assemble::<0>(n, &self.phi_nodes, weights, ws, with_mass),
+        }
+    }
+
+    /// `Phi^c_i` (if `sine` is false) or `Phi^s_i` at the nodes, from the last exact evaluation.
+    pub(super) fn phi_cumulative(&self, i: usize, sine: bool) -> Vec<f64> {
+        let (n, m) = (self.disc.modes, 2 * self.disc.modes + 2);
+        let col = if sine { n + i } else { i };
+        self.ws.cumulatives.chunks_exact(m).map(|g| g[col]).collect()
     }
 
     /// `psi_c = Int_0^xi theta_t^2 cos theta`, `psi_s = Int_0^xi theta_t^2 sin theta` from the
@@ -159,6 +417,7 @@ impl Model {
     /// `psi_s`, of phi_i into `tmp` (from `psi_c`, `psi_s` of [`Model::fill_flow_cumulatives`],
     /// `(s1, c1)` the sin and cos of the tip angle); with `inertia`, the inertia residual's
     /// `Int theta_tt sin` (in `cum_b[..Q]`) and `Int theta_tt cos` (in `cum_a[..Q]`) are added.
+    #[inline(always)]
     pub(super) fn fill_force_coefficients(&mut self, loads: &Loads, (s1, c1): (f64, f64), inertia: bool) {
         let nq = self.quad.len();
         let ws = &mut self.ws;
@@ -265,21 +524,16 @@ impl Model {
         }
     }
 
-    /// Solve `M x = b` in place with a Cholesky factorisation of `ws.mass` (never an inverse).
+    /// Solve `M x = b` in place with a Cholesky factorisation of `ws.mass` (never an inverse),
+    /// leaving the lower factor L in `ws.mass`.
     fn solve_mass_in_place(&mut self, b: &mut DVector<f64>, q: &[f64]) -> Result<(), ModelError> {
         let n = self.disc.modes;
-        let m = std::mem::replace(&mut self.ws.mass, DMatrix::zeros(0, 0));
-        match Cholesky::new(m) {
-            Some(ch) => {
-                ch.solve_mut(b);
-                self.ws.mass = ch.unpack_dirty();
-                Ok(())
-            }
-            None => {
-                self.ws.mass = DMatrix::zeros(n, n);
-                Err(ModelError::MassNotPositiveDefinite { max_q: q.iter().fold(0.0, |a: f64, b| a.max(b.abs())) })
-            }
+        if !cholesky_in_place(self.ws.mass.as_mut_slice(), n) {
+            self.ws.mass.fill(0.0);
+            return Err(ModelError::MassNotPositiveDefinite { max_q: q.iter().fold(0.0, |a: f64, b| a.max(b.abs())) });
         }
+        cholesky_solve(self.ws.mass.as_slice(), n, b.as_mut_slice());
+        Ok(())
     }
 
     /// Generalised acceleration `q_tt = -M(q)^-1 N(q, p)` (eq. 34); allocation-free.
@@ -316,10 +570,13 @@ impl Model {
     pub fn mass_cholesky(&mut self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         self.check_len(q)?;
         if !(self.ws.factor_valid && self.ws.factor_q == q) {
-            let m = self.mass_matrix(q)?;
-            let ch =
-                Cholesky::new(m).ok_or(ModelError::MassNotPositiveDefinite { max_q: q.iter().fold(0.0, |a: f64, b| a.max(b.abs())) })?;
-            return Ok(ch.unpack_dirty());
+            // The same factorisation as `acceleration`'s, so that the factor never depends on
+            // which of the two made it.
+            let mut m = self.mass_matrix(q)?;
+            if !cholesky_in_place(m.as_mut_slice(), q.len()) {
+                return Err(ModelError::MassNotPositiveDefinite { max_q: q.iter().fold(0.0, |a: f64, b| a.max(b.abs())) });
+            }
+            return Ok(m);
         }
         Ok(self.ws.mass.clone())
     }
@@ -379,5 +636,60 @@ impl Model {
             }
         }
         Ok(kinetic + bending + potential)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Discretisation, Params};
+    use super::*;
+
+    /// The AVX build of the exact model's evaluation (where the CPU has it) and the portable one
+    /// give the same bits: the same operations in the same order, on wider lanes.
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        for (n, segments) in [(1usize, 1u32), (3, 1), (3, 3), (8, 1), (9, 2), (12, 1), (24, 1)] {
+            let mut m = Model::new(Params { segments, ..Params::PAPER }, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+            let q: Vec<f64> = (1..=n).map(|r| 0.9 * (-0.6f64).powi(r as i32)).collect();
+            let p: Vec<f64> = (1..=n).map(|r| 4.0 / (r * r) as f64).collect();
+            let loads = Loads { v_rate: 0.3, ..Loads::steady(7.0, -12.0, 2.2) };
+            m.evaluate_exact(&q, &p, &loads, true);
+            let (force, mass, cum) = (m.ws.force.clone(), m.ws.mass.clone(), m.ws.cumulatives.clone());
+            m.ws.force.fill(f64::NAN);
+            m.ws.mass.fill(f64::NAN);
+            m.evaluate_exact_any(&q, &p, &loads, true);
+            let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(force.as_slice()), bits(m.ws.force.as_slice()), "N = {n}, S = {segments}: force");
+            assert_eq!(bits(mass.as_slice()), bits(m.ws.mass.as_slice()), "N = {n}, S = {segments}: mass");
+            let mut again = vec![0.0; cum.len()];
+            m.quad.cumulative_columns_any(&m.ws.integrands, &mut again, 2 * n + 2);
+            assert_eq!(bits(&cum), bits(&again), "N = {n}, S = {segments}: cumulatives");
+        }
+    }
+
+    /// The factorisation solves M x = b to rounding and refuses an indefinite matrix.
+    #[test]
+    fn cholesky_solves_and_refuses_indefinite_matrices() {
+        for n in [1usize, 3, 8, 9, 13] {
+            // A = B B^T + n I, symmetric positive definite.
+            let b: Vec<f64> = (0..n * n).map(|k| ((k * 37) % 11) as f64 / 5.0 - 1.0).collect();
+            let mut a = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    a[j * n + i] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>() + if i == j { n as f64 } else { 0.0 };
+                }
+            }
+            let x: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+            let mut rhs: Vec<f64> = (0..n).map(|i| (0..n).map(|j| a[j * n + i] * x[j]).sum()).collect();
+            let mut l = a.clone();
+            assert!(cholesky_in_place(&mut l, n));
+            cholesky_solve(&l, n, &mut rhs);
+            for i in 0..n {
+                assert!((rhs[i] - x[i]).abs() <= 1e-12 * x[i], "n = {n}: x_{i} = {} against {}", rhs[i], x[i]);
+            }
+            let mut indefinite = a.clone();
+            indefinite[(n - 1) * n + n - 1] = -1.0;
+            assert!(!cholesky_in_place(&mut indefinite, n), "n = {n}");
+        }
     }
 }

@@ -29,9 +29,9 @@ impl Model {
         let (n, nq) = (self.modes(), self.quad.len());
         let mut a = vec![0.0; n];
         self.acceleration(q, p, loads, &mut a)?;
-        // acceleration() leaves Phi^c, Phi^s in cum_a, cum_b, theta in th and theta_t in w.
-        let phic = self.ws.cum_a.clone();
-        let phis = self.ws.cum_b.clone();
+        // acceleration() leaves Phi^c, Phi^s in the cumulatives, theta in th and theta_t in w.
+        let phic: Vec<f64> = (0..n).flat_map(|i| self.phi_cumulative(i, false)).collect();
+        let phis: Vec<f64> = (0..n).flat_map(|i| self.phi_cumulative(i, true)).collect();
         let th = self.ws.th.clone();
         let w = self.ws.w.clone();
         // ... and the Cholesky factor of M(q) in ws.mass (lower triangle; the upper is scratch).

@@ -16,6 +16,7 @@ pub mod residual;
 pub mod sensitivity;
 pub mod stability;
 pub mod statics;
+mod trig;
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -114,6 +115,8 @@ pub struct Model {
     quad: Quadrature,
     /// phi_i(xi_k), row-major N x Q.
     phi: Vec<f64>,
+    /// The same values node-major, Q x N (`phi_nodes[k * N + i]`).
+    phi_nodes: Vec<f64>,
     /// Int_0^{xi_k} phi_i, row-major N x Q (used by the cubic model).
     phi_cum: Vec<f64>,
     /// phi_i(1).
@@ -146,6 +149,11 @@ pub(crate) struct Workspace {
     pub cum_b: Vec<f64>,
     /// D_i = Int phi_i th^3 (cubic only), N x Q.
     pub cum_d: Vec<f64>,
+    /// Integrands of the exact model's nested integrals, node-major Q x (2N + 2): at node k,
+    /// `phi_i cos th` (i < N), `phi_i sin th`, `th_t^2 cos th`, `th_t^2 sin th`.
+    pub integrands: Vec<f64>,
+    /// Their cumulative integrals, the same layout: `Phi^c_i`, `Phi^s_i`, `Psi^c`, `Psi^s` (M13).
+    pub cumulatives: Vec<f64>,
     pub psi_c: Vec<f64>,
     pub psi_s: Vec<f64>,
     /// Transposed cumulative integrals of the inertia residual (src/model/residual.rs).
@@ -201,6 +209,8 @@ impl Model {
             cum_a: vec![0.0; n * q],
             cum_b: vec![0.0; n * q],
             cum_d: vec![0.0; n * q],
+            integrands: vec![0.0; q * (2 * n + 2)],
+            cumulatives: vec![0.0; q * (2 * n + 2)],
             psi_c: vec![0.0; q],
             psi_s: vec![0.0; q],
             adj_s: vec![0.0; q],
@@ -219,6 +229,7 @@ impl Model {
             disc,
             fidelity,
             quad,
+            phi_nodes: (0..q * n).map(|x| phi[(x % n) * q + x / n]).collect(),
             phi,
             phi_cum,
             phi_tip: (1..=n).map(basis::phi_at_tip).collect(),
@@ -274,6 +285,7 @@ impl Model {
     }
 
     /// theta at the nodes (stored in the workspace) and theta(1) for coordinates q (eq. 23).
+    #[inline(always)]
     fn fill_theta(&mut self, q: &[f64]) -> f64 {
         let nq = self.quad.len();
         let th = &mut self.ws.th;

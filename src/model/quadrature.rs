@@ -289,6 +289,100 @@ impl Quadrature {
         }
     }
 
+    /// Cumulative integrals of `m` integrands at once (`m <= MAX_COLUMNS`), node-major:
+    /// `f[k * m + c]` is integrand c at node k, `out` likewise. Per panel one small matrix
+    /// product `R F` with the reference cumulative matrix R (docs/model.md M15), the work of
+    /// every nested integral of a right-hand side in one pass.
+    pub fn cumulative_columns(&self, f: &[f64], out: &mut [f64], m: usize) {
+        assert!(m <= MAX_COLUMNS && f.len() == self.len() * m && out.len() == f.len(), "m columns of every node");
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            return unsafe { self.cumulative_columns_avx(f, out, m) };
+        }
+        self.cumulative_columns_any(f, out, m)
+    }
+
+    /// [`Quadrature::cumulative_columns`] compiled for AVX: the same operations in the same
+    /// order on four lanes instead of two (no fused multiply-add), so bit-identical results.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn cumulative_columns_avx(&self, f: &[f64], out: &mut [f64], m: usize) {
+        self.cumulative_columns_any(f, out, m)
+    }
+
+    /// The panel-size dispatch of [`Quadrature::cumulative_columns`].
+    #[inline(always)]
+    pub(super) fn cumulative_columns_any(&self, f: &[f64], out: &mut [f64], m: usize) {
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.per_panel {
+                    $($n => self.cumulative_columns_fixed::<$n>(f, out, m),)*
+                    _ => self.cumulative_columns_dyn(f, out, m),
+                }
+            };
+        }
+        fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 26 28 30 32)
+    }
+
+    /// `cumulative_columns` for a compile-time panel size: column blocks of 8, 4, 2 and 1.
+    #[inline(always)]
+    fn cumulative_columns_fixed<const P: usize>(&self, f: &[f64], out: &mut [f64], m: usize) {
+        let rows: &[f64] = &self.reference_cumulative_rows;
+        let weights: &[f64; P] = self.ref_weights.as_slice().try_into().expect("P = per_panel");
+        let mut base = [0.0f64; MAX_COLUMNS];
+        for (p, (fp, op)) in f.chunks_exact(P * m).zip(out.chunks_exact_mut(P * m)).enumerate() {
+            let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
+            let mut c0 = 0;
+            while m - c0 >= 8 {
+                columns_block::<P, 8>(rows, weights, h, fp, op, m, c0, &mut base);
+                c0 += 8;
+            }
+            if m - c0 >= 4 {
+                columns_block::<P, 4>(rows, weights, h, fp, op, m, c0, &mut base);
+                c0 += 4;
+            }
+            if m - c0 >= 2 {
+                columns_block::<P, 2>(rows, weights, h, fp, op, m, c0, &mut base);
+                c0 += 2;
+            }
+            if m - c0 == 1 {
+                columns_block::<P, 1>(rows, weights, h, fp, op, m, c0, &mut base);
+            }
+        }
+    }
+
+    /// `cumulative_columns` for any panel size.
+    #[inline(always)]
+    fn cumulative_columns_dyn(&self, f: &[f64], out: &mut [f64], m: usize) {
+        let n = self.per_panel;
+        let mut base = [0.0f64; MAX_COLUMNS];
+        let mut total = [0.0f64; MAX_COLUMNS];
+        for (p, (fp, op)) in f.chunks_exact(n * m).zip(out.chunks_exact_mut(n * m)).enumerate() {
+            let h = 0.5 * (self.edges[p + 1] - self.edges[p]);
+            for (o, row) in op.chunks_exact_mut(m).zip(self.reference_cumulative_rows.chunks_exact(n)) {
+                o.fill(0.0);
+                for (fj, r) in fp.chunks_exact(m).zip(row) {
+                    for (oc, fc) in o.iter_mut().zip(fj) {
+                        *oc += r * fc;
+                    }
+                }
+                for (oc, b) in o.iter_mut().zip(&base[..m]) {
+                    *oc = b + h * *oc;
+                }
+            }
+            total[..m].fill(0.0);
+            for (fj, wj) in fp.chunks_exact(m).zip(&self.ref_weights) {
+                for (t, fc) in total[..m].iter_mut().zip(fj) {
+                    *t += wj * fc;
+                }
+            }
+            for (b, t) in base[..m].iter_mut().zip(&total[..m]) {
+                *b += h * t;
+            }
+        }
+    }
+
     /// `out = C^T x`, the adjoint of [`Quadrature::cumulative`] (`sum_k x_k (C f)_k =
     /// sum_j f_j out_j`): swaps the order of a nested integral, `Int_0^1 x(s) Int_0^s f =
     /// Int_0^1 f(s) Int_s^1 x`, so a sum of many weighted cumulative integrals costs one
@@ -377,6 +471,76 @@ impl Quadrature {
     }
 }
 
+/// Most integrands [`Quadrature::cumulative_columns`] takes at once (2N + 2 for N <= 32, with room).
+pub const MAX_COLUMNS: usize = 72;
+
+/// Columns `c0..c0 + W` of one panel of [`Quadrature::cumulative_columns`]: `out = base + h R f`,
+/// two nodes at a time (each row of f loaded once for both), then `base += h sum_j w_j f_j`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn columns_block<const P: usize, const W: usize>(
+    rows: &[f64],
+    weights: &[f64; P],
+    h: f64,
+    fp: &[f64],
+    op: &mut [f64],
+    m: usize,
+    c0: usize,
+    base: &mut [f64; MAX_COLUMNS],
+) {
+    let b: [f64; W] = base[c0..c0 + W].try_into().expect("W columns");
+    // The panel's block of f gathered once, so that the products run over fixed-size arrays.
+    let mut fb = [[0.0f64; W]; P];
+    for (x, row) in fb.iter_mut().zip(fp.chunks_exact(m)) {
+        *x = row[c0..c0 + W].try_into().expect("W columns");
+    }
+    let (pairs, last) = rows[..P * P].as_chunks::<P>();
+    debug_assert!(last.is_empty());
+    let mut out_rows = op.chunks_exact_mut(m);
+    let mut k = 0;
+    while k + 2 <= P {
+        let (r0, r1) = (&pairs[k], &pairs[k + 1]);
+        let (mut a0, mut a1) = ([0.0f64; W], [0.0f64; W]);
+        for ((fj, x0), x1) in fb.iter().zip(r0).zip(r1) {
+            for c in 0..W {
+                a0[c] += x0 * fj[c];
+                a1[c] += x1 * fj[c];
+            }
+        }
+        for a in [a0, a1] {
+            let o = out_rows.next().expect("P rows");
+            let o: &mut [f64; W] = (&mut o[c0..c0 + W]).try_into().expect("W columns");
+            for c in 0..W {
+                o[c] = b[c] + h * a[c];
+            }
+        }
+        k += 2;
+    }
+    if k < P {
+        let r0 = &pairs[k];
+        let mut a0 = [0.0f64; W];
+        for (fj, x0) in fb.iter().zip(r0) {
+            for c in 0..W {
+                a0[c] += x0 * fj[c];
+            }
+        }
+        let o = out_rows.next().expect("P rows");
+        let o: &mut [f64; W] = (&mut o[c0..c0 + W]).try_into().expect("W columns");
+        for c in 0..W {
+            o[c] = b[c] + h * a0[c];
+        }
+    }
+    let mut total = [0.0f64; W];
+    for (fj, wj) in fb.iter().zip(weights) {
+        for c in 0..W {
+            total[c] += wj * fj[c];
+        }
+    }
+    for c in 0..W {
+        base[c0 + c] = b[c] + h * total[c];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -412,6 +576,29 @@ mod tests {
         q.cumulative(&f, &mut out);
         for (x, o) in q.nodes.iter().zip(&out) {
             assert!((o - (3.0 * x).sin() / 3.0).abs() < 1e-11, "{x}: {o}");
+        }
+    }
+
+    #[test]
+    fn cumulative_columns_equal_one_cumulative_per_column() {
+        // Fixed-size kernels (odd and even panel sizes) and the generic one (40 nodes a panel);
+        // m = 1..=15 exercises every block width (8, 4, 2, 1) and their combinations.
+        for (segments, panels, per_panel) in [(1, 1, 17), (3, 2, 6), (2, 3, 16), (1, 2, 40)] {
+            let q = Quadrature::new(segments, panels, per_panel).unwrap();
+            let nq = q.len();
+            for m in 1..=15 {
+                let f: Vec<f64> = (0..nq * m).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+                let mut out = vec![0.0; nq * m];
+                q.cumulative_columns(&f, &mut out, m);
+                for c in 0..m {
+                    let column: Vec<f64> = (0..nq).map(|k| f[k * m + c]).collect();
+                    let mut one = vec![0.0; nq];
+                    q.cumulative(&column, &mut one);
+                    for k in 0..nq {
+                        assert!((out[k * m + c] - one[k]).abs() <= 1e-14, "{per_panel} nodes, m = {m}, column {c}, node {k}");
+                    }
+                }
+            }
         }
     }
 
