@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use magpipe::model::branches::PathOptions;
 use magpipe::model::stability::CriticalOptions;
-use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
+use magpipe::model::floor::{FloorPiece, RhsFloor};
+use magpipe::model::{Discretisation, Fidelity, Kernels, Loads, Model, Params};
 use magpipe::simulation::DynamicSettle;
 
 /// Median over `rounds` of the mean time per call of `f` over `reps` calls, in nanoseconds.
@@ -42,6 +43,37 @@ fn main() {
         let t = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
         let nodes = m.quadrature().len();
         println!("{n:>4} {nodes:>7} {t:>10.0} {:>12.1}", t / nodes as f64);
+    }
+    println!("\n# the right-hand side against its floor (src/model/floor.rs): ns per call of each piece, the");
+    println!("# floor the sum (cumulatives: the faster of the model's kernel and dgemm), and the ratio");
+    println!(
+        "{:>4} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>6}",
+        "N", "nodes", "sincos", "cum", "dgemm", "assembly", "loops", "chol", "floor", "RHS", "portable", "ratio"
+    );
+    for n in [1usize, 2, 3, 4, 6, 8, 12, 16, 24] {
+        let mut m = Model::new(Params::PAPER, Discretisation::for_modes(n), Fidelity::Exact).unwrap();
+        let (q, p) = limit_cycle_state(n);
+        let mut a = vec![0.0; n];
+        let reps = (400_000 / (n * n)).max(2000);
+        let mut floor = RhsFloor::new(&m);
+        let mut piece = |x: FloorPiece| time_ns(7, reps, || floor.run(x));
+        let (sc, cum, gemm, asm, loops, chol) = (
+            piece(FloorPiece::SinCos),
+            piece(FloorPiece::Cumulatives),
+            piece(FloorPiece::CumulativesGemm),
+            piece(FloorPiece::Assembly),
+            piece(FloorPiece::AssemblyLoops).min(piece(FloorPiece::AssemblyModel)),
+            piece(FloorPiece::Factorisation),
+        );
+        let total = sc + cum.min(gemm) + asm.min(loops) + chol;
+        let t = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+        m.set_kernels(Kernels::Portable);
+        let tp = time_ns(7, reps, || m.acceleration(black_box(&q), black_box(&p), &loads, &mut a).unwrap());
+        let nodes = m.quadrature().len();
+        println!(
+            "{n:>4} {nodes:>7} {sc:>8.0} {cum:>8.0} {gemm:>8.0} {asm:>8.0} {loops:>8.0} {chol:>8.0} {total:>8.0} {t:>9.0} {tp:>9.0} {:>6.2}",
+            t / total
+        );
     }
     println!("\n# Radau's Newton from N = 6 on: inertia residual M(q)a + N and the product M(q)d, against the right-hand side");
     println!("{:>4} {:>10} {:>12} {:>12}", "N", "RHS ns", "residual ns", "M d ns");

@@ -63,6 +63,12 @@ pub(crate) fn cos2(x: f64) -> f64 {
     1.0 - 0.5 * x * x
 }
 
+/// Whether the cached sin and cos of alpha are of another angle.
+#[inline(always)]
+fn ws_alpha_stale(ws: &super::Workspace, alpha: f64) -> bool {
+    ws.alpha_trig.0.to_bits() != alpha.to_bits()
+}
+
 /// The exact model's integrands at every node (node-major, [`super::Workspace::integrands`]):
 /// `phi_i cos th`, `phi_i sin th`, `th_t^2 cos th`, `th_t^2 sin th`. `N` is the number of modes
 /// at compile time (0: the run-time `n`), so that the short loops over the modes unroll.
@@ -100,21 +106,24 @@ fn assemble<const N: usize>(n: usize, phi_nodes: &[f64], weights: &[f64], ws: &m
     if with_mass && N == 0 {
         mass_tiles(n, &ws.cumulatives, weights, ws.mass.as_mut_slice());
     } else if with_mass {
-        // The lower triangle, column by column (column-major), then mirrored.
-        let mass = &mut ws.mass.as_mut_slice()[..n * n];
-        mass.fill(0.0);
+        // The lower triangle, column by column (column-major) in a local array, then mirrored.
+        let mut local = [0.0f64; 64];
+        let acc = &mut local[..n * n];
         for (g, &wk) in ws.cumulatives.chunks_exact(m).zip(weights) {
             let (a, b) = (&g[..n], &g[n..2 * n]);
-            for (j, col) in mass.chunks_exact_mut(n).enumerate() {
+            for (j, col) in acc.chunks_exact_mut(n).enumerate() {
                 let (wa, wb) = (wk * a[j], wk * b[j]);
                 for ((x, ai), bi) in col[j..].iter_mut().zip(&a[j..]).zip(&b[j..]) {
                     *x += wa * ai + wb * bi;
                 }
             }
         }
+        let mass = &mut ws.mass.as_mut_slice()[..n * n];
         for j in 0..n {
+            mass[j * n + j] = acc[j * n + j];
             for i in j + 1..n {
-                mass[i * n + j] = mass[j * n + i];
+                mass[j * n + i] = acc[j * n + i];
+                mass[i * n + j] = acc[j * n + i];
             }
         }
     }
@@ -308,9 +317,15 @@ impl Model {
     pub(super) fn fill_rate(&mut self, p: &[f64]) -> bool {
         let nq = self.quad.len();
         let w = &mut self.ws.w;
-        w.iter_mut().for_each(|x| *x = 0.0);
+        let mut rows = self.phi.chunks_exact(nq).zip(p);
         let mut at_rest = true;
-        for (row, &pi) in self.phi.chunks_exact(nq).zip(p) {
+        if let Some((row, &p0)) = rows.next() {
+            at_rest = p0 == 0.0;
+            for (x, r) in w.iter_mut().zip(row) {
+                *x = r * p0;
+            }
+        }
+        for (row, &pi) in rows {
             if pi != 0.0 {
                 at_rest = false;
                 for (x, r) in w.iter_mut().zip(row) {
@@ -326,8 +341,8 @@ impl Model {
     /// ones; the 2N + 2 cumulative integrals (M13) in one pass, node-major.
     fn evaluate_exact(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX (checked just above).
+        if self.quad.kernels == super::quadrature::Kernels::Avx {
+            // SAFETY: `kernels` is Avx only where the CPU has AVX (`Kernels::detect`).
             return unsafe { self.evaluate_exact_avx(q, p, loads, with_mass) };
         }
         self.evaluate_exact_any(q, p, loads, with_mass)
@@ -344,13 +359,13 @@ impl Model {
     /// The body of [`Model::evaluate_exact`].
     #[inline(always)]
     fn evaluate_exact_any(&mut self, q: &[f64], p: &[f64], loads: &Loads, with_mass: bool) {
-        let (n, nq) = (self.disc.modes, self.quad.len());
+        let n = self.disc.modes;
         let m = 2 * n + 2;
         let th1 = self.fill_theta(q);
         self.fill_rate(p);
-        let (s1, c1) = sincos(th1);
+        let (s1, c1) = super::trig::sincos_one(th1);
         let ws = &mut self.ws;
-        super::trig::sincos_all(&ws.th, &mut ws.s, &mut ws.c);
+        super::trig::sincos_all_any(&ws.th, &mut ws.s, &mut ws.c);
         match n {
             1 => fill_integrands::<1>(n, &self.phi_nodes, ws),
             2 => fill_integrands::<2>(n, &self.phi_nodes, ws),
@@ -363,17 +378,21 @@ impl Model {
             _ => fill_integrands::<0>(n, &self.phi_nodes, ws),
         }
         self.quad.cumulative_columns(&ws.integrands, &mut ws.cumulatives, m);
-        for (k, g) in ws.cumulatives.chunks_exact(m).enumerate() {
-            ws.psi_c[k] = g[2 * n];
-            ws.psi_s[k] = g[2 * n + 1];
-        }
-        self.fill_force_coefficients(loads, (s1, c1), false);
+        self.fill_force_coefficients(loads, (s1, c1), false, Some(m));
         let ws = &mut self.ws;
-        let weights = &self.quad.weights[..nq];
         let mu = self.params.mu;
         for ((f, h), (qi, pi)) in ws.force.as_mut_slice().iter_mut().zip(&self.half_lambda_sq).zip(q.iter().zip(p)) {
             *f = h * (qi + mu * pi);
         }
+        self.assemble_all(with_mass);
+    }
+
+    /// The mass matrix and the force from the cumulatives and coefficients in the workspace,
+    /// for N known at compile time up to 8 ([`assemble`]).
+    #[inline(always)]
+    fn assemble_all(&mut self, with_mass: bool) {
+        let (n, nq) = (self.disc.modes, self.quad.len());
+        let (ws, weights) = (&mut self.ws, &self.quad.weights[..nq]);
         match n {
             1 => assemble::<1>(n, &self.phi_nodes, weights, ws, with_mass),
             2 => assemble::<2>(n, &self.phi_nodes, weights, ws, with_mass),
@@ -385,6 +404,23 @@ impl Model {
             8 => assemble::<8>(n, &self.phi_nodes, weights, ws, with_mass),
             _ => assemble::<0>(n, &self.phi_nodes, weights, ws, with_mass),
         }
+    }
+
+    /// [`Model::assemble_all`] once more on the workspace of the last exact evaluation, in the
+    /// model's build of the hot loops (the assembly piece of src/model/floor.rs).
+    pub(super) fn reassemble(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if self.quad.kernels == super::quadrature::Kernels::Avx {
+            // SAFETY: `kernels` is Avx only where the CPU has AVX (`Kernels::detect`).
+            return unsafe { self.reassemble_avx() };
+        }
+        self.assemble_all(true)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn reassemble_avx(&mut self) {
+        self.assemble_all(true)
     }
 
     /// `Phi^c_i` (if `sine` is false) or `Phi^s_i` at the nodes, from the last exact evaluation.
@@ -414,28 +450,39 @@ impl Model {
     }
 
     /// Per-node coefficients of the force, times W_k: of Phi^s_i into `psi_c`, of Phi^c_i into
-    /// `psi_s`, of phi_i into `tmp` (from `psi_c`, `psi_s` of [`Model::fill_flow_cumulatives`],
-    /// `(s1, c1)` the sin and cos of the tip angle); with `inertia`, the inertia residual's
-    /// `Int theta_tt sin` (in `cum_b[..Q]`) and `Int theta_tt cos` (in `cum_a[..Q]`) are added.
+    /// `psi_s`, of phi_i into `tmp` (from `Psi^c`, `Psi^s`: those of
+    /// [`Model::fill_flow_cumulatives`] in `psi_c`, `psi_s`, or with `flow_columns = Some(m)`
+    /// columns 2N and 2N + 1 of the m-wide node-major `cumulatives`; `(s1, c1)` the sin and cos
+    /// of the tip angle); with `inertia`, the inertia residual's `Int theta_tt sin` (in
+    /// `cum_b[..Q]`) and `Int theta_tt cos` (in `cum_a[..Q]`) are added.
     #[inline(always)]
-    pub(super) fn fill_force_coefficients(&mut self, loads: &Loads, (s1, c1): (f64, f64), inertia: bool) {
+    pub(super) fn fill_force_coefficients(&mut self, loads: &Loads, (s1, c1): (f64, f64), inertia: bool, flow_columns: Option<usize>) {
         let nq = self.quad.len();
+        let n = self.disc.modes;
+        if ws_alpha_stale(&self.ws, loads.alpha) {
+            self.ws.alpha_trig = (loads.alpha, loads.alpha.sin_cos());
+        }
         let ws = &mut self.ws;
         let weights = &self.quad.weights[..nq];
         let sb = self.params.beta.sqrt();
         let (cor, jerk) = (2.0 * loads.v * sb, sb * loads.v_rate);
-        let (sa, ca) = loads.alpha.sin_cos();
+        let (sa, ca) = ws.alpha_trig.1;
         let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
         let (s, c, w) = (&ws.s[..nq], &ws.c[..nq], &ws.w[..nq]);
         let (chi, chi_n, gw) = (&self.chi_t[..nq], &self.chi_n[..nq], &self.gravity_weight[..nq]);
         let normal = self.magnet_normal;
         let (g_c, g_s) = (&ws.cum_a[..nq], &ws.cum_b[..nq]);
         let (coef_s, coef_c, coef_phi) = (&mut ws.psi_c[..nq], &mut ws.psi_s[..nq], &mut ws.tmp[..nq]);
+        let cumulatives = &ws.cumulatives;
         for k in 0..nq {
             let (s, c, w, wk) = (s[k], c[k], w[k], weights[k]);
             let (gs, gc) = if inertia { (g_s[k], g_c[k]) } else { (0.0, 0.0) };
-            let cs = coef_s[k] + cor * w * s - jerk * c + gs;
-            let cc = -coef_c[k] + cor * w * c + jerk * s + gc;
+            let (psi_c, psi_s) = match flow_columns {
+                Some(m) => (cumulatives[k * m + 2 * n], cumulatives[k * m + 2 * n + 1]),
+                None => (coef_s[k], coef_c[k]),
+            };
+            let cs = psi_c + cor * w * s - jerk * c + gs;
+            let cc = -psi_s + cor * w * c + jerk * s + gc;
             // P [chi_t sin(th - alpha) + chi_n cos(th - alpha)] (M14).
             let magnetic =
                 if normal { pl * (chi[k] * (s * ca - c * sa) + chi_n[k] * (c * ca + s * sa)) } else { pl * chi[k] * (s * ca - c * sa) };
@@ -657,12 +704,13 @@ mod tests {
             let (force, mass, cum) = (m.ws.force.clone(), m.ws.mass.clone(), m.ws.cumulatives.clone());
             m.ws.force.fill(f64::NAN);
             m.ws.mass.fill(f64::NAN);
-            m.evaluate_exact_any(&q, &p, &loads, true);
+            assert_eq!(m.set_kernels(super::super::quadrature::Kernels::Portable), super::super::quadrature::Kernels::Portable);
+            m.evaluate_exact(&q, &p, &loads, true);
             let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(force.as_slice()), bits(m.ws.force.as_slice()), "N = {n}, S = {segments}: force");
             assert_eq!(bits(mass.as_slice()), bits(m.ws.mass.as_slice()), "N = {n}, S = {segments}: mass");
             let mut again = vec![0.0; cum.len()];
-            m.quad.cumulative_columns_any(&m.ws.integrands, &mut again, 2 * n + 2);
+            m.quad.cumulative_columns(&m.ws.integrands, &mut again, 2 * n + 2);
             assert_eq!(bits(&cum), bits(&again), "N = {n}, S = {segments}: cumulatives");
         }
     }

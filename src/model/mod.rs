@@ -8,6 +8,7 @@ pub mod basis;
 pub mod branches;
 pub mod control;
 pub mod dynamics;
+pub mod floor;
 pub mod jacobian;
 pub mod kinematics;
 pub mod params;
@@ -16,13 +17,14 @@ pub mod residual;
 pub mod sensitivity;
 pub mod stability;
 pub mod statics;
-mod trig;
+pub mod trig;
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 pub use params::{Loads, Magnetisation, ParamError, Params, Pattern, PhysicalPipe, Segment};
+pub use quadrature::Kernels;
 use quadrature::Quadrature;
 
 /// Which form of the geometric nonlinearity to evaluate.
@@ -154,6 +156,8 @@ pub(crate) struct Workspace {
     pub integrands: Vec<f64>,
     /// Their cumulative integrals, the same layout: `Phi^c_i`, `Phi^s_i`, `Psi^c`, `Psi^s` (M13).
     pub cumulatives: Vec<f64>,
+    /// The last alpha of the loads with its (sin, cos).
+    pub alpha_trig: (f64, (f64, f64)),
     pub psi_c: Vec<f64>,
     pub psi_s: Vec<f64>,
     /// Transposed cumulative integrals of the inertia residual (src/model/residual.rs).
@@ -211,6 +215,7 @@ impl Model {
             cum_d: vec![0.0; n * q],
             integrands: vec![0.0; q * (2 * n + 2)],
             cumulatives: vec![0.0; q * (2 * n + 2)],
+            alpha_trig: (0.0, (0.0, 1.0)),
             psi_c: vec![0.0; q],
             psi_s: vec![0.0; q],
             adj_s: vec![0.0; q],
@@ -252,6 +257,12 @@ impl Model {
         self.disc.modes
     }
 
+    /// Run the portable or the AVX build of the right-hand side's hot loops ([`Kernels`]; the
+    /// fastest the CPU has by default, the same bits either way); returns the build in use.
+    pub fn set_kernels(&mut self, kernels: Kernels) -> Kernels {
+        self.quad.set_kernels(kernels)
+    }
+
     /// The structural groups.
     pub fn params(&self) -> &Params {
         &self.params
@@ -289,8 +300,13 @@ impl Model {
     fn fill_theta(&mut self, q: &[f64]) -> f64 {
         let nq = self.quad.len();
         let th = &mut self.ws.th;
-        th.iter_mut().for_each(|t| *t = 0.0);
-        for (row, &qi) in self.phi.chunks_exact(nq).zip(q) {
+        let mut rows = self.phi.chunks_exact(nq).zip(q);
+        if let Some((row, &q0)) = rows.next() {
+            for (t, r) in th.iter_mut().zip(row) {
+                *t = r * q0;
+            }
+        }
+        for (row, &qi) in rows {
             for (t, r) in th.iter_mut().zip(row) {
                 *t += r * qi;
             }

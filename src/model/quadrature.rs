@@ -95,6 +95,26 @@ fn partial_integration_row(x_nodes: &[f64], w_nodes: &[f64], x: f64) -> Vec<f64>
         .collect()
 }
 
+/// Which build of the hot loops runs (docs/integrators.md, "The right-hand side"): the one for
+/// AVX, on x86_64 CPUs that have it, or the portable one. Both give the same bits: the same
+/// operations in the same order, on four lanes or two, with no fused multiply-add.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernels {
+    Portable,
+    Avx,
+}
+
+impl Kernels {
+    /// The fastest build this CPU runs.
+    pub fn detect() -> Kernels {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            return Kernels::Avx;
+        }
+        Kernels::Portable
+    }
+}
+
 /// The composite rule on [0, 1]: `panels` panels of `n` Gauss nodes each.
 #[derive(Debug, Clone)]
 pub struct Quadrature {
@@ -116,6 +136,8 @@ pub struct Quadrature {
     /// Gauss nodes and weights on [-1, 1].
     ref_nodes: Vec<f64>,
     ref_weights: Vec<f64>,
+    /// The build of [`Quadrature::cumulative_columns`] and the model's evaluation that runs.
+    pub(super) kernels: Kernels,
 }
 
 impl Quadrature {
@@ -204,7 +226,20 @@ impl Quadrature {
             reference_cumulative_rows,
             ref_nodes: xr,
             ref_weights: wr,
+            kernels: Kernels::detect(),
         }
+    }
+
+    /// Entry (k, j) of the reference cumulative matrix on [-1, 1]: `Int_{-1}^{x_k} l_j`.
+    pub fn reference_entry(&self, k: usize, j: usize) -> f64 {
+        self.reference_cumulative_rows[k * self.per_panel + j]
+    }
+
+    /// Run `kernels` (the portable build, or the AVX one where the CPU has it: a request for
+    /// AVX on a CPU without it keeps the portable build); returns the build now in use.
+    pub fn set_kernels(&mut self, kernels: Kernels) -> Kernels {
+        self.kernels = if kernels == Kernels::Avx { Kernels::detect() } else { Kernels::Portable };
+        self.kernels
     }
 
     /// The magnetisation segment (from 0) of node k.
@@ -296,8 +331,8 @@ impl Quadrature {
     pub fn cumulative_columns(&self, f: &[f64], out: &mut [f64], m: usize) {
         assert!(m <= MAX_COLUMNS && f.len() == self.len() * m && out.len() == f.len(), "m columns of every node");
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX (checked just above).
+        if self.kernels == Kernels::Avx {
+            // SAFETY: `kernels` is Avx only where the CPU has AVX (`Kernels::detect`).
             return unsafe { self.cumulative_columns_avx(f, out, m) };
         }
         self.cumulative_columns_any(f, out, m)
@@ -313,7 +348,7 @@ impl Quadrature {
 
     /// The panel-size dispatch of [`Quadrature::cumulative_columns`].
     #[inline(always)]
-    pub(super) fn cumulative_columns_any(&self, f: &[f64], out: &mut [f64], m: usize) {
+    fn cumulative_columns_any(&self, f: &[f64], out: &mut [f64], m: usize) {
         macro_rules! fixed {
             ($($n:literal)*) => {
                 match self.per_panel {
@@ -475,7 +510,7 @@ impl Quadrature {
 pub const MAX_COLUMNS: usize = 72;
 
 /// Columns `c0..c0 + W` of one panel of [`Quadrature::cumulative_columns`]: `out = base + h R f`,
-/// two nodes at a time (each row of f loaded once for both), then `base += h sum_j w_j f_j`.
+/// four nodes at a time (each row of f loaded once for the four), then `base += h sum_j w_j f_j`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn columns_block<const P: usize, const W: usize>(
@@ -498,28 +533,31 @@ fn columns_block<const P: usize, const W: usize>(
     debug_assert!(last.is_empty());
     let mut out_rows = op.chunks_exact_mut(m);
     let mut k = 0;
-    while k + 2 <= P {
-        let (r0, r1) = (&pairs[k], &pairs[k + 1]);
-        let (mut a0, mut a1) = ([0.0f64; W], [0.0f64; W]);
-        for ((fj, x0), x1) in fb.iter().zip(r0).zip(r1) {
-            for c in 0..W {
-                a0[c] += x0 * fj[c];
-                a1[c] += x1 * fj[c];
+    while k + 4 <= P {
+        let mut acc = [[0.0f64; W]; 4];
+        for j in 0..P {
+            let fj = &fb[j];
+            for (a, r) in acc.iter_mut().zip(&pairs[k..k + 4]) {
+                let x = r[j];
+                for c in 0..W {
+                    a[c] += x * fj[c];
+                }
             }
         }
-        for a in [a0, a1] {
+        for a in acc {
             let o = out_rows.next().expect("P rows");
             let o: &mut [f64; W] = (&mut o[c0..c0 + W]).try_into().expect("W columns");
             for c in 0..W {
                 o[c] = b[c] + h * a[c];
             }
         }
-        k += 2;
+        k += 4;
     }
-    if k < P {
+    while k < P {
         let r0 = &pairs[k];
         let mut a0 = [0.0f64; W];
-        for (fj, x0) in fb.iter().zip(r0) {
+        for j in 0..P {
+            let (fj, x0) = (&fb[j], r0[j]);
             for c in 0..W {
                 a0[c] += x0 * fj[c];
             }
@@ -529,6 +567,7 @@ fn columns_block<const P: usize, const W: usize>(
         for c in 0..W {
             o[c] = b[c] + h * a0[c];
         }
+        k += 1;
     }
     let mut total = [0.0f64; W];
     for (fj, wj) in fb.iter().zip(weights) {

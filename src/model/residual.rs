@@ -49,7 +49,7 @@ impl Model {
         self.quad.cumulative(&ws.tmp, &mut ws.cum_b[..nq]);
         // The force's coefficients with the inertia's g^s, g^c added.
         self.fill_flow_cumulatives(at_rest);
-        self.fill_force_coefficients(loads, (s1, c1), true);
+        self.fill_force_coefficients(loads, (s1, c1), true, None);
         let ws = &mut self.ws;
         // Sum_k Phi^s_i(xi_k) y_k = Sum_j phi_i sin th (C^T y)_j: one node vector for all i.
         self.quad.cumulative_transpose(&ws.psi_c, &mut ws.adj_s);

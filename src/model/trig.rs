@@ -29,9 +29,27 @@ const C4: f64 = -2.755_731_435_139_066_330_75e-07;
 const C5: f64 = 2.087_572_321_298_174_827_07e-09;
 const C6: f64 = -1.135_964_755_778_819_482_68e-11;
 
-/// `(s[k], c[k]) = (sin x[k], cos x[k])` for every k.
+/// `(s[k], c[k]) = (sin x[k], cos x[k])` for every k, in the fastest build the CPU runs
+/// ([`super::Kernels`]; the same bits in every build).
+pub fn sincos_all(x: &[f64], s: &mut [f64], c: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::Kernels::detect() == super::Kernels::Avx {
+        // SAFETY: the CPU has AVX (`Kernels::detect`).
+        return unsafe { sincos_all_avx(x, s, c) };
+    }
+    sincos_all_any(x, s, c)
+}
+
+/// [`sincos_all`] compiled for AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn sincos_all_avx(x: &[f64], s: &mut [f64], c: &mut [f64]) {
+    sincos_all_any(x, s, c)
+}
+
+/// The body of [`sincos_all`], inlined into the builds that call it.
 #[inline(always)]
-pub(crate) fn sincos_all(x: &[f64], s: &mut [f64], c: &mut [f64]) {
+pub(crate) fn sincos_all_any(x: &[f64], s: &mut [f64], c: &mut [f64]) {
     let mut far = false;
     for ((&x, s), c) in x.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
         far |= needs_libm(x);
@@ -46,16 +64,34 @@ pub(crate) fn sincos_all(x: &[f64], s: &mut [f64], c: &mut [f64]) {
     }
 }
 
+/// `(sin x, cos x)` of one argument, the same values as [`sincos_all`] gives.
+#[inline(always)]
+pub fn sincos_one(x: f64) -> (f64, f64) {
+    if needs_libm(x) {
+        libm::sincos(x)
+    } else {
+        reduced_sincos(x)
+    }
+}
+
+/// x rounded to the nearest integer, ties to even, for |x| < 2^51.
+#[inline(always)]
+fn round_even(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+    (x + SHIFT) - SHIFT
+}
+
 /// Whether x is beyond the reduction's range (or not a number).
 #[inline(always)]
 fn needs_libm(x: f64) -> bool {
-    x.is_nan() || x.abs() > REDUCTION_LIMIT
+    x.is_nan() | (x.abs() > REDUCTION_LIMIT)
 }
 
 /// sin and cos of x for |x| <= [`REDUCTION_LIMIT`], without branches.
 #[inline(always)]
 fn reduced_sincos(x: f64) -> (f64, f64) {
-    let n = (x * std::f64::consts::FRAC_2_PI).round_ties_even();
+    // Round to nearest (even) by the 1.5 * 2^52 shift: no rounding instruction needed (SSE2).
+    let n = round_even(x * std::f64::consts::FRAC_2_PI);
     let r = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
     let z = r * r;
     // __kernel_sin(r, 0, 0) and __kernel_cos(r, 0).
@@ -67,11 +103,13 @@ fn reduced_sincos(x: f64) -> (f64, f64) {
     let w = 1.0 - hz;
     let cr = w + (((1.0 - w) - hz) + z * pc);
     // The quadrant n mod 4 in {0, 1, 2, 3}, exactly.
-    let quadrant = n - 4.0 * (0.25 * n).floor();
-    let odd = quadrant == 1.0 || quadrant == 3.0;
-    let (sa, ca) = if odd { (cr, sr) } else { (sr, cr) };
+    // floor(n / 4) = round(n / 4 - 3/8) for an integer n (no ties: n / 4 - 3/8 is k -+ 1/8 or k -+ 3/8).
+    let quadrant = n - 4.0 * round_even(0.25 * n - 0.375);
+    let odd = (quadrant == 1.0) | (quadrant == 3.0);
+    let sa = if odd { cr } else { sr };
+    let ca = if odd { sr } else { cr };
     let s = if quadrant >= 2.0 { -sa } else { sa };
-    let c = if quadrant == 1.0 || quadrant == 2.0 { -ca } else { ca };
+    let c = if (quadrant == 1.0) | (quadrant == 2.0) { -ca } else { ca };
     (s, c)
 }
 

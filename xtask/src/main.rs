@@ -16,6 +16,8 @@
 //!   examples/bench_communication_fmpy.py; out/communication_steps.png), every output against
 //!   the tip alone and each analysis output's cost (examples/bench_every_output.py,
 //!   examples/analysis_cost.rs)
+//! - `rhs-budget` the instructions of one right-hand side at N = 3 and 12 under callgrind
+//!   against committed figures (xtask/src/rhs_budget.rs; part of `test` where valgrind is)
 //! - `memcheck` valgrind memcheck over the release build of examples/memcheck_cycles.rs (1000
 //!   instance life cycles with FMU states, then a 100-step run): no errors, no leaks
 //! - `linearise` the state-space model about an equilibrium as JSON (xtask/src/linearise.rs);
@@ -32,6 +34,7 @@ mod dist;
 mod figures;
 mod fuzz;
 mod linearise;
+mod rhs_budget;
 
 use std::fs;
 use std::io::Write;
@@ -67,12 +70,13 @@ fn main() -> ExitCode {
         Some("demo") => demo(&args[1..]),
         Some("bench") => bench(),
         Some("memcheck") => memcheck(&args[1..]),
+        Some("rhs-budget") => rhs_budget::run_budget(),
         Some("linearise") => linearise::run(&args[1..]),
         Some("figures") => figures::run(&args[1..]),
         Some("fuzz") => fuzz::run_fuzz(&args[1..]),
         Some("dist") => dist::run_dist(&args[1..]),
         _ => {
-            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | memcheck [CYCLES] | demo [demo.py args] | bench | linearise [--physical] ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
+            Err("usage: cargo xtask <fmu [--modes N] [--fmi3] [--physical] | test [pytest args] | rhs-budget | memcheck [CYCLES] | demo [demo.py args] | bench | linearise [--physical] ARGS | figures [figures.py args] | fuzz [--seconds S] [--save-corpus] [TARGET] | dist>"
                 .into())
         }
     };
@@ -239,6 +243,12 @@ fn venv() -> Result<PathBuf> {
 
 fn test(pytest_args: &[String]) -> Result<()> {
     run(cargo().args(["test", "--workspace"]))?;
+    // The right-hand side's instruction budget (callgrind): where valgrind is, and always in CI.
+    if Command::new("valgrind").arg("--version").output().is_ok() || std::env::var_os("MAGPIPE_DIST").is_some_and(|v| v == "1") {
+        rhs_budget::run_budget()?;
+    } else {
+        println!("xtask: valgrind is not installed: the right-hand side's instruction budget is skipped (.ci/run installs it)");
+    }
     let fmu = fmu()?;
     let fmu3 = fmu_for(variables::DEFAULT_MODES, Version::Fmi3)?;
     let physical = fmu_of(Variant::Physical, variables::DEFAULT_MODES, Version::Fmi2)?;
