@@ -24,7 +24,7 @@ mod fmi2;
 #[allow(dead_code)]
 mod fmi3;
 
-use variables::{Causality, Kind, Variable, Variant, PHYSICAL_REPLACEMENTS, VARIABLES};
+use variables::{Causality, Kind, Variable, Variant, PHYSICAL_DESCRIPTIONS, PHYSICAL_REPLACEMENTS, VARIABLES};
 const LOG_CATEGORIES: [&str; 5] = ["logStatusError", "logStatusWarning", "logSolver", "logAll", "logModelSwitch"];
 
 fn main() {
@@ -213,6 +213,11 @@ fn check(frame: &Frame, variant: Variant) -> Vec<String> {
         for (field, _) in PHYSICAL_REPLACEMENTS {
             if !VARIABLES.iter().any(|v| v.field == *field) {
                 errors.push(format!("PHYSICAL_REPLACEMENTS replaces {field}, which is not a field of VARIABLES"));
+            }
+        }
+        for p in PHYSICAL_DESCRIPTIONS {
+            if !VARIABLES.iter().any(|v| v.field == p.field) || PHYSICAL_REPLACEMENTS.iter().any(|(f, _)| *f == p.field) {
+                errors.push(format!("PHYSICAL_DESCRIPTIONS describes {}, which is not a shared field of VARIABLES", p.field));
             }
         }
         // src/fmu/physical.rs maps MagPipePhysical's own rows as Real scalars; a name shared
@@ -500,7 +505,7 @@ fn emit_table(w: &mut String, name: &str, doc: &str, variables: &[Variable], mod
 
 /// The rows of MagPipePhysical that MagPipe does not have as they are (new or changed).
 fn physical_rows() -> Vec<Variable> {
-    variables::physical_variables().into_iter().filter(|p| !VARIABLES.contains(p)).collect()
+    variables::physical_rows_replaced().into_iter().filter(|p| !VARIABLES.contains(p)).collect()
 }
 
 /// The rows of MagPipePhysical whose names MagPipe does not have (their own `vr` and `start` constants).

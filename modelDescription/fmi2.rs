@@ -207,6 +207,7 @@ pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, St
         vars.push_str(&scalar_variable(s.index, &s.name, s.vr, &attributes, &s.description, &type_element(&v, modes)));
     }
     let local = "causality=\"local\" variability=\"continuous\" initial=\"calculated\"";
+    let loads = variant.loads();
     for i in 0..n {
         let d = format!(
             "Galerkin coordinate {} of the angle theta (continuous state; set by initialisation, then by fmi2SetContinuousStates)",
@@ -224,7 +225,7 @@ pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, St
         vars.push_str(&scalar_variable(dq_index(i), &format!("der(q[{}])", i + 1), DER_Q_VR_FIRST + i as u32, local, &d, &e));
     }
     for i in 0..n {
-        let d = format!("dp[{}]/dt = a / T0, a = -M(q)^-1 N(q, p; v, P, alpha) the generalised acceleration", i + 1);
+        let d = format!("dp[{}]/dt = a / T0, a = -M(q)^-1 N(q, p; {loads}) the generalised acceleration", i + 1);
         let e = format!("<Real unit=\"1/s\" derivative=\"{}\"/>", p_index(i));
         vars.push_str(&scalar_variable(dp_index(i), &format!("der(p[{}])", i + 1), DER_P_VR_FIRST + i as u32, local, &d, &e));
     }

@@ -146,7 +146,8 @@ pub fn model_description_of(variant: Variant, modes: usize) -> Result<String, St
     let dq = format!("{local} unit=\"1/s\" derivative=\"{Q_VR_FIRST}\"");
     vars.push_str(&variable("Float64", "der(q)", DER_Q_VR_FIRST, &dq, "dq/dt = p / T0", Some(n)));
     let dp = format!("{local} unit=\"1/s\" derivative=\"{P_VR_FIRST}\"");
-    vars.push_str(&variable("Float64", "der(p)", DER_P_VR_FIRST, &dp, "dp/dt = a / T0, a = -M(q)^-1 N(q, p; v, P, alpha)", Some(n)));
+    let d = format!("dp/dt = a / T0, a = -M(q)^-1 N(q, p; {})", variant.loads());
+    vars.push_str(&variable("Float64", "der(p)", DER_P_VR_FIRST, &dp, &d, Some(n)));
     vars.push_str("  </ModelVariables>");
 
     let vr_of = |name: &str| variables.iter().find(|v| v.name == name).map(|v| v.vr.to_string()).unwrap_or_default();

@@ -208,7 +208,7 @@ pub const VARIABLES: &[Variable] = &[
     parameter("N", "modes", 21, Kind::Integer, "@MODES", (Some("1"), Some("32")),
         "Number of Galerkin modes (structural: fixes the size of the state; set before initialisation)"),
     parameter("P_per_Ba", "p_per_ba", 13, PER_TESLA, "241.358611401", (None, None),
-        "Magnetic load per tesla of applied field, A L^2 B^r / (EI mu_0); default from the elastomer pipe carrying water (docs/fmu.md)"),
+        "Magnetic load per tesla of applied field, A L^2 B^r / (EI mu_0); default from the elastomer pipe carrying water with B^r = 0.1 T (docs/fmu.md)"),
     parameter("T0", "t0", 14, TIME, "0.951601166276", (Some("1e-9"), None),
         "Time scale T0 = L^2 sqrt((m+M)/EI): FMU time t = T0 tau; default from the elastomer pipe carrying water (docs/fmu.md)"),
     parameter("L", "length", 15, LENGTH, "0.47", (Some("0"), None),
@@ -309,6 +309,14 @@ impl Variant {
         }
     }
 
+    /// The loads of the acceleration in the states' descriptions, in this FMU's variables.
+    pub fn loads(self) -> &'static str {
+        match self {
+            Variant::Regular => "v, P, alpha",
+            Variant::Physical => "v, P_per_Ba Ba, alpha",
+        }
+    }
+
     /// The FMI 3.0 modelIdentifier.
     pub fn model_identifier_fmi3(self) -> &'static str {
         match self {
@@ -332,8 +340,15 @@ const FLOW_SPEED: Variable = Variable {
 };
 
 /// MagPipePhysical's dimensionless flow velocity, an output at MagPipe's value reference of v.
-const FLOW_VELOCITY: Variable = output("v", "v", 0, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, Dependencies::Flow, 1,
-    "Dimensionless flow velocity v = U L sqrt(M/EI) = U / U_per_v (eq. 20), calculated from U: the flow the model computes with (MagPipe.fmu's input v)");
+const FLOW_VELOCITY: Variable = output(
+    "v",
+    "v",
+    0,
+    Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") },
+    Dependencies::Flow,
+    1,
+    "Dimensionless flow velocity v = U L sqrt(M/EI) = U / U_per_v (eq. 20), calculated from U: the flow the model computes with",
+);
 
 /// The variables of MagPipePhysical.fmu: [`VARIABLES`] with the rows whose `field` is named here
 /// replaced, in place, by the rows beside it (docs/fmu.md, "MagPipePhysical.fmu"): the flow speed
@@ -350,7 +365,7 @@ pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
     ("mu", &[calculated("mu", "mu", 12, DIMENSIONLESS,
         "Kelvin-Voigt damping group mu = sqrt(EI/(m+M)) a / L^2 = kelvin_voigt_coefficient / T0 (eq. 20), calculated")]),
     ("p_per_ba", &[calculated("P_per_Ba", "p_per_ba", 13, PER_TESLA,
-        "Magnetic load per tesla of applied field, P / Ba = A L^2 composite_remanence / (EI mu_0) (eq. 20), calculated")]),
+        "Magnetic load per tesla of applied field, A L^2 composite_remanence / (EI mu_0) (eq. 20), calculated: the model's dimensionless magnetic load is P_per_Ba * Ba")]),
     ("t0", &[
         calculated("T0", "t0", 14, TIME,
             "Time scale T0 = L^2 sqrt((m+M)/EI), calculated: FMU time t = T0 tau"),
@@ -372,8 +387,8 @@ pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
             "Density rho_m of the rubber matrix (> 0); the filled rubber's rho = (1 - psi) rho_m + psi rho_p (eq. 36)"),
         parameter("particle_density", "particle_density", 505, DENSITY, "7500", (Some("0"), Some("1e5")),
             "Density rho_p of the hard-magnetic particles (> 0; eq. 36)"),
-        parameter("composite_remanence", "composite_remanence", 506, FLUX_DENSITY, "0.1", (Some("-10"), Some("10")),
-            "Remanent magnetic flux density B^r of the magnetised composite (the rubber with its particles), not of the particles alone: the B^r of P = A L^2 B^r Ba / (EI mu_0) (eq. 20), from which P_per_Ba is calculated. For particles of remanence B_p at volume fraction psi, magnetised to saturation along the pipe, the composite's is psi B_p (the volume average; 1 T particles at psi = 0.02 give 0.02 T)"),
+        parameter("composite_remanence", "composite_remanence", 506, FLUX_DENSITY, "0.024", (Some("-10"), Some("10")),
+            "Remanent magnetic flux density B^r of the magnetised composite (the rubber with its particles), not of the particles alone: the B^r of P_per_Ba = A L^2 B^r / (EI mu_0) (eq. 20). For particles of remanence B_p at volume fraction psi, magnetised to saturation along the pipe, the composite's is psi B_p (the volume average: the default 0.024 T is particle_volume_fraction = 0.02 of NdFeB particles of 1.2 T)"),
         parameter("kelvin_voigt_coefficient", "kelvin_voigt_coefficient", 507, TIME, "0.004758", (Some("0"), Some("1e3")),
             "Kelvin-Voigt coefficient a of the rubber (viscous stress a dE/dt per unit of E); mu = a / T0"),
         parameter("fluid_density", "fluid_density", 508, DENSITY, "1000", (Some("1e-3"), Some("1e5")),
@@ -382,22 +397,90 @@ pub const PHYSICAL_REPLACEMENTS: &[(&str, &[Variable])] = &[
             "Gravitational acceleration g along +x0, the undeformed pipe axis (negative: the pipe stands upright); enters gamma"),
     ]),
     ("critical_velocity", &[output("critical_flow_speed", "critical_flow_speed", 114, VELOCITY, Dependencies::Field, 1,
-        "Critical flow speed U_cr = v_cr / (L sqrt(M/EI)) in m/s at the current Ba and alpha: loss of stability of the static equilibrium (v_cr is MagPipe.fmu's critical_velocity); 30 / (L sqrt(M/EI)) (the end of the scan) if stable up to v = 30")]),
+        "Critical flow speed U_cr in m/s at the current Ba and alpha: the U at which the static equilibrium of the branch rule loses stability; 30 U_per_v (the end of the scan) if stable up to U = 30 U_per_v")]),
     ("critical_velocity_error", &[output("critical_flow_speed_error", "critical_flow_speed_error", 115, VELOCITY, Dependencies::Field, 1,
-        "Estimated discretisation error of critical_flow_speed at the N in use, in m/s (critical_velocity_error of MagPipe.fmu over L sqrt(M/EI); docs/accuracy.md)")]),
+        "Estimated discretisation error of critical_flow_speed at the N in use, in m/s: |U_cr(N) - U_cr(2N + 2)| / (1 - (N/(2N + 2))^3.1) (docs/accuracy.md)")]),
     ("dvcr_dba", &[output("dUcr_dBa", "ducr_dba", 116, Kind::Real { unit: "m/(s.T)", display_unit: None, quantity: None }, Dependencies::Field, 1,
-        "Derivative of critical_flow_speed with respect to Ba along the branch rule, in m/s per T (dvcr_dBa of MagPipe.fmu over L sqrt(M/EI); docs/sensitivity.md)")]),
+        "Derivative of critical_flow_speed with respect to Ba along the branch rule, in m/s per T, by implicit differentiation at the crossing (docs/sensitivity.md); 0 where critical_flow_speed is constant nearby (stable up to U = 30 U_per_v, or lost at rest) or has no derivative (a loss at a branch point; logged)")]),
     ("dvcr_dalpha", &[output("dUcr_dalpha", "ducr_dalpha", 117, Kind::Real { unit: "m/(s.rad)", display_unit: None, quantity: None }, Dependencies::Field, 1,
-        "Derivative of critical_flow_speed with respect to alpha along the branch rule, in m/s per rad (dvcr_dalpha of MagPipe.fmu over L sqrt(M/EI); docs/sensitivity.md)")]),
+        "Derivative of critical_flow_speed with respect to alpha along the branch rule, in m/s per rad, as dUcr_dBa; 0 where that is")]),
 ];
 
-/// MagPipePhysical's variables: [`VARIABLES`] with [`PHYSICAL_REPLACEMENTS`] applied.
-pub fn physical_variables() -> Vec<Variable> {
+/// A row MagPipePhysical shares with MagPipe (the same variable, value reference and type) but
+/// describes in its own variables and units: U in m/s where MagPipe says v, Ba in T where MagPipe
+/// says P, critical_flow_speed where MagPipe says critical_velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DescriptionPatch {
+    /// The `field` of the shared row of [`VARIABLES`].
+    pub field: &'static str,
+    /// The (min, max) in MagPipePhysical where MagPipe's depend on its P_per_Ba: None keeps MagPipe's.
+    pub range: Option<(Option<&'static str>, Option<&'static str>)>,
+    pub description: &'static str,
+}
+
+/// MagPipePhysical's own descriptions of the rows it shares with MagPipe.
+pub const PHYSICAL_DESCRIPTIONS: &[DescriptionPatch] = &[
+    DescriptionPatch {
+        field: "ba",
+        // The validated |Ba| is 100 / P_per_Ba of the pipe in use (as U's range), so no bounds here.
+        range: Some((None, None)),
+        description: "Magnitude of the applied uniform magnetic field B^a (T); the model's dimensionless magnetic load is P_per_Ba * Ba (eq. 20). Validated up to |Ba| = 20 / P_per_Ba (fmi2Warning beyond, with the range of this pipe in T)",
+    },
+    DescriptionPatch {
+        field: "model",
+        range: None,
+        description: "Model ladder: 0 = exact, 1 = cubic Taylor truncation, 2 = linearised about the static equilibrium of the current inputs, 3 = quasistatic (static equilibrium at each communication point; valid below critical_flow_speed for slow inputs), 4 = auto (at each step the cheapest of 0, 2, 3 within model_tolerance; see active_model)",
+    },
+    DescriptionPatch {
+        field: "flow_impulse",
+        range: None,
+        description: "If true, a jump of U between communication steps applies the exact momentum change M dp = -sqrt(beta) dv g(q), dv = dU / U_per_v; if false, U jumps without impulse",
+    },
+    DescriptionPatch {
+        field: "buckling_side",
+        range: None,
+        description: "Side taken at a symmetric branch point of the static equilibria where both sides are stable (e.g. S = 1, alpha = pi past Ba = 7.45 / P_per_Ba): +1 the side with eta1 > 0, -1 the side with eta1 < 0 (0 is refused)",
+    },
+    DescriptionPatch {
+        field: "instability",
+        range: None,
+        description: "How the equilibrium of the current Ba and alpha loses stability at critical_flow_speed as U rises: 0 stable up to U = 30 U_per_v, 1 flutter (Hopf), 2 divergence or fold with no stable equilibrium to go to",
+    },
+    DescriptionPatch {
+        field: "target_accuracy",
+        range: None,
+        description: "Co-simulation: at initialisation the smallest N whose estimated relative error of critical_flow_speed and of the static tip position (relative to L) is below this, at the start inputs (replaces N; see modes_used); 0 = off, N as set. Model Exchange keeps the N of its build and warns if it misses the target",
+    },
+    DescriptionPatch {
+        field: "magnetisation",
+        range: None,
+        description: "Signed strength of the magnetisation of segment {k}, relative to composite_remanence (1 = the paper's; 0 = unmagnetised)",
+    },
+];
+
+/// MagPipePhysical's variables before [`PHYSICAL_DESCRIPTIONS`]: [`VARIABLES`] with
+/// [`PHYSICAL_REPLACEMENTS`] applied (its own rows, those src/fmu/physical.rs maps).
+pub fn physical_rows_replaced() -> Vec<Variable> {
     VARIABLES
         .iter()
         .flat_map(|v| match PHYSICAL_REPLACEMENTS.iter().find(|(field, _)| *field == v.field) {
             Some((_, rows)) => rows.to_vec(),
             None => vec![*v],
+        })
+        .collect()
+}
+
+/// MagPipePhysical's variables: [`VARIABLES`] with [`PHYSICAL_REPLACEMENTS`] applied, then the
+/// shared rows described by [`PHYSICAL_DESCRIPTIONS`].
+pub fn physical_variables() -> Vec<Variable> {
+    physical_rows_replaced()
+        .into_iter()
+        .map(|v| match PHYSICAL_DESCRIPTIONS.iter().find(|p| p.field == v.field && VARIABLES.contains(&v)) {
+            Some(p) => {
+                let (min, max) = p.range.unwrap_or((v.min, v.max));
+                Variable { description: p.description, min, max, ..v }
+            }
+            None => v,
         })
         .collect()
 }

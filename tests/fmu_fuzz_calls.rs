@@ -644,8 +644,8 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ("MagPipePhysical: fmi2SetReal(L = 1e5 m)", false, Box::new(set(vr::L, 1e5))),
         ("MagPipePhysical: fmi2SetReal(U = NaN)", false, Box::new(set(vr::U, nan))),
         ("MagPipePhysical: fmi2SetReal(U = 500 m/s) after initialisation", true, Box::new(set(vr::U, 500.0))),
-        ("MagPipePhysical: fmi2ExitInitializationMode(Ba = 50 T: P beyond 1e4)", false, Box::new(init_with(&[(vr::BA, 50.0)]))),
-        ("MagPipePhysical: fmi2SetReal(Ba = 50 T) after initialisation", true, Box::new(set(vr::BA, 50.0))),
+        ("MagPipePhysical: fmi2ExitInitializationMode(Ba = 200 T: P beyond 1e4)", false, Box::new(init_with(&[(vr::BA, 200.0)]))),
+        ("MagPipePhysical: fmi2SetReal(Ba = 200 T) after initialisation", true, Box::new(set(vr::BA, 200.0))),
         ("MagPipePhysical: fmi2ExitInitializationMode(Ba = 10, millitesla typed as tesla)", false, Box::new(init_with(&[(vr::BA, 10.0)]))),
         (
             "MagPipePhysical: fmi2ExitInitializationMode(U = 30 m/s: v beyond the validated 20)",
@@ -681,9 +681,9 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ("MagPipePhysical: fmi2SetRealInputDerivatives(dBa/dt = 1e9 T/s)", true, Box::new(|f| f.set_input_derivative(vr::BA, 1e9))),
         ("MagPipePhysical: fmi2ExitInitializationMode(U = -1 m/s, an aspirating pipe)", false, Box::new(init_with(&[(vr::U, -1.0)]))),
         (
-            "MagPipePhysical: fmi2ExitInitializationMode(Ba = 0.3 T: beyond the validated 0.0829 T of the default pipe)",
+            "MagPipePhysical: fmi2ExitInitializationMode(Ba = 0.5 T: beyond the validated 0.345 T of the default pipe)",
             false,
-            Box::new(init_with(&[(vr::BA, 0.3)])),
+            Box::new(init_with(&[(vr::BA, 0.5)])),
         ),
         (
             "MagPipePhysical: fmi2DoStep after fmi2SetReal(U = 30 m/s)",

@@ -32,7 +32,7 @@ fn magpipe_names(m: &str) -> Vec<String> {
 
 /// The default pipe's U per v and P per Ba, from the paper's eq. 35, 36 and 20 (docs/fmu.md).
 fn default_scales() -> (f64, f64) {
-    let (length, d_o, d_i, e0, psi, rho_f, br): (f64, f64, f64, f64, f64, f64, f64) = (0.47, 15.7e-3, 6.3e-3, 3.868e6, 0.02, 1000.0, 0.1);
+    let (length, d_o, d_i, e0, psi, rho_f, br): (f64, f64, f64, f64, f64, f64, f64) = (0.47, 15.7e-3, 6.3e-3, 3.868e6, 0.02, 1000.0, 0.024);
     let e = e0 * (2.5 * psi / (1.0 - 1.35 * psi)).exp();
     let (area, inertia) = (PI / 4.0 * (d_o * d_o - d_i * d_i), PI / 64.0 * (d_o.powi(4) - d_i.powi(4)));
     let big_m = rho_f * PI / 4.0 * d_i * d_i;
@@ -87,7 +87,7 @@ fn no_message_of_the_physical_fmu_names_magpipes_variables() {
 
     // U and Ba outside the validated ranges, at initialisation and in steps; an aspirating pipe.
     let mut f = instance();
-    assert_eq!(init(&mut f, &[(vr::U, 30.0), (vr::BA, 0.3)], &[]), WARNING);
+    assert_eq!(init(&mut f, &[(vr::U, 30.0), (vr::BA, 0.5)], &[]), WARNING);
     read_everything(&mut f);
     for (u, ba) in [(35.0, 0.01), (5.0, 0.01), (-1.0, 0.01), (5.0, 0.01)] {
         assert_eq!(f.set_real(&[vr::U, vr::BA], &[u, ba]), OK);
@@ -102,7 +102,7 @@ fn no_message_of_the_physical_fmu_names_magpipes_variables() {
     let mut f = instance();
     assert_eq!(init(&mut f, &[(vr::U, 200.0)], &[]), ERROR);
     keep("U = 200 m/s", &mut f);
-    for (r, x) in [(vr::U, 500.0), (vr::BA, 50.0)] {
+    for (r, x) in [(vr::U, 500.0), (vr::BA, 200.0)] {
         assert_eq!(f.reset(), OK);
         f.init();
         assert_eq!(f.set_real(&[r], &[x]), ERROR);
@@ -195,15 +195,15 @@ fn no_message_of_the_physical_fmu_names_magpipes_variables() {
     // Numbers as the messages show them (six digits).
     let shown = |x: f64| format!("{}", magpipe::model::params::Num(format!("{x:.5e}").parse::<f64>().unwrap()));
     let (u_max, ba_max) = (shown(20.0 * u_per_v), shown(20.0 / p_per_ba));
-    assert_eq!((u_max.as_str(), ba_max.as_str()), ("26.2137", "0.0828642"));
+    assert_eq!((u_max.as_str(), ba_max.as_str()), ("26.2137", "0.345268"));
     // What the scenes are about is said, in the pipe's units.
     for words in [
         &format!("U = 30 m/s is outside the validated range [0, {u_max}] m/s of this pipe")[..],
-        &format!("Ba = 0.3 T is outside the validated |Ba| <= {ba_max} T of this pipe"),
+        &format!("Ba = 0.5 T is outside the validated |Ba| <= {ba_max} T of this pipe"),
         "(Ba is in tesla: 10 mT would be Ba = 0.01)",
         "a negative U is an aspirating pipe",
         "U = 200 rejected: beyond |U| <= 131.069 m/s (100 U_per_v)",
-        "Ba = 50 rejected: beyond |Ba| <= 41.4321 T (1e4 / P_per_Ba)",
+        "Ba = 200 rejected: beyond |Ba| <= 172.634 T (1e4 / P_per_Ba)",
         "dU/dt = 1000000000 rejected: beyond |dU/dt|",
         "dBa/dt = 1000000000 rejected: beyond |dBa/dt|",
         "critical_flow_speed is below U",

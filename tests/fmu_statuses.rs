@@ -145,15 +145,15 @@ fn the_coil_lag_is_checked_against_the_final_t0() {
 
 #[test]
 fn the_physical_pipe_may_be_set_in_any_order() {
-    // Ba = 0.3 T with the default composite_remanence 0.1 T is P = 72 (beyond the validated 20); with the
-    // final composite_remanence 0.01 T and L = 0.5 m it is P = 8.2.
+    // Ba = 0.8 T with the default composite_remanence 0.024 T is P = 46 (beyond the validated 20);
+    // with the final composite_remanence 0.004 T and L = 0.5 m it is P = 8.74.
     let mut f = Fmu::logged_physical("order");
-    let values = [(vr::U, 5.0), (vr::BA, 0.3), (vr::COMPOSITE_REMANENCE, 0.01), (vr::L, 0.5)];
+    let values = [(vr::U, 5.0), (vr::BA, 0.8), (vr::COMPOSITE_REMANENCE, 0.004), (vr::L, 0.5)];
     let seen = same_in_every_order(&mut f, &values);
     assert!(seen.statuses.iter().all(|&s| s == OK), "{seen:?}");
     assert!(seen.messages.is_empty(), "false warnings: {:?}", seen.messages);
-    let p = f.real(vr::P_PER_BA) * 0.3;
-    assert!((8.0..8.5).contains(&p), "P = {p}");
+    let p = f.real(vr::P_PER_BA) * 0.8;
+    assert!((8.5..9.0).contains(&p), "P = {p}");
 }
 
 #[test]

@@ -85,3 +85,51 @@ fn every_scalar_has_its_typed_variable_and_back() {
     assert_eq!(RealParameter::Beta.bounds(), (Some(0.0), Some(1.0)));
     assert_eq!(RealInput::V.bounds(), (Some(0.0), Some(20.0)));
 }
+
+/// The `description` attributes of a model description, unescaped.
+fn descriptions(xml: &str) -> Vec<String> {
+    xml.split("description=\"")
+        .skip(1)
+        .map(|rest| {
+            let text = rest.split('"').next().unwrap();
+            text.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"").replace("&apos;", "'").replace("&amp;", "&")
+        })
+        .collect()
+}
+
+/// The words of a description that could name a variable: runs of letters, digits and `_`.
+fn words(text: &str) -> Vec<&str> {
+    text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).filter(|w| !w.is_empty()).collect()
+}
+
+#[test]
+fn magpipe_physical_describes_its_variables_in_its_own_names_and_units() {
+    use magpipe::fmu::variables::{PHYSICAL_MODEL_DESCRIPTION, PHYSICAL_MODEL_DESCRIPTION_FMI3, PHYSICAL_VARIABLES};
+    let base = |name: &'static str| name.split('[').next().unwrap();
+    let physical: std::collections::HashSet<&str> = PHYSICAL_VARIABLES.iter().map(|v| base(v.name)).collect();
+    // MagPipe's names that MagPipePhysical does not have (critical_velocity, ..., dvcr_dBa), and
+    // the symbols of MagPipe's dimensionless load and critical velocity, P and v_cr, which
+    // MagPipePhysical has as Ba (with P_per_Ba) and critical_flow_speed.
+    let mut foreign: Vec<&str> = VARIABLES.iter().map(|v| base(v.name)).filter(|n| !physical.contains(n)).collect();
+    foreign.sort_unstable();
+    foreign.dedup();
+    assert_eq!(foreign, ["critical_velocity", "critical_velocity_error", "dvcr_dBa", "dvcr_dalpha"]);
+    foreign.extend(["P", "v_cr"]);
+    // MagPipe's phrases of its input v: in MagPipePhysical v is an output, the flow is U.
+    let input_v = ["jump of v", "v jumps", "as v rises", "up to v ="];
+    for (version, xml) in [("FMI 2.0", PHYSICAL_MODEL_DESCRIPTION), ("FMI 3.0", PHYSICAL_MODEL_DESCRIPTION_FMI3)] {
+        let texts = descriptions(xml);
+        assert!(texts.len() > 60, "{version}: {} descriptions", texts.len());
+        for text in &texts {
+            let named: Vec<&str> = words(text).into_iter().filter(|w| foreign.contains(w)).collect();
+            assert!(named.is_empty(), "{version}: {named:?} in {text:?}");
+            assert!(!text.contains("MagPipe.fmu"), "{version}: names the other FMU in {text:?}");
+            for phrase in input_v {
+                assert!(!text.contains(phrase), "{version}: {phrase:?} in {text:?}");
+            }
+        }
+    }
+    // The check sees what it looks for: MagPipe's own description names P, v_cr and its input v.
+    let magpipe = descriptions(magpipe::fmu::variables::MODEL_DESCRIPTION).join(" ");
+    assert!(words(&magpipe).contains(&"P") && words(&magpipe).contains(&"v_cr") && magpipe.contains("jump of v"));
+}

@@ -413,8 +413,9 @@ mod tests {
         assert_eq!((m.rates.dv_dt, m.rates.dba_dt), (0.5 / d.u_per_v, 0.1));
         // docs/fmu.md: U / v = 1.3107 m/s for the default pipe.
         assert!((m.u_per_v - 1.3107).abs() < 1e-4, "{}", m.u_per_v);
-        // The start values of MagPipe's scales are this derivation, printed.
-        assert!((m.params.t0 - start::T0).abs() < 1e-12 && (m.params.p_per_ba - start::P_PER_BA).abs() < 1e-9);
+        // The start values of MagPipe's scales are this derivation, printed; its P_per_Ba is the
+        // pipe's at a composite remanence of 0.1 T, 0.1 / 0.024 times the pipe's own.
+        assert!((m.params.t0 - start::T0).abs() < 1e-12 && (m.params.p_per_ba * 0.1 / 0.024 - start::P_PER_BA).abs() < 1e-9);
     }
 
     /// Independent arithmetic (eq. 20, 35, 36 written out here) for a pipe that is not the default.
@@ -496,12 +497,12 @@ mod tests {
         let fast = with(&|s| s.u = 200.0);
         assert_eq!(fast, "U = 200 rejected: beyond |U| <= 131.069 m/s (100 U_per_v), the most this pipe takes (U_per_v = 1.31069 m/s)");
         let side = PhysicalSide::default();
-        let e = map(&side, &Parameters::default(), &Inputs { ba: 50.0, ..Inputs::default() }, &InputRates::default()).unwrap_err();
+        let e = map(&side, &Parameters::default(), &Inputs { ba: 200.0, ..Inputs::default() }, &InputRates::default()).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "Ba = 50 rejected: beyond |Ba| <= 41.4321 T (1e4 / P_per_Ba), the most this pipe takes (P_per_Ba = 241.359 per tesla) (Ba is in tesla: 50 mT would be Ba = 0.05)"
+            "Ba = 200 rejected: beyond |Ba| <= 172.634 T (1e4 / P_per_Ba), the most this pipe takes (P_per_Ba = 57.9261 per tesla) (Ba is in tesla: 200 mT would be Ba = 0.2)"
         );
-        // 1e4 / 241.358611401 = 41.43211 T, 100 x 1.3106896 = 131.069 m/s (docs/fmu.md).
+        // 1e4 / (0.24 x 241.358611401) = 172.6339 T, 100 x 1.3106896 = 131.069 m/s (docs/fmu.md).
         let ramp = with(&|s| s.du_dt = 1e9);
         assert!(ramp.starts_with("dU/dt = 1000000000 rejected: beyond |dU/dt| <= 1377350 m/s^2 (1e6 U_per_v / T0)"), "{ramp}");
         // A coil lag of more than 1e6 T0.

@@ -155,7 +155,12 @@ mod tests {
         let pipe = PhysicalPipe::ELASTOMER_WATER;
         let d = pipe.derive().unwrap();
         assert_printed("T0", d.t0);
-        assert_printed("P_per_Ba", d.p_per_tesla);
+        // MagPipe's P_per_Ba is the pipe's at a composite remanence of 0.1 T, which puts the
+        // paper's P <= 15 at tens of mT (docs/fmu.md, "Default physical scales"); the pipe's own
+        // 2 % of 1.2 T particles give 0.024 T, 0.24 of it.
+        let paper_range = PhysicalPipe { residual_flux: 0.1, ..pipe }.derive().unwrap();
+        assert_printed("P_per_Ba", paper_range.p_per_tesla);
+        assert!((d.p_per_tesla / paper_range.p_per_tesla - 0.24).abs() < 1e-15);
         // Printed to at least 10 significant digits, so that the check above means something.
         for name in ["T0", "P_per_Ba"] {
             let text = VARIABLES.iter().find(|v| v.name == name).unwrap().start.unwrap();

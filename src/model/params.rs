@@ -391,8 +391,9 @@ pub struct DerivedScales {
 impl PhysicalPipe {
     /// An elastomer HMS pipe carrying water, sized to the paper's groups (beta = 0.142,
     /// gamma = 18.9 to 3 digits): L = 0.47 m, diameters 6.3/15.7 mm, 2 % NdFeB particles
-    /// (7500 kg/m^3) in a 1030 kg/m^3 silicone matrix with E0 = 3.868 MPa, B^r = 0.1 T.
-    /// It gives T0 = 0.9516 s and P/B^a = 241.3 per tesla (docs/fmu.md).
+    /// (7500 kg/m^3, remanence 1.2 T) in a 1030 kg/m^3 silicone matrix with E0 = 3.868 MPa; the
+    /// composite's remanence is the particles' volume average, B^r = 0.02 x 1.2 T = 0.024 T.
+    /// It gives T0 = 0.9516 s and P/B^a = 57.93 per tesla (docs/fmu.md).
     pub const ELASTOMER_WATER: PhysicalPipe = PhysicalPipe {
         length: 0.47,
         inner_diameter: 6.3e-3,
@@ -402,7 +403,7 @@ impl PhysicalPipe {
         rho_matrix: 1030.26,
         rho_particles: 7500.0,
         rho_fluid: 1000.0,
-        residual_flux: 0.1,
+        residual_flux: 0.024,
         kelvin_voigt: 4.758e-3,
         g: 9.81,
     };
@@ -570,7 +571,7 @@ mod tests {
         assert!((t - 3f64.sqrt()).abs() < 1e-15 && (n - 1.0).abs() < 1e-15);
     }
 
-    /// The example elastomer pipe: T0 = sqrt(gamma L / g) ~ 0.95 s, P per tesla ~ 235.
+    /// The example elastomer pipe: T0 = sqrt(gamma L / g) ~ 0.95 s, P per tesla ~ 57.9.
     #[test]
     fn elastomer_water_scales() {
         let d = PhysicalPipe::ELASTOMER_WATER.derive().unwrap();
@@ -579,7 +580,8 @@ mod tests {
         assert!((d.t0 - t0_closed).abs() < 1e-12);
         assert!((d.t0 - 0.95).abs() < 0.02, "T0 = {}", d.t0);
         // P/Ba = A L^2 B^r / (EI mu_0), with A, I of the annulus and EI = (m+M) L^3 g / gamma.
-        assert!((d.p_per_tesla - 241.35).abs() < 0.1, "P/Ba = {}", d.p_per_tesla);
+        // 241.3586 per tesla at B^r = 0.1 T (MagPipe's default P_per_Ba), times 0.024 / 0.1.
+        assert!((d.p_per_tesla - 57.926).abs() < 0.01, "P/Ba = {}", d.p_per_tesla);
         assert!((d.beta - 0.142).abs() < 5e-4, "beta = {}", d.beta);
         assert!((d.gamma - 18.9).abs() < 0.01, "gamma = {}", d.gamma);
         assert!((d.mu - 5e-3).abs() < 2e-4, "mu = {}", d.mu);

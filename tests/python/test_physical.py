@@ -272,7 +272,7 @@ def test_bad_properties_are_refused_when_set(pslave, name, value, words):
         ({"kelvin_voigt_coefficient": 20.0}, "this pipe gives mu = kelvin_voigt_coefficient / T0 = 21"),
         ({"U": 200.0}, "U = 200 rejected: beyond |U| <= 131.069 m/s (100 U_per_v), the most this pipe takes (U_per_v = 1.31069 m/s)"),
         # (with the default composite_remanence: a smaller one could still make Ba acceptable)
-        ({"Ba": 50.0}, "Ba = 50 rejected: beyond |Ba| <= 41.4321 T (1e4 / P_per_Ba), the most this pipe takes (P_per_Ba = 241.359 per tesla) (Ba is in tesla: 50 mT would be Ba = 0.05)"),
+        ({"Ba": 200.0}, "Ba = 200 rejected: beyond |Ba| <= 172.634 T (1e4 / P_per_Ba), the most this pipe takes (P_per_Ba = 57.9261 per tesla) (Ba is in tesla: 200 mT would be Ba = 0.2)"),
     ],
 )
 def test_pipes_that_cannot_exist_are_refused_at_initialisation(pslave, values, words):
@@ -344,8 +344,8 @@ def test_after_initialisation_a_bad_flow_speed_is_refused_at_once(pslave):
     usable(s)
     # The field too: after initialisation P_per_Ba is final.
     s.step(0.01)
-    expect_error(lambda: s.set(Ba=50.0))
-    assert "Ba = 50 rejected: beyond |Ba| <= 41.4321 T" in s.text() and "(Ba is in tesla: 50 mT would be Ba = 0.05)" in s.text(), s.text()
+    expect_error(lambda: s.set(Ba=200.0))
+    assert "Ba = 200 rejected: beyond |Ba| <= 172.634 T" in s.text() and "(Ba is in tesla: 200 mT would be Ba = 0.2)" in s.text(), s.text()
     usable(s)
     # Parameters are fixed after initialisation, the pipe's properties too.
     s.messages.clear()
