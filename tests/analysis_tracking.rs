@@ -275,3 +275,103 @@ fn a_stable_equilibrium_born_away_from_the_tracked_ones_is_found() {
     }
     assert_eq!(second, Some(fresh_birth), "the ghost of the lost branch finds it at the first point past the fold");
 }
+
+/// Every analysis output at one point, with an output that cannot be computed as NaN (reals) or
+/// -1 (integers), the FMU's unknown values; `unknown` names them.
+fn tracked_or_unknown(a: &mut OutputAnalysis, l: &Loads) -> (Outputs, Vec<&'static str>) {
+    let mut unknown = Vec::new();
+    let mut real = |name, r: Result<f64, magpipe::analysis::AnalysisError>| {
+        r.unwrap_or_else(|_| {
+            unknown.push(name);
+            f64::NAN
+        })
+    };
+    let (critical_velocity, instability) = match a.critical(l) {
+        Ok(c) => (c.critical_velocity, c.instability),
+        Err(_) => (f64::NAN, -1),
+    };
+    let margin = real("stability_margin", a.equilibrium(l).map(|e| e.margin));
+    let critical_velocity_error = real("critical_velocity_error", a.critical_velocity_error(l));
+    let tip_error = real("tip_error", a.tip_error(l));
+    let stable_equilibria = a.stable_equilibria(l).unwrap_or(-1);
+    if instability < 0 {
+        unknown.push("critical_velocity");
+    }
+    if stable_equilibria < 0 {
+        unknown.push("stable_equilibria");
+    }
+    let sensitivity = a.critical_velocity_sensitivity(l).ok().map(|s| (s.derivatives[0], s.derivatives[1]));
+    (Outputs { critical_velocity, instability, margin, stable_equilibria, sensitivity, critical_velocity_error, tip_error }, unknown)
+}
+
+/// [`fresh`] with the unknown values of [`tracked_or_unknown`].
+fn fresh_or_unknown(config: &SimConfig, l: &Loads) -> (Outputs, Vec<&'static str>) {
+    let mut unknown = Vec::new();
+    let mut sim = Simulation::new(*config).unwrap();
+    sim.set_loads(l.v, l.p, l.alpha, false).unwrap();
+    let (critical_velocity, instability, margin) = match sim.analysis() {
+        Ok(a) => (a.critical_velocity, a.instability.code(), a.stability_margin),
+        Err(_) => {
+            unknown.extend(["critical_velocity", "stability_margin"]);
+            (f64::NAN, -1, f64::NAN)
+        }
+    };
+    let (critical_velocity_error, tip_error) = match accuracy::error_estimate(config, l) {
+        Ok((_, e)) => (e.critical_velocity, e.tip),
+        Err(_) => {
+            unknown.extend(["critical_velocity_error", "tip_error"]);
+            (f64::NAN, f64::NAN)
+        }
+    };
+    let stable_equilibria = sim.stable_equilibria().unwrap_or(-1);
+    if stable_equilibria < 0 {
+        unknown.push("stable_equilibria");
+    }
+    let sensitivity = sim.critical_velocity_sensitivity().ok().map(|s| (s.derivatives[0], s.derivatives[1]));
+    (Outputs { critical_velocity, instability, margin, stable_equilibria, sensitivity, critical_velocity_error, tip_error }, unknown)
+}
+
+/// Beyond the validated |P| <= 20 (src/fmu/plausibility.rs, VALIDATED_P): a field sweep P 20 ->
+/// 100 and back in steps of 1 at v = 3, alpha = 2, and an alpha sweep through a full turn in
+/// 5-degree steps at P = 60, v = 2, for S = 1..4, every output of the tracker against a fresh
+/// instance with the tolerances of the module's header. This is the check a larger VALIDATED_P
+/// needs; it does not hold yet (docs/fmu.md, "Validated ranges": 18 of the 936 points differ, in
+/// the census of stable equilibria, in v_cr where a fold moves below the tracked Hopf point, and in
+/// the tip error where N = 8 follows another branch), so it is run on request:
+/// `cargo test --test analysis_tracking -- --ignored` (about 7 min).
+#[test]
+#[ignore = "the trackers differ from a fresh instance at 18 of 936 strong-field points (docs/fmu.md, Validated ranges)"]
+fn tracked_outputs_equal_a_fresh_simulation_at_strong_fields() {
+    let sweep = |n: usize, f: &dyn Fn(f64) -> Loads| -> Vec<Loads> { (0..n).map(|k| f(k as f64 / (n - 1) as f64)).collect() };
+    let mut failures = Vec::new();
+    let mut total = 0;
+    for s in 1..=4u32 {
+        let scenes = [
+            ("field sweep", sweep(161, &|x| Loads::steady(3.0, 20.0 + 80.0 * (1.0 - (2.0 * x - 1.0).abs()), 2.0))),
+            ("alpha sweep", sweep(73, &|x| Loads::steady(2.0, 60.0, 2.0 * PI * x))),
+        ];
+        for (name, points) in scenes {
+            let config = config(s);
+            let mut a = OutputAnalysis::new(&config).unwrap();
+            let mut unknowns = 0;
+            for l in &points {
+                total += 1;
+                let (t, tu) = tracked_or_unknown(&mut a, l);
+                let (f, fu) = fresh_or_unknown(&config, l);
+                let (mut tu, mut fu) = (tu, fu);
+                tu.sort_unstable();
+                fu.sort_unstable();
+                let mut d = differences(&t, &f);
+                unknowns += tu.len();
+                if tu != fu {
+                    d.push(format!("unknown: tracked {tu:?}, fresh {fu:?}"));
+                }
+                if !d.is_empty() {
+                    failures.push(format!("{name} S = {s} at v = {}, P = {}, alpha = {}: {}", l.v, l.p, l.alpha, d.join("; ")));
+                }
+            }
+            eprintln!("{name} S = {s}: {unknowns} unknown outputs, {:?}", a.counts());
+        }
+    }
+    assert!(failures.is_empty(), "{} of {total} points differ:\n{}", failures.len(), failures.join("\n"));
+}

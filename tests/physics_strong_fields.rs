@@ -110,3 +110,42 @@ fn the_default_quadrature_holds_at_strong_fields() {
     }
     eprintln!("largest tip difference from the fine quadrature: {worst:e}");
 }
+
+/// The discretisation error at strong fields: the FMU's estimates at the default N = 3 (from one
+/// solution at N = 8, `accuracy::error_estimate`) of v_cr and of the static tip at half v_cr are
+/// within a factor 3 of the true error against N = 24 (the factor tests/physics_accuracy.rs
+/// requires in the paper's range), for S = 1..4, P = 60 and 100, alpha = 60 and 205 degrees.
+/// Measured: the ratios in [1.00, 1.63]. The errors themselves grow with P and S, to 32 % of v_cr
+/// (S = 4, P = 60, alpha = 205 degrees) and 0.54 L of the tip (S = 4, P = 100, alpha = 60 degrees;
+/// examples/strong_field_convergence.rs prints a grid of 72 points), so `critical_velocity_error`
+/// and `tip_error` (or `target_accuracy`) are what tell whether N = 3 is enough there.
+#[test]
+fn the_error_estimates_hold_at_strong_fields() {
+    use magpipe::accuracy::{converged_at, error_estimate};
+    let mut ratios = (f64::INFINITY, 0.0f64);
+    let mut largest = (0.0f64, 0.0f64);
+    for s in 1..=4u32 {
+        let config = SimConfig { params: Params { segments: s, ..Params::PAPER }, ..SimConfig::default() };
+        for p in [60.0, 100.0] {
+            for deg in [60.0f64, 205.0] {
+                let alpha = deg.to_radians();
+                let v_cr = OutputAnalysis::new(&config).unwrap().critical(&Loads::steady(0.0, p, alpha)).unwrap().critical_velocity;
+                let l = Loads::steady(0.5 * v_cr, p, alpha);
+                let (x, e) = error_estimate(&config, &l).unwrap();
+                let r = converged_at(&config, 24, &l).unwrap();
+                let true_v = (x.critical_velocity - r.critical_velocity).abs();
+                let true_tip = (x.tip.0 - r.tip.0).hypot(x.tip.1 - r.tip.1);
+                let (rv, rt) = (e.critical_velocity / true_v, e.tip / true_tip);
+                let at = format!("S = {s}, P = {p}, alpha = {deg} deg");
+                assert!((1.0 / 3.0..=3.0).contains(&rv), "{at}: v_cr estimated {:.3e}, true {true_v:.3e}", e.critical_velocity);
+                assert!((1.0 / 3.0..=3.0).contains(&rt), "{at}: tip estimated {:.3e}, true {true_tip:.3e}", e.tip);
+                ratios = (ratios.0.min(rv.min(rt)), ratios.1.max(rv.max(rt)));
+                largest = (largest.0.max(true_v / r.critical_velocity), largest.1.max(true_tip));
+            }
+        }
+    }
+    eprintln!(
+        "estimate / true error in [{:.2}, {:.2}]; largest true errors: v_cr {:.3} relative, tip {:.3} L",
+        ratios.0, ratios.1, largest.0, largest.1
+    );
+}
