@@ -253,7 +253,9 @@ fn test(pytest_args: &[String]) -> Result<()> {
         .env("MAGPIPE_FMU", &fmu)
         .env("MAGPIPE_FMU3", &fmu3)
         .env("MAGPIPE_PHYSICAL_FMU", &physical)
-        .env("MAGPIPE_PHYSICAL_FMU3", &physical3);
+        .env("MAGPIPE_PHYSICAL_FMU3", &physical3)
+        // Built by tests/fmusim/build.sh (.ci/run); test_fmusim.py skips without it outside CI.
+        .env("MAGPIPE_FMUSIM", target_dir().join("fmusim").join("fmusim"));
     match dist {
         Ok(path) => cmd.env("MAGPIPE_DIST_FMU", path).env_remove("MAGPIPE_DIST_SKIPPED"),
         Err(why) => cmd.env("MAGPIPE_DIST_SKIPPED", why).env_remove("MAGPIPE_DIST_FMU"),
