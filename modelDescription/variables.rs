@@ -422,7 +422,7 @@ pub struct DescriptionPatch {
 pub const PHYSICAL_DESCRIPTIONS: &[DescriptionPatch] = &[
     DescriptionPatch {
         field: "ba",
-        // The validated |Ba| is 100 / P_per_Ba of the pipe in use (as U's range), so no bounds here.
+        // The validated |Ba| is 20 / P_per_Ba of the pipe in use (as U's range), so no bounds here.
         range: Some((None, None)),
         description: "Magnitude of the applied uniform magnetic field B^a (T); the model's dimensionless magnetic load is P_per_Ba * Ba (eq. 20). Validated up to |Ba| = 20 / P_per_Ba (fmi2Warning beyond, with the range of this pipe in T)",
     },

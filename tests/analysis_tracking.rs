@@ -340,7 +340,7 @@ fn fresh_or_unknown(config: &SimConfig, l: &Loads) -> (Outputs, Vec<&'static str
 /// the tip error where N = 8 follows another branch), so it is run on request:
 /// `cargo test --test analysis_tracking -- --ignored` (about 7 min).
 #[test]
-#[ignore = "the trackers differ from a fresh instance at 18 of 936 strong-field points (docs/fmu.md, Validated ranges)"]
+#[ignore = "the trackers differ from a fresh instance at 18 of 936 strong-field points (docs/fmu.md, Beyond |P| = 20)"]
 fn tracked_outputs_equal_a_fresh_simulation_at_strong_fields() {
     let sweep = |n: usize, f: &dyn Fn(f64) -> Loads| -> Vec<Loads> { (0..n).map(|k| f(k as f64 / (n - 1) as f64)).collect() };
     let mut failures = Vec::new();
