@@ -1,8 +1,8 @@
 # fmusim, the Modelica Association's reference importer (Reference-FMUs, fmusim/), built against
 # the system's libraries (Debian: libsundials-dev, libminizip-dev, libxml2-dev, zlib1g-dev)
 # instead of the static ones its own build script downloads. REFERENCE_FMUS_DIR is the root of a
-# Reference-FMUs source tree (v0.0.39: tests/fmusim/SHA256SUMS); tests/fmusim/build.sh
-# fetches it and runs this.
+# Reference-FMUs source tree (v0.0.39: tests/fmusim/SHA256SUMS; the files used are kept in
+# tests/fmusim/reference-fmus); tests/fmusim/build.sh runs this.
 cmake_minimum_required(VERSION 3.18)
 project(fmusim C)
 

@@ -2,8 +2,9 @@
 # Builds fmusim (Reference-FMUs v0.0.39, the Modelica Association's reference importer) into
 # target/fmusim/fmusim for tests/python/test_fmusim.py, against the system's libraries (Debian:
 # cmake, libsundials-dev, libminizip-dev, libxml2-dev, zlib1g-dev; .ci/run installs them).
-# The sources are the directory MAGPIPE_REFERENCE_FMUS if set, else the v0.0.39 tarball from
-# GitHub; either way the files the build uses are checked against tests/fmusim/SHA256SUMS.
+# The sources are the directory MAGPIPE_REFERENCE_FMUS if set, else the files fmusim's build
+# uses, kept in tests/fmusim/reference-fmus (BSD-2-Clause, its LICENSE.txt beside them); either
+# way they are checked against tests/fmusim/SHA256SUMS.
 # Does nothing when target/fmusim/fmusim is already v0.0.39.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -17,15 +18,7 @@ if [ -x "$out/fmusim" ] && [ "$("$out/fmusim" --version 2>/dev/null | cut -d' ' 
   exit 0
 fi
 mkdir -p "$out"
-src=${MAGPIPE_REFERENCE_FMUS:-}
-if [ -z "$src" ]; then
-  src=$out/Reference-FMUs-${version#v}
-  if [ ! -d "$src" ]; then
-    url=https://github.com/modelica/Reference-FMUs/archive/refs/tags/$version.tar.gz
-    echo "fmusim: downloading $url"
-    curl -fsSL "$url" | tar -xz -C "$out"
-  fi
-fi
+src=${MAGPIPE_REFERENCE_FMUS:-$root/tests/fmusim/reference-fmus}
 (cd "$src" && grep -v '^#' "$root/tests/fmusim/SHA256SUMS" | sha256sum -c --quiet -) \
   || { echo "fmusim: $src is not Reference-FMUs $version (tests/fmusim/SHA256SUMS)" >&2; exit 1; }
 cmake -S "$root/tests/fmusim" -B "$out/build" -DREFERENCE_FMUS_DIR="$src" -DCMAKE_BUILD_TYPE=Release >/dev/null
