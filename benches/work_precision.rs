@@ -1,4 +1,4 @@
-//! Work-precision benchmark of the integrators on the pipe scenes of issue 4, through
+//! Work-precision benchmark of the integrators on the pipe scenes of docs/integrators.md, through
 //! `magpipe::simulation::Simulation` (the code path of the FMU).
 //!
 //! Scenes (P = 10, alpha = pi/3, S = 1, from the straight pipe at rest, sampled every 0.5 tau):

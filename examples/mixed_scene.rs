@@ -1,4 +1,4 @@
-//! The mixed scene of issue 16, as a user would build it: S = 1, N = 3, from the straight pipe at
+//! The mixed scene of docs/model_auto.md, as a user would build it: S = 1, N = 3, from the straight pipe at
 //! v = 3; 300 tau of a slow field sweep below v_cr (alpha 0 -> 2 pi / 3 and Ba for P 0 -> 10,
 //! linear ramps), then v ramped 3 -> 10 over 50 tau (through v_cr = 5.59 at tau = 318.5) and
 //! 50 tau of flutter at v = 10. Communication step 0.1 tau; the inputs are held over each step

@@ -3,7 +3,7 @@
 
 What a user would write instead of the FMU: the same equations, the same quadrature idea
 (Gauss-Legendre panels whose ends include every r/S, with an exact per-panel integration
-matrix for the cumulative integrals), vectorised with numpy. Scene (b) of issue 4: v = 10,
+matrix for the cumulative integrals), vectorised with numpy. Scene (b) of the work-precision benchmark: v = 10,
 P = 10, alpha = pi/3, S = 1, N = 3, 100 tau from the straight pipe at rest, eta1 sampled every
 0.5 tau. The error is max |eta1 - eta1_ref| / range(eta1_ref) against the Rust reference trace
 (target/bench/reference_b.csv, written by `cargo bench --bench work_precision`).

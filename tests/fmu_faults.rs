@@ -1,4 +1,4 @@
-//! Fault injection through the C API (issue 7): an integrator that diverges, Newton solves that
+//! Fault injection through the C API: an integrator that diverges, Newton solves that
 //! do not converge, a step size that underflows, the work limit of one fmi2DoStep, and all of
 //! them with a NULL logger and NULL callbacks. Each fault must give a defined status and a
 //! message, leave finite outputs, and after fmi2Error (or fmi2Discard) the instance refuses

@@ -1,4 +1,4 @@
-//! Deterministic fuzz-style test of the C boundary (issue 7): a seeded xorshift PRNG drives
+//! Deterministic fuzz-style test of the C boundary: a seeded xorshift PRNG drives
 //! thousands of arbitrary FMI call sequences through the exported C functions, with valid and
 //! invalid value references, sizes, NaN/inf/huge/negative values, zero/negative/NaN step sizes,
 //! NULL pointers where FMI 2.0 allows checking, foreign component pointers, and corrupted,

@@ -1,4 +1,4 @@
-//! Memory (issue 7): examples/memcheck_cycles.rs (instance life cycles with FMU states through
+//! Memory: examples/memcheck_cycles.rs (instance life cycles with FMU states through
 //! the C functions) natively with 1000 cycles and a constant-VmRSS check, and under valgrind
 //! memcheck (20 cycles + one 100-step run: valgrind runs the FMU about 50 times slower) with
 //! `--error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect`, when

@@ -1,4 +1,4 @@
-//! Replays the cargo-fuzz corpora through the same harness as the fuzz targets (issue 7), on
+//! Replays the cargo-fuzz corpora through the same harness as the fuzz targets, on
 //! the stable toolchain: every committed seed (`fuzz/seeds/<target>/`) and every kept case
 //! (`fuzz/regressions/<target>/`: inputs the fuzzer found, crashes fixed since) of
 //! `deserialize_state` and `call_sequence` must keep every invariant of tests/fuzz_harness.

@@ -1,4 +1,4 @@
-//! model = auto (issue 16): the cheapest rung within model_tolerance at each step. Against the
+//! model = auto: the cheapest rung within model_tolerance at each step. Against the
 //! exact model at a tight tolerance: the mixed scene of the benchmark (examples/mixed_scene.rs)
 //! within the tolerance up to the flutter onset and in the limit cycle's range after it, a
 //! snap-through of a fold in alpha within the tolerance; no quasistatic rung above v_cr or near

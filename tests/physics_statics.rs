@@ -9,7 +9,7 @@ fn model(params: Params, modes: usize) -> Model {
     Model::new(params, Discretisation::for_modes(modes), Fidelity::Exact).unwrap()
 }
 
-/// The Newton residual at a converged static solution is below 1e-12 (issue 2).
+/// The Newton residual at a converged static solution is below 1e-12.
 #[test]
 fn newton_residual_below_1e_12() {
     for s in [1u32, 2, 3] {

@@ -1,6 +1,6 @@
-//! Integrators on the pipe (through `Simulation`, the FMU's code path): failure modes of
-//! issue 4 (RK4 past its stability limit, too-tight tolerance, theta beyond pi, v = 20 with
-//! N = 24), the stiff switch of `auto` at N = 12, bit-identical save/restore across that
+//! Integrators on the pipe (through `Simulation`, the FMU's code path): failure modes (RK4
+//! past its stability limit, too-tight tolerance, theta beyond pi, v = 20 with N = 24), the
+//! stiff switch of `auto` at N = 12, bit-identical save/restore across that
 //! switch, and energy conservation with mu = 0, v = 0.
 
 use magpipe::model::{Discretisation, Fidelity, Loads, Params};

@@ -1,4 +1,4 @@
-//! The call generator and invariant checks of the C-boundary fuzzing (issue 7), shared by the
+//! The call generator and invariant checks of the C-boundary fuzzing, shared by the
 //! seeded test `tests/fmu_fuzz_calls.rs`, the cargo-fuzz targets in `fuzz/fuzz_targets/` and
 //! the replay of their regression corpus, `tests/fuzz_regressions.rs` (each includes this file
 //! as a module, next to `fmu_common`).

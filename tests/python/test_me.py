@@ -1,4 +1,4 @@
-"""Model Exchange through FMPy (issue 6): the same MagPipe.fmu, integrated by FMPy's CVODE,
+"""Model Exchange through FMPy: the same MagPipe.fmu, integrated by FMPy's CVODE,
 reproduces the co-simulation results; directional derivatives match finite differences.
 
 Tolerances: statics 1e-5 relative (CVODE rtol 1e-8 against the co-simulation default DOPRI5

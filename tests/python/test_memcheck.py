@@ -1,4 +1,4 @@
-"""valgrind memcheck over a full FMPy session with MagPipe.fmu (issue 7, "Memory").
+"""valgrind memcheck over a full FMPy session with MagPipe.fmu.
 
 tests/python/memcheck_fmpy.py (co-simulation and Model Exchange through simulate_fmu, FMU states,
 error paths, fmi2Reset, a discarded step) runs in this venv's Python under

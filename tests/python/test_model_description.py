@@ -1,4 +1,4 @@
-"""The model description: valid for FMPy, with the variables, units and structure of issue 3."""
+"""The model description: valid for FMPy, with the variables, units and structure of docs/fmu.md."""
 
 import math
 import zipfile

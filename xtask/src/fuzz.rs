@@ -1,5 +1,5 @@
-//! `cargo xtask fuzz [--seconds S] [--save-corpus] [TARGET]`: the cargo-fuzz targets of fuzz/
-//! (issue 7), each for S seconds (default 60) under AddressSanitizer, from the committed seeds
+//! `cargo xtask fuzz [--seconds S] [--save-corpus] [TARGET]`: the cargo-fuzz targets of fuzz/,
+//! each for S seconds (default 60) under AddressSanitizer, from the committed seeds
 //! (fuzz/seeds/<target>/) and the working corpus (fuzz/corpus/<target>/, not committed). Crash,
 //! timeout and out-of-memory inputs go into the regression corpus fuzz/regressions/<target>/,
 //! replayed on stable by tests/fuzz_regressions.rs; `--save-corpus` adds a minimal subset of

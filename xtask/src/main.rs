@@ -342,7 +342,7 @@ fn bench() -> Result<()> {
     run(cargo().args(["run", "--release", "--example", "analysis_cost", "--", "10"]))?;
     // Model Exchange (FMPy + CVODE) against the co-simulation integrator at equal accuracy.
     run(Command::new(&python).current_dir(root()).arg("examples/bench_me.py").arg("--fmu").arg(&fmu))?;
-    // model = auto on the mixed scene of issue 16 (held inputs, then with input derivatives)
+    // model = auto on the mixed scene of docs/model_auto.md (held inputs, then with input derivatives)
     // against the exact model and the hand-picked sequences of rungs; the chart
     // docs/model_auto.png from the first.
     run(cargo().args(["run", "--release", "--example", "mixed_scene"]))?;
