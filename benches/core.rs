@@ -5,8 +5,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use magpipe::model::branches::PathOptions;
-use magpipe::model::stability::CriticalOptions;
 use magpipe::model::floor::{FloorPiece, RhsFloor};
+use magpipe::model::stability::CriticalOptions;
 use magpipe::model::{Discretisation, Fidelity, Kernels, Loads, Model, Params};
 use magpipe::simulation::DynamicSettle;
 

@@ -76,7 +76,9 @@ fn ws_alpha_stale(ws: &super::Workspace, alpha: f64) -> bool {
 fn fill_integrands<const N: usize>(n: usize, phi_nodes: &[f64], ws: &mut super::Workspace) {
     let n = if N > 0 { N } else { n };
     let m = 2 * n + 2;
-    for (((f, row), &c), (&s, &w)) in ws.integrands.chunks_exact_mut(m).zip(phi_nodes.chunks_exact(n)).zip(&ws.c).zip(ws.s.iter().zip(&ws.w)) {
+    for (((f, row), &c), (&s, &w)) in
+        ws.integrands.chunks_exact_mut(m).zip(phi_nodes.chunks_exact(n)).zip(&ws.c).zip(ws.s.iter().zip(&ws.w))
+    {
         let (row, f) = (&row[..n], &mut f[..m]);
         for i in 0..n {
             f[i] = row[i] * c;

@@ -120,7 +120,22 @@ impl RhsFloor {
                 // SAFETY: stacked is 2Q x N, mass N x N, coefficients 3Q; all row-major in bounds.
                 unsafe {
                     let g = self.stacked.as_ptr();
-                    matrixmultiply::dgemm(n, 2 * nq, n, 1.0, g, 1, n as isize, g, n as isize, 1, 0.0, self.mass.as_mut_ptr(), n as isize, 1);
+                    matrixmultiply::dgemm(
+                        n,
+                        2 * nq,
+                        n,
+                        1.0,
+                        g,
+                        1,
+                        n as isize,
+                        g,
+                        n as isize,
+                        1,
+                        0.0,
+                        self.mass.as_mut_ptr(),
+                        n as isize,
+                        1,
+                    );
                     matrixmultiply::dgemm(
                         n,
                         2 * nq,
