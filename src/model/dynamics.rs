@@ -714,6 +714,20 @@ mod tests {
             let mut again = vec![0.0; cum.len()];
             m.quad.cumulative_columns(&m.ws.integrands, &mut again, 2 * n + 2);
             assert_eq!(bits(&cum), bits(&again), "N = {n}, S = {segments}: cumulatives");
+            // The inertia residual, M d and the single cumulatives (Radau's Newton, the Jacobian).
+            let a: Vec<f64> = (1..=n).map(|r| -2.0 / r as f64).collect();
+            let mut residual_in = |m: &mut Model| {
+                let (mut r, mut md) = (vec![0.0; n], vec![0.0; n]);
+                m.inertia_residual(&q, &p, &a, &loads, &mut r).unwrap();
+                m.mass_times(&q, &p, &mut md).unwrap();
+                let (mut c, mut t) = (vec![0.0; m.quad.len()], vec![0.0; m.quad.len()]);
+                m.quad.cumulative(&m.ws.th.clone(), &mut c);
+                m.quad.cumulative_transpose(&m.ws.th.clone(), &mut t);
+                [r, md, c, t].concat()
+            };
+            let portable = residual_in(&mut m);
+            m.set_kernels(super::super::quadrature::Kernels::Avx);
+            assert_eq!(bits(&portable), bits(&residual_in(&mut m)), "N = {n}, S = {segments}: residual, M d, cumulatives");
         }
     }
 

@@ -265,6 +265,24 @@ impl Quadrature {
     /// `out[k] = Int_0^{xi_k} f` from the values of f at the nodes (exact per panel for
     /// polynomials of degree < nodes per panel).
     pub fn cumulative(&self, f: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernels == Kernels::Avx {
+            // SAFETY: `kernels` is Avx only where the CPU has AVX (`Kernels::detect`).
+            return unsafe { self.cumulative_avx(f, out) };
+        }
+        self.cumulative_any(f, out)
+    }
+
+    /// [`Quadrature::cumulative`] compiled for AVX (the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn cumulative_avx(&self, f: &[f64], out: &mut [f64]) {
+        self.cumulative_any(f, out)
+    }
+
+    /// The panel-size dispatch of [`Quadrature::cumulative`].
+    #[inline(always)]
+    fn cumulative_any(&self, f: &[f64], out: &mut [f64]) {
         macro_rules! fixed {
             ($($n:literal)*) => {
                 match self.per_panel {
@@ -277,6 +295,7 @@ impl Quadrature {
     }
 
     /// `cumulative` for a compile-time panel size: the column axpys unroll and vectorise.
+    #[inline(always)]
     fn cumulative_fixed<const N: usize>(&self, f: &[f64], out: &mut [f64]) {
         let mut base = 0.0;
         let weights: &[f64; N] = self.ref_weights.as_slice().try_into().expect("N = per_panel");
@@ -302,6 +321,7 @@ impl Quadrature {
     }
 
     /// `cumulative` for any panel size.
+    #[inline(always)]
     fn cumulative_dyn(&self, f: &[f64], out: &mut [f64]) {
         let n = self.per_panel;
         let mut base = 0.0;
@@ -423,6 +443,24 @@ impl Quadrature {
     /// Int_0^1 f(s) Int_s^1 x`, so a sum of many weighted cumulative integrals costs one
     /// transposed cumulative (used by the Jacobian, src/model/jacobian.rs).
     pub fn cumulative_transpose(&self, x: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernels == Kernels::Avx {
+            // SAFETY: `kernels` is Avx only where the CPU has AVX (`Kernels::detect`).
+            return unsafe { self.cumulative_transpose_avx(x, out) };
+        }
+        self.cumulative_transpose_any(x, out)
+    }
+
+    /// [`Quadrature::cumulative_transpose`] compiled for AVX (the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn cumulative_transpose_avx(&self, x: &[f64], out: &mut [f64]) {
+        self.cumulative_transpose_any(x, out)
+    }
+
+    /// The panel-size dispatch of [`Quadrature::cumulative_transpose`].
+    #[inline(always)]
+    fn cumulative_transpose_any(&self, x: &[f64], out: &mut [f64]) {
         macro_rules! fixed {
             ($($n:literal)*) => {
                 match self.per_panel {
@@ -435,6 +473,7 @@ impl Quadrature {
     }
 
     /// `cumulative_transpose` for a compile-time panel size: row axpys that unroll and vectorise.
+    #[inline(always)]
     fn cumulative_transpose_fixed<const N: usize>(&self, x: &[f64], out: &mut [f64]) {
         let weights: &[f64; N] = self.ref_weights.as_slice().try_into().expect("N = per_panel");
         let panels = self.edges.len() - 1;
@@ -461,6 +500,7 @@ impl Quadrature {
     }
 
     /// `cumulative_transpose` for any panel size.
+    #[inline(always)]
     fn cumulative_transpose_dyn(&self, x: &[f64], out: &mut [f64]) {
         let n = self.per_panel;
         let panels = self.edges.len() - 1;

@@ -5,7 +5,7 @@
 //! and O(N Q) products where the acceleration costs 2N cumulative integrals and the O(N^2 Q)
 //! mass matrix. The implicit integrator's Newton iterations use it (src/solver/radau5.rs).
 
-use super::dynamics::{dot2, sincos};
+use super::dynamics::dot2;
 use super::{Fidelity, Loads, Model, ModelError};
 
 impl Model {
@@ -23,11 +23,9 @@ impl Model {
         self.ws.res_valid = false;
         let th1 = self.fill_theta(q);
         let at_rest = self.fill_rate(p);
-        let (s1, c1) = th1.sin_cos();
+        let (s1, c1) = super::trig::sincos_one(th1);
         let ws = &mut self.ws;
-        for ((t, s), c) in ws.th.iter().zip(ws.res_s.iter_mut()).zip(ws.res_c.iter_mut()) {
-            (*s, *c) = sincos(*t);
-        }
+        super::trig::sincos_all(&ws.th, &mut ws.res_s, &mut ws.res_c);
         ws.s.copy_from_slice(&ws.res_s);
         ws.c.copy_from_slice(&ws.res_c);
         // theta_tt at the nodes (into th: theta itself is no longer needed).
@@ -85,9 +83,7 @@ impl Model {
         if !(self.ws.res_valid && self.ws.res_q == q) {
             self.fill_theta(q);
             let ws = &mut self.ws;
-            for ((t, s), c) in ws.th.iter().zip(ws.res_s.iter_mut()).zip(ws.res_c.iter_mut()) {
-                (*s, *c) = sincos(*t);
-            }
+            super::trig::sincos_all(&ws.th, &mut ws.res_s, &mut ws.res_c);
             ws.res_q.copy_from_slice(q);
             ws.res_valid = true;
         }
