@@ -263,7 +263,9 @@ impl Quadrature {
     }
 
     /// `out[k] = Int_0^{xi_k} f` from the values of f at the nodes (exact per panel for
-    /// polynomials of degree < nodes per panel).
+    /// polynomials of degree < nodes per panel). The panel sizes of the default quadratures
+    /// (4-17 and 20 nodes for N = 1..32, S = 1..4) have fixed-size kernels here and in
+    /// `cumulative_transpose` and `cumulative_columns`; other sizes run the generic ones.
     pub fn cumulative(&self, f: &[f64], out: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         if self.kernels == Kernels::Avx {
@@ -291,7 +293,7 @@ impl Quadrature {
                 }
             };
         }
-        fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 26 28 30 32)
+        fixed!(4 5 6 7 8 9 10 11 12 13 14 15 16 17 20)
     }
 
     /// `cumulative` for a compile-time panel size: the column axpys unroll and vectorise.
@@ -377,7 +379,7 @@ impl Quadrature {
                 }
             };
         }
-        fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 26 28 30 32)
+        fixed!(4 5 6 7 8 9 10 11 12 13 14 15 16 17 20)
     }
 
     /// `cumulative_columns` for a compile-time panel size: column blocks of 8, 4, 2 and 1.
@@ -469,7 +471,7 @@ impl Quadrature {
                 }
             };
         }
-        fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 26 28 30 32)
+        fixed!(4 5 6 7 8 9 10 11 12 13 14 15 16 17 20)
     }
 
     /// `cumulative_transpose` for a compile-time panel size: row axpys that unroll and vectorise.
