@@ -170,8 +170,9 @@ pub const FMI3_FUNCTIONS: [&str; 75] = [
 const GLIBC_BASELINE: (u32, u32) = (2, 17);
 
 /// Each binary is smaller than this (3 MB): stripped, the library that serves MagPipe,
-/// MagPipe3, MagPipePhysical and MagPipePhysical3 measured 1.56 MB (linux64), 2.16 MB (win64) and
-/// 1.25 MB (aarch64-linux); the bound catches debug info or a stray dependency (7.2 MB unstripped).
+/// MagPipe3, MagPipePhysical and MagPipePhysical3 measured 2.07 MB (linux64), 2.72 MB (win64) and
+/// 1.45 MB (aarch64-linux), the right-hand side's kernels built for AVX and portably included; the
+/// bound catches debug info or a stray dependency.
 const MAX_LIBRARY_BYTES: u64 = 3_000_000;
 
 /// Shared libraries a Linux binary may need: glibc's and libgcc's, on every Linux with glibc.
