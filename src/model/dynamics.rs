@@ -190,82 +190,39 @@ fn mass_tiles(n: usize, cumulatives: &[f64], weights: &[f64], mass: &mut [f64]) 
 /// triangle; the strict upper one is left as it was); false unless A is positive definite.
 pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
     match n {
-        1 => cholesky_fixed::<1>(a, n),
-        2 => cholesky_fixed::<2>(a, n),
-        3 => cholesky_fixed::<3>(a, n),
-        4 => cholesky_fixed::<4>(a, n),
-        5 => cholesky_fixed::<5>(a, n),
-        6 => cholesky_fixed::<6>(a, n),
-        7 => cholesky_fixed::<7>(a, n),
-        8 => cholesky_fixed::<8>(a, n),
-        _ => cholesky_any(a, n),
+        1 => cholesky_columns::<1>(a, n),
+        2 => cholesky_columns::<2>(a, n),
+        3 => cholesky_columns::<3>(a, n),
+        4 => cholesky_columns::<4>(a, n),
+        5 => cholesky_columns::<5>(a, n),
+        6 => cholesky_columns::<6>(a, n),
+        7 => cholesky_columns::<7>(a, n),
+        8 => cholesky_columns::<8>(a, n),
+        _ => cholesky_columns::<0>(a, n),
     }
-}
-
-/// [`cholesky_in_place`] for `N` rows known at compile time.
-#[inline(always)]
-fn cholesky_fixed<const N: usize>(a: &mut [f64], _n: usize) -> bool {
-    let n = N;
-    let a = &mut a[..n * n];
-    for j in 0..n {
-        for k in 0..j {
-            let ljk = a[k * n + j];
-            for i in j..n {
-                a[j * n + i] -= ljk * a[k * n + i];
-            }
-        }
-        let d = a[j * n + j];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        let inv = 1.0 / d;
-        for i in j + 1..n {
-            a[j * n + i] *= inv;
-        }
-    }
-    true
 }
 
 /// Solve `L L^T x = b` in place with the lower factor of [`cholesky_in_place`].
 pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
     match n {
-        1 => cholesky_solve_fixed::<1>(l, n, b),
-        2 => cholesky_solve_fixed::<2>(l, n, b),
-        3 => cholesky_solve_fixed::<3>(l, n, b),
-        4 => cholesky_solve_fixed::<4>(l, n, b),
-        5 => cholesky_solve_fixed::<5>(l, n, b),
-        6 => cholesky_solve_fixed::<6>(l, n, b),
-        7 => cholesky_solve_fixed::<7>(l, n, b),
-        8 => cholesky_solve_fixed::<8>(l, n, b),
-        _ => cholesky_solve_any(l, n, b),
+        1 => cholesky_solve_columns::<1>(l, n, b),
+        2 => cholesky_solve_columns::<2>(l, n, b),
+        3 => cholesky_solve_columns::<3>(l, n, b),
+        4 => cholesky_solve_columns::<4>(l, n, b),
+        5 => cholesky_solve_columns::<5>(l, n, b),
+        6 => cholesky_solve_columns::<6>(l, n, b),
+        7 => cholesky_solve_columns::<7>(l, n, b),
+        8 => cholesky_solve_columns::<8>(l, n, b),
+        _ => cholesky_solve_columns::<0>(l, n, b),
     }
 }
 
-/// [`cholesky_solve`] for `N` rows known at compile time.
+/// [`cholesky_in_place`], column j less the axpys of the columns before it; `N` is n at compile
+/// time (0: the run-time `n`), so that the short loops unroll.
 #[inline(always)]
-fn cholesky_solve_fixed<const N: usize>(l: &[f64], _n: usize, b: &mut [f64]) {
-    let n = N;
-    let (l, b) = (&l[..n * n], &mut b[..n]);
-    for j in 0..n {
-        b[j] /= l[j * n + j];
-        let bj = b[j];
-        for i in j + 1..n {
-            b[i] -= l[j * n + i] * bj;
-        }
-    }
-    for j in (0..n).rev() {
-        let mut dot = 0.0;
-        for i in j + 1..n {
-            dot += l[j * n + i] * b[i];
-        }
-        b[j] = (b[j] - dot) / l[j * n + j];
-    }
-}
-
-/// [`cholesky_in_place`] for any n: column j less the axpys of the columns before it.
-fn cholesky_any(a: &mut [f64], n: usize) -> bool {
+fn cholesky_columns<const N: usize>(a: &mut [f64], n: usize) -> bool {
+    let n = if N > 0 { N } else { n };
+    let a = &mut a[..n * n];
     for j in 0..n {
         let (done, rest) = a.split_at_mut(j * n);
         let col = &mut rest[..n];
@@ -289,8 +246,11 @@ fn cholesky_any(a: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// [`cholesky_solve`] for any n.
-fn cholesky_solve_any(l: &[f64], n: usize, b: &mut [f64]) {
+/// [`cholesky_solve`]; `N` as in [`cholesky_columns`].
+#[inline(always)]
+fn cholesky_solve_columns<const N: usize>(l: &[f64], n: usize, b: &mut [f64]) {
+    let n = if N > 0 { N } else { n };
+    let (l, b) = (&l[..n * n], &mut b[..n]);
     for (j, col) in l.chunks_exact(n).enumerate() {
         b[j] /= col[j];
         let bj = b[j];
@@ -716,7 +676,7 @@ mod tests {
             assert_eq!(bits(&cum), bits(&again), "N = {n}, S = {segments}: cumulatives");
             // The inertia residual, M d and the single cumulatives (Radau's Newton, the Jacobian).
             let a: Vec<f64> = (1..=n).map(|r| -2.0 / r as f64).collect();
-            let mut residual_in = |m: &mut Model| {
+            let residual_in = |m: &mut Model| {
                 let (mut r, mut md) = (vec![0.0; n], vec![0.0; n]);
                 m.inertia_residual(&q, &p, &a, &loads, &mut r).unwrap();
                 m.mass_times(&q, &p, &mut md).unwrap();

@@ -7,7 +7,6 @@
 //! plain loops, the cumulatives also by the model's own kernel, whichever is faster, so the floor
 //! is a bound, not a second model.
 
-use super::quadrature::Quadrature;
 use super::{trig, Model};
 
 /// One piece of the floor.
@@ -34,8 +33,6 @@ pub enum FloorPiece {
 #[derive(Debug, Clone)]
 pub struct RhsFloor {
     model: Model,
-    quad: Quadrature,
-    n: usize,
     theta: Vec<f64>,
     s: Vec<f64>,
     c: Vec<f64>,
@@ -53,11 +50,11 @@ pub struct RhsFloor {
 impl RhsFloor {
     /// The floor at the model's N and quadrature, with smooth made-up node values.
     pub fn new(model: &Model) -> RhsFloor {
-        let quad = model.quadrature().clone();
         let mut model = model.clone();
         let (q, p): (Vec<f64>, Vec<f64>) = (1..=model.modes()).map(|r| (0.8 / (r * r) as f64, 5.0 / (r * r) as f64)).unzip();
         let mut a = vec![0.0; q.len()];
         model.acceleration(&q, &p, &super::Loads::steady(10.0, 10.0, 1.0), &mut a).expect("a state of the limit cycle");
+        let quad = model.quadrature();
         let (n, nq) = (model.modes(), quad.len());
         let m = 2 * n + 2;
         let p = quad.per_panel;
@@ -78,21 +75,19 @@ impl RhsFloor {
             mass,
             coefficients: (0..3 * nq).map(|k| ((k * 7) % 11) as f64 / 5.0 - 1.0).collect(),
             force: vec![0.0; n],
-            quad,
-            n,
             model,
         }
     }
 
     /// Do one piece once.
     pub fn run(&mut self, piece: FloorPiece) {
-        let (n, nq) = (self.n, self.quad.len());
+        let (n, nq) = (self.model.modes(), self.model.quadrature().len());
         let m = 2 * n + 2;
         match piece {
             FloorPiece::SinCos => trig::sincos_all(&self.theta, &mut self.s, &mut self.c),
-            FloorPiece::Cumulatives => self.quad.cumulative_columns(&self.integrands, &mut self.cumulatives, m),
+            FloorPiece::Cumulatives => self.model.quadrature().cumulative_columns(&self.integrands, &mut self.cumulatives, m),
             FloorPiece::CumulativesGemm => {
-                let p = self.quad.per_panel;
+                let p = self.model.quadrature().per_panel;
                 for panel in 0..nq / p {
                     let at = panel * p * m;
                     // SAFETY: R is p x p, the panel's f and out p x m, all row-major in bounds.
@@ -159,7 +154,7 @@ impl RhsFloor {
                 self.force.fill(0.0);
                 let (a, b) = self.stacked.split_at(nq * n);
                 for (k, ((ak, bk), y)) in a.chunks_exact(n).zip(b.chunks_exact(n)).zip(self.coefficients.chunks_exact(3)).enumerate() {
-                    let w = self.quad.weights[k];
+                    let w = self.model.quadrature().weights[k];
                     for (j, col) in self.mass.chunks_exact_mut(n).enumerate() {
                         let (wa, wb) = (w * ak[j], w * bk[j]);
                         for ((x, ai), bi) in col[j..].iter_mut().zip(&ak[j..]).zip(&bk[j..]) {

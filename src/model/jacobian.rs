@@ -8,7 +8,6 @@
 
 use nalgebra::{linalg::Cholesky, DMatrix};
 
-use super::dynamics::sincos;
 use super::{Fidelity, Loads, Model, ModelError};
 
 /// `da/dq`, `da/dp` and the acceleration itself.
@@ -29,20 +28,17 @@ impl Model {
         let (n, nq) = (self.modes(), self.quad.len());
         let mut a = vec![0.0; n];
         self.acceleration(q, p, loads, &mut a)?;
-        // acceleration() leaves Phi^c, Phi^s in the cumulatives, theta in th and theta_t in w.
+        // acceleration() leaves Phi^c, Phi^s in the cumulatives and theta_t in w.
         let phic: Vec<f64> = (0..n).flat_map(|i| self.phi_cumulative(i, false)).collect();
         let phis: Vec<f64> = (0..n).flat_map(|i| self.phi_cumulative(i, true)).collect();
-        let th = self.ws.th.clone();
         let w = self.ws.w.clone();
+        // ... and sin, cos of theta at the nodes, the acceleration's own values.
+        let (s, c) = (self.ws.s.clone(), self.ws.c.clone());
         // ... and the Cholesky factor of M(q) in ws.mass (lower triangle; the upper is scratch).
         let chol = Cholesky::pack_dirty(self.ws.mass.clone());
         // K(q) part (bending, field, gravity, follower force): the static Jacobian.
         let mut jq = DMatrix::zeros(n, n);
         self.static_residual(q, &Loads { v_rate: 0.0, ..*loads }, Some(&mut jq))?;
-        let (mut s, mut c) = (vec![0.0; nq], vec![0.0; nq]);
-        for k in 0..nq {
-            (s[k], c[k]) = sincos(th[k]);
-        }
         let phi = &self.phi;
         let wts = &self.quad.weights;
         let cum = |f: &[f64]| {

@@ -1,14 +1,13 @@
 //! sin and cos of theta at every quadrature node at once: a branch-free reduction by pi/2 and
 //! fdlibm's kernel polynomials, written so that the loop vectorises (one lane a node), with the
-//! scalar `libm::sincos` for arguments beyond the reduction's exact range. Within 1 ulp of the
-//! correctly rounded values for |x| <= 2^20 pi/2 (tests below).
+//! scalar `libm::sincos` for arguments beyond the reduction's exact range (|x| > 1e6). Within
+//! 1 ulp of libm's values, relative to max(|value|, 1/2) (tests below).
 
 /// Largest |x| the three-part Cody-Waite reduction handles exactly (`n * PIO2_1` exact for
 /// |n| < 2^20); beyond it the node falls back to `libm::sincos`.
 const REDUCTION_LIMIT: f64 = 1.0e6;
 
-/// pi/2 in three parts of 33, 33 and 53 bits (fdlibm's `pio2_1`, `pio2_2`, `pio2_3`) and the
-/// tail of the third.
+/// pi/2 in three parts of 33 bits each (fdlibm's `pio2_1`, `pio2_2`, `pio2_3`).
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
@@ -132,17 +131,15 @@ mod tests {
         xs.extend([0.0, -0.0, 1e-300, 1e-8, 3.0e5, -7.7e5, 1.0e6, 2.5e6, 1e300, f64::NAN, f64::INFINITY]);
         let (mut s, mut c) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
         sincos_all(&xs, &mut s, &mut c);
-        let mut worst = 0.0f64;
         for (k, &x) in xs.iter().enumerate() {
             let (ls, lc) = libm::sincos(x);
             if x.is_nan() || x.is_infinite() {
                 assert!(s[k].is_nan() && c[k].is_nan(), "{x}");
                 continue;
             }
-            // Relative to max(|value|, 1e-3 ... ) near the zeros the absolute error is what counts.
+            // Relative to max(|value|, 1/2): near a zero the absolute error is what counts.
             let es = (s[k] - ls).abs() / f64::EPSILON / ls.abs().max(0.5);
             let ec = (c[k] - lc).abs() / f64::EPSILON / lc.abs().max(0.5);
-            worst = worst.max(es).max(ec);
             assert!(es <= 1.0 && ec <= 1.0, "x = {x}: ({}, {}) against libm ({ls}, {lc})", s[k], c[k]);
             assert!(ulps(s[k] * s[k] + c[k] * c[k], 1.0) <= 4.0, "x = {x}");
         }

@@ -12,7 +12,7 @@ use crate::{cargo, run, target_dir, Result};
 
 /// Committed instructions of one right-hand side: (N, build, instructions), measured with
 /// `cargo xtask rhs-budget` (rustc 1.95, the release profile).
-const BUDGET: [(usize, &str, u64); 4] = [(3, "rhs", 6_512), (12, "rhs", 64_828), (3, "portable", 11_677), (12, "portable", 115_856)];
+const BUDGET: [(usize, &str, u64); 4] = [(3, "rhs", 6_513), (12, "rhs", 64_597), (3, "portable", 11_678), (12, "portable", 115_625)];
 
 /// Largest growth over a committed figure that passes.
 const TOLERANCE: f64 = 0.10;
