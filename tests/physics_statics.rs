@@ -164,3 +164,29 @@ fn non_convergence_is_an_error() {
     let r = m.static_equilibrium(&Loads::steady(f64::NAN, 1.0, 0.0), None);
     assert!(r.unwrap_err().to_string().contains("not a finite number"));
 }
+
+/// The damping matrix C^d of `linearise` (M21's closed form from the cumulatives Phi^c, Phi^s)
+/// equals the central difference of N with unit steps in p, which is exact because N is
+/// quadratic in p: to 1e-13 of its largest entry, with damping mu, at N = 3, 8 (the assembly
+/// for N known at compile time) and 12 (the tiled one), S = 1..3, at rest and with flow.
+#[test]
+fn damping_matrix_equals_the_exact_difference_of_the_force() {
+    for (s, n, v, p, alpha) in [(1u32, 3, 4.0, 10.0, PI / 3.0), (2, 8, 7.0, 15.0, 2.0), (3, 12, 5.0, 8.0, 1.0), (1, 8, 0.0, 12.0, 2.5)] {
+        let mut m = model(Params { segments: s, mu: 0.01, ..Params::PAPER }, n);
+        let loads = Loads::steady(v, p, alpha);
+        let q = m.static_equilibrium(&loads, None).unwrap().q;
+        let lin = m.linearise(&q, &loads).unwrap();
+        let mut cd = DMatrix::zeros(n, n);
+        let mut e = vec![0.0; n];
+        for j in 0..n {
+            e[j] = 1.0;
+            let plus = m.generalized_forces(&q, &e, &loads).unwrap();
+            e[j] = -1.0;
+            let minus = m.generalized_forces(&q, &e, &loads).unwrap();
+            e[j] = 0.0;
+            cd.set_column(j, &(0.5 * (plus - minus)));
+        }
+        let err = max_abs(&(&cd - &lin.damping)) / max_abs(&cd);
+        assert!(err < 1e-13, "S={s} N={n} v={v}: C^d off the difference by {err:.1e}");
+    }
+}

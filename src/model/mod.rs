@@ -8,6 +8,7 @@ pub mod basis;
 pub mod branches;
 pub mod control;
 pub mod dynamics;
+pub mod eigenvalues;
 pub mod floor;
 pub mod jacobian;
 pub mod kinematics;

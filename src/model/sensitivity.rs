@@ -377,14 +377,22 @@ impl Model {
         Ok(self.linearisation_derivative_exact(q, &steady, d))
     }
 
-    /// M34 for the exact model.
+    /// M34 for the exact model: the cumulatives Phi^c_i, Phi^s_i (M11) and their derivatives
+    /// along d in two passes of [`super::quadrature::Quadrature::cumulative_columns`], the
+    /// matrices by rank-one updates node by node.
     fn linearisation_derivative_exact(&mut self, q: &[f64], loads: &Loads, d: &[f64]) -> Linearisation {
         let (n, nq) = (self.modes(), self.quad.len());
         let th1 = self.fill_theta(q);
         let dth1: f64 = d.iter().zip(&self.phi_tip).map(|(a, b)| a * b).sum();
         let phi = &self.phi;
-        let dth: Vec<f64> = (0..nq).map(|k| (0..n).map(|l| d[l] * phi[l * nq + k]).sum()).collect();
-        let (s, c): (Vec<f64>, Vec<f64>) = self.ws.th.iter().map(|&t| sincos(t)).unzip();
+        let mut dth = vec![0.0; nq];
+        for (row, &dl) in phi.chunks_exact(nq).zip(d) {
+            for (t, r) in dth.iter_mut().zip(row) {
+                *t += r * dl;
+            }
+        }
+        let (mut s, mut c) = (vec![0.0; nq], vec![0.0; nq]);
+        super::trig::sincos_all(&self.ws.th, &mut s, &mut c);
         let (sa, ca) = loads.alpha.sin_cos();
         let (s1, c1) = th1.sin_cos();
         let (pl, v2, gam) = (loads.p, loads.v * loads.v, self.params.gamma);
@@ -407,45 +415,55 @@ impl Model {
                 dk[(i, j)] = super::dynamics::dot3(pi, pj, &diff) + hi * self.phi_tip[j];
             }
         }
-        // Phi^c, Phi^s (M11) and their derivatives along d: dPhi^c_i = -C(phi_i sin th dth),
-        // dPhi^s_i = C(phi_i cos th dth).
-        let cum = |f: Vec<f64>| {
-            let mut out = vec![0.0; nq];
-            self.quad.cumulative(&f, &mut out);
-            out
-        };
-        let mut families = Vec::with_capacity(n);
-        for i in 0..n {
-            let pi = &phi[i * nq..(i + 1) * nq];
-            let pc = cum((0..nq).map(|k| pi[k] * c[k]).collect());
-            let ps = cum((0..nq).map(|k| pi[k] * s[k]).collect());
-            let dpc = cum((0..nq).map(|k| -pi[k] * s[k] * dth[k]).collect());
-            let dps = cum((0..nq).map(|k| pi[k] * c[k] * dth[k]).collect());
-            families.push((pc, ps, dpc, dps));
-        }
-        let dot3 = super::dynamics::dot3;
-        let mut dm = DMatrix::zeros(n, n);
-        for i in 0..n {
-            let (pci, psi, dpci, dpsi) = &families[i];
-            for j in 0..=i {
-                let (pcj, psj, dpcj, dpsj) = &families[j];
-                let x = dot3(w, dpci, pcj) + dot3(w, pci, dpcj) + dot3(w, dpsi, psj) + dot3(w, psi, dpsj);
-                dm[(i, j)] = x;
-                dm[(j, i)] = x;
+        // Phi^c, Phi^s (M11) and their derivatives along d, dPhi^c_i = -C(phi_i sin th dth) and
+        // dPhi^s_i = C(phi_i cos th dth): node-major, 2N columns each.
+        let m = 2 * n;
+        let (mut f, mut df) = (vec![0.0; nq * m], vec![0.0; nq * m]);
+        for k in 0..nq {
+            let row = &self.phi_nodes[k * n..(k + 1) * n];
+            let (fk, dfk) = (&mut f[k * m..(k + 1) * m], &mut df[k * m..(k + 1) * m]);
+            for (i, &p) in row.iter().enumerate() {
+                fk[i] = p * c[k];
+                fk[n + i] = p * s[k];
+                dfk[i] = -p * s[k] * dth[k];
+                dfk[n + i] = p * c[k] * dth[k];
             }
         }
-        // C^d (M21): 2 v sqrt(beta) Int [Phi^s_i sin th + Phi^c_i cos th] phi_j, differentiated.
+        let (mut cf, mut cdf) = (vec![0.0; nq * m], vec![0.0; nq * m]);
+        self.quad.cumulative_columns(&f, &mut cf, m);
+        self.quad.cumulative_columns(&df, &mut cdf, m);
+        // dM_ij = Int [dPhi^c_i Phi^c_j + Phi^c_i dPhi^c_j + dPhi^s_i Phi^s_j + Phi^s_i dPhi^s_j]
+        // (the lower triangle, then mirrored) and dC^d of M21's C^d = 2 v sqrt(beta)
+        // Int [Phi^s_i sin th + Phi^c_i cos th] phi_j.
         let cor = 2.0 * loads.v * self.params.beta.sqrt();
-        let mut dc = DMatrix::zeros(n, n);
-        if cor != 0.0 {
-            for i in 0..n {
-                let (pci, psi, dpci, dpsi) = &families[i];
-                let row: Vec<f64> = (0..nq)
-                    .map(|k| cor * w[k] * (dpsi[k] * s[k] + psi[k] * c[k] * dth[k] + dpci[k] * c[k] - pci[k] * s[k] * dth[k]))
-                    .collect();
-                for j in 0..n {
-                    dc[(i, j)] = super::dynamics::dot2(&phi[j * nq..(j + 1) * nq], &row);
+        let (mut dm, mut dc) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        let mut row = vec![0.0; n];
+        for k in 0..nq {
+            let (g, dg) = (&cf[k * m..(k + 1) * m], &cdf[k * m..(k + 1) * m]);
+            let (pc, ps, dpc, dps) = (&g[..n], &g[n..], &dg[..n], &dg[n..]);
+            let wk = w[k];
+            for j in 0..n {
+                let (a, b, da, db) = (wk * pc[j], wk * ps[j], wk * dpc[j], wk * dps[j]);
+                for i in j..n {
+                    dm[(i, j)] += dpc[i] * a + pc[i] * da + dps[i] * b + ps[i] * db;
                 }
+            }
+            if cor != 0.0 {
+                let ck = cor * wk;
+                for (i, r) in row.iter_mut().enumerate() {
+                    *r = ck * (dps[i] * s[k] + ps[i] * c[k] * dth[k] + dpc[i] * c[k] - pc[i] * s[k] * dth[k]);
+                }
+                let phik = &self.phi_nodes[k * n..(k + 1) * n];
+                for (j, &pj) in phik.iter().enumerate() {
+                    for (i, &r) in row.iter().enumerate() {
+                        dc[(i, j)] += r * pj;
+                    }
+                }
+            }
+        }
+        for j in 0..n {
+            for i in j + 1..n {
+                dm[(j, i)] = dm[(i, j)];
             }
         }
         Linearisation { mass: dm, damping: dc, stiffness: dk }

@@ -1,12 +1,15 @@
 //! Linear stability about a static equilibrium (paper eq. 27-30, docs/model.md M21-M23):
-//! `M^d q_tt + C^d q_t + K^d q = 0`, eigenvalues of `[[0, I], [-M^-1 K, -M^-1 C]]`, and the
+//! `M^d q_tt + C^d q_t + K^d q = 0`, eigenvalues of `[[0, I], [-M^-1 K, -M^-1 C]]` (by
+//! [`super::eigenvalues`]), and the
 //! critical flow velocity by a scan plus bisection on the largest real part.
 
-use nalgebra::{linalg::Schur, Complex, DMatrix};
+use nalgebra::{Complex, DMatrix};
+
+use super::eigenvalues::{eigenvalues_in_place, EigenvalueError};
 use thiserror::Error;
 
 use super::statics::StaticsError;
-use super::{Loads, Model, ModelError};
+use super::{Fidelity, Loads, Model, ModelError};
 
 /// Why a stability analysis failed.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -15,7 +18,7 @@ pub enum StabilityError {
     Model(#[from] ModelError),
     #[error(transparent)]
     Statics(#[from] StaticsError),
-    /// The real Schur decomposition did not converge.
+    /// The QR iteration for the eigenvalues did not converge.
     #[error("the eigenvalue iteration did not converge")]
     EigenNoConvergence,
 }
@@ -38,9 +41,13 @@ impl Linearisation {
 
     /// Eigenvalues Omega of the first-order system, sorted by decreasing real part.
     pub fn eigenvalues(&self) -> Result<Vec<Complex<f64>>, StabilityError> {
-        let a = self.state_matrix()?;
-        let schur = Schur::try_new(a, f64::EPSILON, 10_000).ok_or(StabilityError::EigenNoConvergence)?;
-        let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().cloned().collect();
+        let mut a = self.state_matrix()?;
+        let n = a.nrows();
+        let mut ev = vec![Complex::new(0.0, 0.0); n];
+        eigenvalues_in_place(a.as_mut_slice(), n, &mut ev).map_err(|e| match e {
+            EigenvalueError::NonFinite => StabilityError::Model(ModelError::NonFinite { what: "state matrix" }),
+            EigenvalueError::NoConvergence => StabilityError::EigenNoConvergence,
+        })?;
         if ev.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
             return Err(ModelError::NonFinite { what: "eigenvalues" }.into());
         }
@@ -101,12 +108,19 @@ impl StabilityReport {
 
 impl Model {
     /// `M^d`, `C^d`, `K^d` at the equilibrium `q_s` (eq. 30, corrected: v^2 in the last term of K).
-    /// C^d is exact: N is a quadratic polynomial in p, so its central difference with unit steps
-    /// is its derivative at p = 0.
+    /// For the exact model C^d is M21's closed form, from the cumulatives Phi^c, Phi^s (M11) the
+    /// mass matrix leaves; for the cubic model it is the central difference of N with unit steps
+    /// in p, exact because N is a quadratic polynomial in p.
     pub fn linearise(&mut self, q_s: &[f64], loads: &Loads) -> Result<Linearisation, ModelError> {
         let n = self.disc.modes;
         let steady = Loads { v_rate: 0.0, ..*loads };
         let mass = self.mass_matrix(q_s)?;
+        if self.fidelity == Fidelity::Exact {
+            let damping = self.damping_matrix(steady.v);
+            let mut stiffness = DMatrix::zeros(n, n);
+            self.static_residual(q_s, &steady, Some(&mut stiffness))?;
+            return Ok(Linearisation { mass, damping, stiffness });
+        }
         let mut stiffness = DMatrix::zeros(n, n);
         self.static_residual(q_s, &steady, Some(&mut stiffness))?;
         let mut damping = DMatrix::zeros(n, n);
@@ -120,6 +134,35 @@ impl Model {
             damping.set_column(j, &(0.5 * (plus - minus)));
         }
         Ok(Linearisation { mass, damping, stiffness })
+    }
+
+    /// C^d of M21, `2 v sqrt(beta) Int [Phi^s_i sin th + Phi^c_i cos th] phi_j + mu (lambda_i^2 / 2)
+    /// delta_ij`, from the cumulatives and the sin and cos of the last exact evaluation (at q_s).
+    fn damping_matrix(&self, v: f64) -> DMatrix<f64> {
+        let (n, nq) = (self.disc.modes, self.quad.len());
+        let m = 2 * n + 2;
+        let cor = 2.0 * v * self.params.beta.sqrt();
+        let mut damping = DMatrix::zeros(n, n);
+        if cor != 0.0 {
+            let ws = &self.ws;
+            let mut row = vec![0.0; n];
+            for (k, g) in ws.cumulatives.chunks_exact(m).take(nq).enumerate() {
+                let (s, c, wk) = (ws.s[k], ws.c[k], cor * self.quad.weights[k]);
+                for (i, r) in row.iter_mut().enumerate() {
+                    *r = wk * (g[n + i] * s + g[i] * c);
+                }
+                let phi = &self.phi_nodes[k * n..(k + 1) * n];
+                for (j, &pj) in phi.iter().enumerate() {
+                    for (i, &r) in row.iter().enumerate() {
+                        damping[(i, j)] += r * pj;
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            damping[(i, i)] += self.params.mu * self.half_lambda_sq[i];
+        }
+        damping
     }
 
     /// Stability of the equilibrium `q_s` under steady `loads`.

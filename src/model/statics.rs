@@ -105,33 +105,33 @@ impl Model {
         }
         let mut k_vec = DVector::zeros(n);
         for i in 0..n {
-            let ph = &self.phi[i * nq..(i + 1) * nq];
-            let mut r = self.half_lambda_sq[i] * q[i];
-            for k in 0..nq {
-                r += ph[k] * ws.s[k];
-            }
-            k_vec[i] = r;
+            k_vec[i] = self.half_lambda_sq[i] * q[i] + super::dynamics::dot2(&self.phi[i * nq..(i + 1) * nq], &ws.s[..nq]);
         }
         if let Some(jac) = jacobian {
             if jac.nrows() != n || jac.ncols() != n {
                 *jac = DMatrix::zeros(n, n);
             }
+            // The symmetric part Int phi_i phi_j (g - h) once per pair, then the follower's
+            // Int phi_i h phi_j(1) and the bending term.
+            for (t, (g, h)) in ws.tmp.iter_mut().zip(ws.c.iter().zip(&ws.w)) {
+                *t = g - h;
+            }
             for i in 0..n {
                 let pi = &self.phi[i * nq..(i + 1) * nq];
-                // Int phi_i h: multiplies phi_j(1).
-                let hi: f64 = (0..nq).map(|k| pi[k] * ws.w[k]).sum();
-                for j in 0..n {
+                for j in 0..=i {
                     let pj = &self.phi[j * nq..(j + 1) * nq];
-                    let mut a = 0.0;
-                    for k in 0..nq {
-                        a += pi[k] * pj[k] * (ws.c[k] - ws.w[k]);
-                    }
-                    a += hi * self.phi_tip[j];
-                    if i == j {
-                        a += self.half_lambda_sq[i];
-                    }
+                    let a = super::dynamics::dot3(&ws.tmp[..nq], pi, pj);
                     jac[(i, j)] = a;
+                    jac[(j, i)] = a;
                 }
+            }
+            for i in 0..n {
+                // Int phi_i h: multiplies phi_j(1).
+                let hi = super::dynamics::dot2(&self.phi[i * nq..(i + 1) * nq], &ws.w[..nq]);
+                for j in 0..n {
+                    jac[(i, j)] += hi * self.phi_tip[j];
+                }
+                jac[(i, i)] += self.half_lambda_sq[i];
             }
         }
         if k_vec.iter().any(|x| !x.is_finite()) {
