@@ -197,11 +197,11 @@ fn hessenberg_qr(h: &mut [f64], n: usize, out: &mut [Complex<f64>]) -> Result<()
             }
             k_defl += 1;
             // The shifts: the eigenvalues of the trailing 2 x 2 block, or exceptional ones.
-            let (h11, h12, h21, h22) = if k_defl % (2 * KEXSH) == 0 {
+            let (h11, h12, h21, h22) = if k_defl.is_multiple_of(2 * KEXSH) {
                 let s = h[idx(iu, iu - 1)].abs() + h[idx(iu - 1, iu - 2)].abs();
                 let h11 = DAT1 * s + h[idx(iu, iu)];
                 (h11, DAT2 * s, s, h11)
-            } else if k_defl % KEXSH == 0 {
+            } else if k_defl.is_multiple_of(KEXSH) {
                 let s = h[idx(l + 1, l)].abs() + h[idx(l + 2, l + 1)].abs();
                 let h11 = DAT1 * s + h[idx(l, l)];
                 (h11, DAT2 * s, s, h11)
