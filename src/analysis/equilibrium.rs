@@ -43,27 +43,47 @@ pub(super) struct Followed {
     stiffness: DMatrix<f64>,
     /// Steps since `stiffness` was computed.
     since_refresh: usize,
-    /// The followed equilibrium before this one, if it was carried here (the secant
-    /// predictor's other point).
-    before: Option<(LoadKey, Vec<f64>)>,
+    /// The followed equilibria up to this one, oldest first, while each was carried from the
+    /// one before (the predictor's points, at most [`PREDICTOR_POINTS`]).
+    history: Vec<(LoadKey, Vec<f64>)>,
 }
 
-/// q at `key` on the line through the equilibria `(k0, q0)` and `(k1, q1)`, if the three loads
-/// lie on one line (a ramp or sweep); None otherwise.
-fn secant(k0: LoadKey, q0: &[f64], k1: LoadKey, q1: &[f64], key: LoadKey) -> Option<Vec<f64>> {
-    let d0 = [k1.0 - k0.0, k1.1 - k0.1, k1.2 - k0.2];
-    let d1 = [key.0 - k1.0, key.1 - k1.1, key.2 - k1.2];
-    let n0: f64 = d0.iter().map(|x| x * x).sum();
-    if n0 == 0.0 {
+/// q at `key` extrapolated along the line of the last followed equilibria `history` (oldest
+/// first, `(k1, q1)` the newest) when they and `key` lie on one line in the loads (a ramp or
+/// sweep): the secant through two, the parabola through three (its error is of the order of the
+/// step cubed); None otherwise.
+fn extrapolate(history: &[(LoadKey, Vec<f64>)], key: LoadKey) -> Option<Vec<f64>> {
+    let (k1, q1) = history.last()?;
+    if history.len() < 2 {
         return None;
     }
-    let t = d0.iter().zip(&d1).map(|(a, b)| a * b).sum::<f64>() / n0;
-    let off = d0.iter().zip(&d1).map(|(a, b)| (b - t * a).abs()).fold(0.0, f64::max);
-    if !t.is_finite() || off > 1e-9 * d1.iter().fold(0.0f64, |m, x| m.max(x.abs())) {
+    let d = [key.0 - k1.0, key.1 - k1.1, key.2 - k1.2];
+    let norm = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if norm == 0.0 {
         return None;
     }
-    Some(q1.iter().zip(q0).map(|(a, b)| a + t * (a - b)).collect())
+    // The coordinate of each point along the line through the newest point and `key`.
+    let mut s = Vec::with_capacity(history.len());
+    for (k, _) in history {
+        let r = [k.0 - k1.0, k.1 - k1.1, k.2 - k1.2];
+        let along = r.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>() / norm;
+        let off = r.iter().zip(&d).map(|(a, b)| (a - along * b / norm).abs()).fold(0.0, f64::max);
+        if off > 1e-9 * norm.max(along.abs()) {
+            return None;
+        }
+        s.push(along);
+    }
+    // Lagrange weights at s = norm (the new loads) through the points' coordinates.
+    let weights: Vec<f64> =
+        (0..s.len()).map(|i| (0..s.len()).filter(|&j| j != i).map(|j| (norm - s[j]) / (s[i] - s[j])).product()).collect();
+    if weights.iter().any(|w| !w.is_finite()) {
+        return None;
+    }
+    Some((0..q1.len()).map(|k| history.iter().zip(&weights).map(|((_, q), w)| w * q[k]).sum()).collect())
 }
+
+/// Equilibria the predictor extrapolates from: three, a parabola along the loads' motion.
+const PREDICTOR_POINTS: usize = 3;
 
 impl Tracker {
     /// The branch rule's equilibrium at `key` with its margin (computed, carried or cached).
@@ -106,11 +126,11 @@ impl Tracker {
                 let det_positive = stiffness.clone().lu().determinant() > 0.0;
                 Followed {
                     key,
+                    history: vec![(key, eq.q.clone())],
                     value: Equilibrium { q: eq.q, stable: eq.stable, margin },
                     det_positive,
                     stiffness,
                     since_refresh: 0,
-                    before: None,
                 }
             }
         };
@@ -157,9 +177,9 @@ impl Tracker {
         let from = Loads::steady(prev.key.0, prev.key.1, prev.key.2);
         let loads = Loads::steady(v, p, alpha);
         let q0 = &prev.value.q;
-        // Predictor: the secant through the last two equilibria along a ramp, else the tangent
+        // Predictor: the parabola (or secant) through the last equilibria along a ramp, else the tangent
         // K_q dq = -sum_k dK/dlambda_k dlambda_k at the last one.
-        let guess = match prev.before.as_ref().and_then(|(k, q)| secant(*k, q, prev.key, q0, key)) {
+        let guess = match extrapolate(&prev.history, key) {
             Some(g) => g,
             None => {
                 let mut rhs = DVector::zeros(q0.len());
@@ -213,7 +233,8 @@ impl Tracker {
         if (v < v_cr) != stable {
             return Err("the stability does not match the side of the critical flow");
         }
-        let before = Some((prev.key, q0.clone()));
-        Ok(Followed { key, value: Equilibrium { q, stable, margin }, det_positive, stiffness, since_refresh, before })
+        let history =
+            prev.history.iter().skip(prev.history.len().saturating_sub(PREDICTOR_POINTS - 1)).cloned().chain([(key, q.clone())]).collect();
+        Ok(Followed { key, value: Equilibrium { q, stable, margin }, det_positive, stiffness, since_refresh, history })
     }
 }
