@@ -36,35 +36,10 @@ const PREDICTOR_POINTS: usize = 3;
 /// v_cr and the equilibrium at `key` extrapolated from the last crossings `history` (oldest
 /// first) when they and `key` lie on one line in the field (a sweep); None otherwise.
 fn predict(history: &[(FieldKey, f64, Vec<f64>)], key: FieldKey) -> Option<(f64, Vec<f64>)> {
-    let (last, _, _) = history.last()?;
-    if history.len() < 2 {
-        return None;
-    }
-    let d = (key.0 - last.0, key.1 - last.1);
-    let norm = d.0.hypot(d.1);
-    if norm == 0.0 {
-        return None;
-    }
-    // The coordinate of each point along the line through the last point and the new field.
-    let mut s = Vec::with_capacity(history.len());
-    for (f, _, _) in history {
-        let r = (f.0 - last.0, f.1 - last.1);
-        let along = (r.0 * d.0 + r.1 * d.1) / norm;
-        if (r.0 - along * d.0 / norm).hypot(r.1 - along * d.1 / norm) > 1e-9 * norm.max(along.abs()) {
-            return None;
-        }
-        s.push(along);
-    }
-    // Lagrange weights at s = norm (the new field) through the points' coordinates.
-    let weights: Vec<f64> =
-        (0..s.len()).map(|i| (0..s.len()).filter(|&j| j != i).map(|j| (norm - s[j]) / (s[i] - s[j])).product()).collect();
-    if weights.iter().any(|w| !w.is_finite()) {
-        return None;
-    }
-    let v = history.iter().zip(&weights).map(|((_, v, _), w)| w * v).sum();
-    let n = history[0].2.len();
-    let q = (0..n).map(|k| history.iter().zip(&weights).map(|((_, _, q), w)| w * q[k]).sum()).collect();
-    Some((v, q))
+    let points: Vec<[f64; 2]> = history.iter().map(|(f, _, _)| [f.0, f.1]).collect();
+    let w = super::predictor::weights(&points, [key.0, key.1])?;
+    let v = history.iter().zip(&w).map(|((_, v, _), w)| w * v).sum();
+    Some((v, super::predictor::combine(&w, history.iter().map(|(_, _, q)| &q[..]))))
 }
 
 /// A Hopf crossing: v_cr, the equilibrium there and the crossing eigenvalue (Im > 0).

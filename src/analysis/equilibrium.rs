@@ -48,38 +48,12 @@ pub(super) struct Followed {
     history: Vec<(LoadKey, Vec<f64>)>,
 }
 
-/// q at `key` extrapolated along the line of the last followed equilibria `history` (oldest
-/// first, `(k1, q1)` the newest) when they and `key` lie on one line in the loads (a ramp or
-/// sweep): the secant through two, the parabola through three (its error is of the order of the
-/// step cubed); None otherwise.
+/// q at `key` extrapolated from the last followed equilibria `history` (oldest first) when
+/// they and `key` lie on one line in the loads (a ramp or sweep); None otherwise.
 fn extrapolate(history: &[(LoadKey, Vec<f64>)], key: LoadKey) -> Option<Vec<f64>> {
-    let (k1, q1) = history.last()?;
-    if history.len() < 2 {
-        return None;
-    }
-    let d = [key.0 - k1.0, key.1 - k1.1, key.2 - k1.2];
-    let norm = d.iter().map(|x| x * x).sum::<f64>().sqrt();
-    if norm == 0.0 {
-        return None;
-    }
-    // The coordinate of each point along the line through the newest point and `key`.
-    let mut s = Vec::with_capacity(history.len());
-    for (k, _) in history {
-        let r = [k.0 - k1.0, k.1 - k1.1, k.2 - k1.2];
-        let along = r.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>() / norm;
-        let off = r.iter().zip(&d).map(|(a, b)| (a - along * b / norm).abs()).fold(0.0, f64::max);
-        if off > 1e-9 * norm.max(along.abs()) {
-            return None;
-        }
-        s.push(along);
-    }
-    // Lagrange weights at s = norm (the new loads) through the points' coordinates.
-    let weights: Vec<f64> =
-        (0..s.len()).map(|i| (0..s.len()).filter(|&j| j != i).map(|j| (norm - s[j]) / (s[i] - s[j])).product()).collect();
-    if weights.iter().any(|w| !w.is_finite()) {
-        return None;
-    }
-    Some((0..q1.len()).map(|k| history.iter().zip(&weights).map(|((_, q), w)| w * q[k]).sum()).collect())
+    let points: Vec<[f64; 3]> = history.iter().map(|(k, _)| [k.0, k.1, k.2]).collect();
+    let w = super::predictor::weights(&points, [key.0, key.1, key.2])?;
+    Some(super::predictor::combine(&w, history.iter().map(|(_, q)| &q[..])))
 }
 
 /// Equilibria the predictor extrapolates from: three, a parabola along the loads' motion.

@@ -9,6 +9,7 @@
 //! - [`equilibrium`]: the followed equilibrium of the current loads and its stability margin
 //! - [`census`]: the set of stable equilibria at the current loads
 //! - [`accuracy`]: the discretisation error estimates from trackers at N and 2N + 2
+//! - `predictor`: the trackers' extrapolation along a sweep
 //!
 //! The trackers are derived data: never part of an FMU state, rebuilt (by one full search)
 //! after a restore.
@@ -18,6 +19,7 @@ pub mod cache;
 pub mod census;
 pub mod crossing;
 pub mod equilibrium;
+mod predictor;
 
 use crate::model::branches::{BranchError, PathOptions};
 use crate::model::sensitivity::{CriticalSensitivity, SensitivityError};
