@@ -332,15 +332,16 @@ fn fresh_or_unknown(config: &SimConfig, l: &Loads) -> (Outputs, Vec<&'static str
 }
 
 /// Beyond the validated |P| <= 20 (src/fmu/plausibility.rs, VALIDATED_P): a field sweep P 20 ->
-/// 100 and back in steps of 1 at v = 3, alpha = 2, and an alpha sweep through a full turn in
-/// 5-degree steps at P = 60, v = 2, for S = 1..4, every output of the tracker against a fresh
-/// instance with the tolerances of the module's header. This is the check a larger VALIDATED_P
-/// needs; it does not hold yet (docs/fmu.md, "Validated ranges": 18 of the 936 points differ, in
-/// the census of stable equilibria, in v_cr where a fold moves below the tracked Hopf point, and in
-/// the tip error where N = 8 follows another branch), so it is run on request:
-/// `cargo test --test analysis_tracking -- --ignored` (about 7 min).
+/// 100 and back in steps of 1 at v = 3, alpha = 2, an alpha sweep through a full turn in
+/// 5-degree steps at P = 60, v = 2, and two sweeps in steps the trackers carry (P 40 -> 46 by 0.1;
+/// alpha 2.9 -> 3.4 by 0.02 rad at P = 60), for S = 1..4, every output of the tracker against a
+/// fresh instance with the tolerances of the module's header. This is the check a larger
+/// VALIDATED_P needs; it does not hold yet (docs/fmu.md, "Beyond |P| = 20": 3 of the 1,284 points
+/// differ, all in the census of stable equilibria at S = 4 near alpha = pi, where a second stable
+/// equilibrium is born within the census's trust distance of its last search), so it is run on
+/// request: `cargo test --release --test analysis_tracking -- --ignored` (about 6 min).
 #[test]
-#[ignore = "the trackers differ from a fresh instance at 18 of 936 strong-field points (docs/fmu.md, Beyond |P| = 20)"]
+#[ignore = "the census differs from a fresh instance at 3 of 1284 strong-field points (docs/fmu.md, Beyond |P| = 20)"]
 fn tracked_outputs_equal_a_fresh_simulation_at_strong_fields() {
     let sweep = |n: usize, f: &dyn Fn(f64) -> Loads| -> Vec<Loads> { (0..n).map(|k| f(k as f64 / (n - 1) as f64)).collect() };
     let mut failures = Vec::new();
@@ -349,6 +350,9 @@ fn tracked_outputs_equal_a_fresh_simulation_at_strong_fields() {
         let scenes = [
             ("field sweep", sweep(161, &|x| Loads::steady(3.0, 20.0 + 80.0 * (1.0 - (2.0 * x - 1.0).abs()), 2.0))),
             ("alpha sweep", sweep(73, &|x| Loads::steady(2.0, 60.0, 2.0 * PI * x))),
+            // Steps inside the trust regions, so that the trackers carry their answers.
+            ("fine field sweep", sweep(61, &|x| Loads::steady(3.0, 40.0 + 6.0 * x, 2.0))),
+            ("fine alpha sweep", sweep(26, &|x| Loads::steady(2.0, 60.0, 2.9 + 0.5 * x))),
         ];
         for (name, points) in scenes {
             let config = config(s);

@@ -27,6 +27,15 @@ pub fn load_key(loads: &Loads) -> LoadKey {
     (loads.v, loads.p, loads.alpha)
 }
 
+/// Whether the field angle reaches a multiple of pi between `a` and `b` (either end included):
+/// the field along the pipe's axis, where an axial magnetisation makes the problem mirror
+/// symmetric and the branch rule picks a side of its own, so that no tracker carries an answer
+/// across it.
+pub fn reaches_axis(a: f64, b: f64) -> bool {
+    use std::f64::consts::PI;
+    (a / PI).floor() != (b / PI).floor() || a.rem_euclid(PI) == 0.0 || b.rem_euclid(PI) == 0.0
+}
+
 /// How far (in each load) a tracked answer may move from the last full search before the
 /// search is run again: the largest steps of the branch rule's own continuation
 /// ([`crate::model::branches::PathOptions`]), so that a tracker never spans more of the load
@@ -35,8 +44,8 @@ pub fn load_key(loads: &Loads) -> LoadKey {
 pub struct TrustRegion {
     /// Largest distance in v.
     pub v: f64,
-    /// Largest distance in P for |P| <= 10; beyond, it grows with |P| / 10 (the stiffness grows
-    /// like P, as the continuation's step does).
+    /// Largest distance in P, at every |P| (the fresh continuation's step grows with |P| beyond
+    /// 10; a tracker's reach does not: births of folds and equilibria come closer together there).
     pub p: f64,
     /// Largest distance in alpha (rad).
     pub alpha: f64,
@@ -59,7 +68,7 @@ pub const EQUILIBRIUM_STEP: TrustRegion = TrustRegion { v: 0.25, p: 0.5, alpha: 
 impl TrustRegion {
     /// The distance from `a` to `b` in units of the region (at most 1: inside).
     pub fn distance(&self, a: LoadKey, b: LoadKey) -> f64 {
-        let p_scale = self.p * (a.1.abs().max(b.1.abs()) / 10.0).max(1.0);
+        let p_scale = self.p;
         let dv = if self.v.is_finite() { (a.0 - b.0).abs() / self.v } else { 0.0 };
         dv.max((a.1 - b.1).abs() / p_scale).max((a.2 - b.2).abs() / self.alpha)
     }

@@ -134,6 +134,9 @@ impl Tracker {
         if !FIELD_TRUST.contains((0.0, prev.anchor.0, prev.anchor.1), (0.0, key.0, key.1)) {
             return Err("the field moved beyond one continuation step of the last full path");
         }
+        if super::cache::reaches_axis(prev.key.1, key.1) {
+            return Err("the field angle reached the pipe's axis (a multiple of pi)");
+        }
         let (p, alpha) = key;
         // The rest equilibrium, by Newton from the last one; still stable at rest.
         let rest_loads = Loads::steady(0.0, p, alpha);

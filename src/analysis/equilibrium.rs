@@ -23,9 +23,6 @@ use crate::simulation::DynamicSettle;
 /// to `PathOptions::tolerance` = 1e-7, and which side a v is on decides `stable`).
 const CROSSING_BAND: f64 = 1e-6;
 
-/// The chord iteration's matrix is recomputed at least every this many steps.
-const REFRESH_EVERY: usize = 4;
-
 /// The chord iteration gives up when a step is more than this fraction of the one before (it
 /// contracts by about the relative change of K_q, small between nearby loads).
 const CHORD_CONTRACTION: f64 = 0.05;
@@ -39,10 +36,8 @@ pub(super) struct Followed {
     pub key: LoadKey,
     pub value: Equilibrium,
     det_positive: bool,
-    /// `K_q` at this or an earlier followed equilibrium (the predictor's and the chord's matrix).
+    /// `K_q` at this equilibrium (the next step's predictor and chord matrix).
     stiffness: DMatrix<f64>,
-    /// Steps since `stiffness` was computed.
-    since_refresh: usize,
     /// The followed equilibria up to this one, oldest first, while each was carried from the
     /// one before (the predictor's points, at most [`PREDICTOR_POINTS`]).
     history: Vec<(LoadKey, Vec<f64>)>,
@@ -104,7 +99,6 @@ impl Tracker {
                     value: Equilibrium { q: eq.q, stable: eq.stable, margin },
                     det_positive,
                     stiffness,
-                    since_refresh: 0,
                 }
             }
         };
@@ -144,6 +138,9 @@ impl Tracker {
         if !EQUILIBRIUM_STEP.contains(prev.key, key) {
             return Err("the loads moved more than one continuation step");
         }
+        if super::cache::reaches_axis(prev.key.2, key.2) {
+            return Err("the field angle reached the pipe's axis (a multiple of pi)");
+        }
         let (v, p, alpha) = key;
         if v == 0.0 || (v - v_cr).abs() <= CROSSING_BAND || (prev.key.0 - v_cr).abs() <= CROSSING_BAND {
             return Err("at rest or at the crossing, where the branch rule decides");
@@ -171,13 +168,13 @@ impl Tracker {
             }
         };
         let step = guess.iter().zip(q0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        // Chord Newton: K_q of the last equilibrium (refreshed every few steps), one residual an
-        // iteration; the full Newton where it contracts too slowly.
-        let (q, mut stiffness, mut since_refresh) = match self.chord(&loads, &guess, &prev.stiffness) {
-            Some(q) if prev.since_refresh < REFRESH_EVERY => (q, prev.stiffness.clone(), prev.since_refresh + 1),
-            _ => {
+        // Chord Newton: K_q of the last equilibrium, one residual an iteration; the full Newton
+        // where it contracts too slowly (its K_q is then the root's).
+        let (q, mut stiffness) = match self.chord(&loads, &guess, &prev.stiffness) {
+            Some(q) => (q, None),
+            None => {
                 let sol = self.model.newton_static(&loads, &guess, NewtonOptions::default()).map_err(|_| "Newton did not converge")?;
-                (sol.q, sol.stiffness, 0)
+                (sol.q, Some(sol.stiffness))
             }
         };
         // The root must stay near the predictor (another branch's roots are far): within the
@@ -191,16 +188,23 @@ impl Tracker {
         // with eigenvalues (whose linearisation brings K_q at the root), that is checked.
         let (stable, margin) = if self.margins {
             let lin = self.model.linearise(&q, &loads).map_err(|_| "no linearisation")?;
-            stiffness = lin.stiffness.clone();
-            since_refresh = 0;
+            stiffness = Some(lin.stiffness.clone());
             let report = StabilityReport::from_eigenvalues(lin.eigenvalues().map_err(|_| "no eigenvalues")?);
             (report.max_real <= UNSTABLE_REAL, report.max_real)
         } else {
             (v < v_cr, f64::NAN)
         };
-        // det K_q at the root where K_q is fresh (a fold or branch point between would flip it;
-        // between refreshes the chord's contraction watches for one).
-        let det_positive = if since_refresh == 0 { stiffness.clone().lu().determinant() > 0.0 } else { prev.det_positive };
+        // det K_q at the root, at every step (a fold or branch point between would flip it; the
+        // chord's contraction alone does not see a simple eigenvalue of K_q pass through zero).
+        let stiffness = match stiffness {
+            Some(k) => k,
+            None => {
+                let mut k = DMatrix::zeros(q.len(), q.len());
+                self.model.static_residual(&q, &loads, Some(&mut k)).map_err(|_| "no stiffness at the root")?;
+                k
+            }
+        };
+        let det_positive = stiffness.clone().lu().determinant() > 0.0;
         if det_positive != prev.det_positive {
             return Err("det K_q changed sign (a fold or branch point between the loads)");
         }
@@ -209,6 +213,6 @@ impl Tracker {
         }
         let history =
             prev.history.iter().skip(prev.history.len().saturating_sub(PREDICTOR_POINTS - 1)).cloned().chain([(key, q.clone())]).collect();
-        Ok(Followed { key, value: Equilibrium { q, stable, margin }, det_positive, stiffness, since_refresh, history })
+        Ok(Followed { key, value: Equilibrium { q, stable, margin }, det_positive, stiffness, history })
     }
 }
