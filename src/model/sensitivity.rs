@@ -453,12 +453,7 @@ impl Model {
                 for (i, r) in row.iter_mut().enumerate() {
                     *r = ck * (dps[i] * s[k] + ps[i] * c[k] * dth[k] + dpc[i] * c[k] - pc[i] * s[k] * dth[k]);
                 }
-                let phik = &self.phi_nodes[k * n..(k + 1) * n];
-                for (j, &pj) in phik.iter().enumerate() {
-                    for (i, &r) in row.iter().enumerate() {
-                        dc[(i, j)] += r * pj;
-                    }
-                }
+                super::stability::add_outer(&mut dc, &row, &self.phi_nodes[k * n..(k + 1) * n]);
             }
         }
         for j in 0..n {

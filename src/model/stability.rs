@@ -56,6 +56,15 @@ impl Linearisation {
     }
 }
 
+/// `m += r phi^T`: one node's share of an integral `Int r_i phi_j` (C^d of M21 and its derivative).
+pub(crate) fn add_outer(m: &mut DMatrix<f64>, r: &[f64], phi: &[f64]) {
+    for (j, &pj) in phi.iter().enumerate() {
+        for (i, &ri) in r.iter().enumerate() {
+            m[(i, j)] += ri * pj;
+        }
+    }
+}
+
 /// How the rightmost eigenvalue leaves the left half-plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InstabilityKind {
@@ -151,12 +160,7 @@ impl Model {
                 for (i, r) in row.iter_mut().enumerate() {
                     *r = wk * (g[n + i] * s + g[i] * c);
                 }
-                let phi = &self.phi_nodes[k * n..(k + 1) * n];
-                for (j, &pj) in phi.iter().enumerate() {
-                    for (i, &r) in row.iter().enumerate() {
-                        damping[(i, j)] += r * pj;
-                    }
-                }
+                add_outer(&mut damping, &row, &self.phi_nodes[k * n..(k + 1) * n]);
             }
         }
         for i in 0..n {
