@@ -3,7 +3,7 @@
 //! on it, eigenvalues only, no Schur vectors. The algorithm is LAPACK's `dgehd2` followed by
 //! `dlahqr` (Francis double shifts, the Ahues-Tisseur deflation test, exceptional shifts every
 //! 10 iterations without deflation, at most 30 iterations per eigenvalue) and `dlanv2` for each
-//! 2 x 2 block. Column-major storage in a caller's scratch, no allocation.
+//! 2 x 2 block. Column-major storage, overwritten in place; no allocation up to 64 x 64.
 
 use nalgebra::Complex;
 
@@ -66,16 +66,18 @@ fn reflector(alpha: f64, x: &mut [f64]) -> (f64, f64) {
 }
 
 /// Reduce `a` to upper Hessenberg form by Householder similarity transforms (`dgehd2`; the
-/// reflectors are not kept).
+/// reflectors are not kept). Scratch for the reflector and a row product on the stack up to
+/// n = 64 (N = 32).
 fn hessenberg(a: &mut [f64], n: usize) {
-    let mut v = [0.0f64; 64];
-    if n > v.len() {
-        return hessenberg_with(a, n, &mut vec![0.0; n]);
-    }
-    hessenberg_with(a, n, &mut v[..n]);
-}
-
-fn hessenberg_with(a: &mut [f64], n: usize, v: &mut [f64]) {
+    let mut stack = [0.0f64; 128];
+    let mut heap = Vec::new();
+    let scratch: &mut [f64] = if 2 * n <= stack.len() {
+        &mut stack[..2 * n]
+    } else {
+        heap.resize(2 * n, 0.0);
+        &mut heap
+    };
+    let (v, w) = scratch.split_at_mut(n);
     for k in 0..n.saturating_sub(2) {
         // The reflector of the column below the subdiagonal: v = [1, x], rows k + 1..n.
         let len = n - k - 1;
@@ -101,14 +103,6 @@ fn hessenberg_with(a: &mut [f64], n: usize, v: &mut [f64]) {
             }
         }
         // From the right on every row, columns k + 1..n.
-        let mut w = [0.0f64; 64];
-        let mut heap;
-        let w: &mut [f64] = if n <= 64 {
-            &mut w[..n]
-        } else {
-            heap = vec![0.0; n];
-            &mut heap
-        };
         w.iter_mut().for_each(|x| *x = 0.0);
         for (jj, &y) in v.iter().enumerate() {
             let col = &a[at(n, 0, k + 1 + jj)..at(n, n - 1, k + 1 + jj) + 1];
