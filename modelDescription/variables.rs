@@ -193,7 +193,7 @@ pub const SHAPE_POINTS: usize = 21;
 pub const VARIABLES: &[Variable] = &[
     input("v", "v", 0, Kind::Real { unit: "1", display_unit: None, quantity: Some("DimensionlessFlowVelocity") }, "0", ("0", "20"),
         "Dimensionless flow velocity v = sqrt(M/EI) U L (U in m/s = v / (L sqrt(M/EI))); a jump between steps applies the flow impulse (see flow_impulse), fmi2SetRealInputDerivatives gives a ramp inside the step"),
-    input("Ba", "ba", 1, FLUX_DENSITY, "0", ("-0.0829", "0.0829"),
+    input("Ba", "ba", 1, FLUX_DENSITY, "0", ("-0.41432", "0.41432"),
         "Magnitude of the applied uniform magnetic field B^a; the dimensionless magnetic load is P = P_per_Ba * Ba"),
     input("alpha", "alpha", 2, ANGLE, "0", ("-1000", "1000"),
         "Angle between the applied field and the undeformed pipe axis x0 (gravity points along +x0)"),

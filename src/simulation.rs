@@ -1072,15 +1072,16 @@ impl Simulation {
     }
 
     /// How many stable equilibria the branch search finds at the current loads (2 or more:
-    /// the pipe is bistable and can snap), cached in the state.
+    /// the pipe is bistable and can snap), cached in the state; an error beyond
+    /// [`crate::model::branches::SEARCH_VERIFIED_P`].
     pub fn stable_equilibria(&mut self) -> Result<i32, SimError> {
         let l = self.effective_loads();
         let key = Some((l.v, l.p, l.alpha));
         if self.state.analysis.equilibria_key != key {
             let q = self.equilibrium()?;
-            let found = self.model.equilibria(&Loads { v_rate: 0.0, ..l }, &[q])?;
+            let count = self.model.stable_equilibrium_count(&Loads { v_rate: 0.0, ..l }, &[q])?;
             let cache = &mut self.state.analysis;
-            cache.stable_equilibria = found.iter().filter(|(_, stable)| *stable).count() as i32;
+            cache.stable_equilibria = count;
             cache.equilibria_key = key;
         }
         Ok(self.state.analysis.stable_equilibria)

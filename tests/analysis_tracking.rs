@@ -331,17 +331,16 @@ fn fresh_or_unknown(config: &SimConfig, l: &Loads) -> (Outputs, Vec<&'static str
     (Outputs { critical_velocity, instability, margin, stable_equilibria, sensitivity, critical_velocity_error, tip_error }, unknown)
 }
 
-/// Beyond the validated |P| <= 20 (src/fmu/plausibility.rs, VALIDATED_P): a field sweep P 20 ->
-/// 100 and back in steps of 1 at v = 3, alpha = 2, an alpha sweep through a full turn in
-/// 5-degree steps at P = 60, v = 2, and two sweeps in steps the trackers carry (P 40 -> 46 by 0.1;
-/// alpha 2.9 -> 3.4 by 0.02 rad at P = 60), for S = 1..4, every output of the tracker against a
-/// fresh instance with the tolerances of the module's header. This is the check a larger
-/// VALIDATED_P needs; it does not hold yet (docs/fmu.md, "Beyond |P| = 20": 3 of the 1,284 points
-/// differ, all in the census of stable equilibria at S = 4 near alpha = pi, where a second stable
-/// equilibrium is born within the census's trust distance of its last search), so it is run on
-/// request: `cargo test --release --test analysis_tracking -- --ignored` (about 6 min).
+/// Strong fields, up to the validated |P| <= 100 (src/fmu/plausibility.rs, VALIDATED_P): a field
+/// sweep P 20 -> 100 and back in steps of 1 at v = 3, alpha = 2, an alpha sweep through a full
+/// turn in 5-degree steps at P = 60, v = 2, and two sweeps in steps the trackers carry (P 40 -> 46
+/// by 0.1; alpha 2.9 -> 3.4 rad by 0.02 at P = 60), for S = 1..4, every output of the tracker
+/// against a fresh instance with the tolerances of the module's header (`stable_equilibria` is
+/// unknown on both sides beyond |P| = 20, where the branch search is not complete). About 11 min,
+/// so run by `cargo xtask test` in CI and with MAGPIPE_LONG_TESTS=1: `cargo test --release --test
+/// analysis_tracking -- --ignored`.
 #[test]
-#[ignore = "the census differs from a fresh instance at 3 of 1284 strong-field points (docs/fmu.md, Beyond |P| = 20)"]
+#[ignore = "11 min: run by cargo xtask test in CI or with MAGPIPE_LONG_TESTS=1"]
 fn tracked_outputs_equal_a_fresh_simulation_at_strong_fields() {
     let sweep = |n: usize, f: &dyn Fn(f64) -> Loads| -> Vec<Loads> { (0..n).map(|k| f(k as f64 / (n - 1) as f64)).collect() };
     let mut failures = Vec::new();

@@ -13,8 +13,7 @@ fn scene(initial_state: i32) -> Fmu {
     let mut f = Fmu::logged("unknown");
     assert_eq!(f.set_integer(&[vr::S, vr::INITIAL_STATE], &[2, initial_state]), OK);
     let ba = 40.0 / 241.358611401;
-    // (P = 40 is outside the validated range: a warning, not an error.)
-    assert_ne!(f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[8.758385229192298, ba, 175f64.to_radians()]), ERROR);
+    assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[8.758385229192298, ba, 175f64.to_radians()]), OK);
     assert_eq!(f.setup(), OK);
     assert_eq!(f.enter_init(), OK);
     f
@@ -61,4 +60,35 @@ fn outputs_that_cannot_be_computed_read_their_unknown_value_with_a_warning() {
     for _ in 0..10 {
         assert_ne!(f.step(0.05), ERROR);
     }
+}
+
+/// Beyond the |P| where the branch search is complete (SEARCH_VERIFIED_P = 20),
+/// `stable_equilibria` reads -1 with fmi2OK (a documented limit, not a failure) and one logSolver
+/// line per excursion naming it; back within it, a count again.
+#[test]
+fn stable_equilibria_beyond_the_verified_search_reads_unknown_with_one_line() {
+    let mut f = Fmu::logged("uncounted");
+    assert_eq!(f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[2.0, 40.0 / magpipe::fmu::variables::start::P_PER_BA, 2.0]), OK);
+    assert_eq!(f.set_debug_logging(true, &["logSolver"]), OK);
+    f.init();
+    f.take_messages();
+    let read = |f: &mut Fmu| {
+        let mut k = 0;
+        let status = unsafe { magpipe::fmi2::fmi2GetInteger(f.raw(), &vr::STABLE_EQUILIBRIA, 1, &mut k) };
+        (status, k)
+    };
+    assert_eq!(read(&mut f), (OK, -1));
+    let lines: Vec<String> = f.take_messages().into_iter().map(|(_, m)| m).filter(|m| m.contains("stable_equilibria")).collect();
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(lines[0].starts_with("stable_equilibria reads -1 (unknown) at v = 2, Ba = 0.165728"), "{lines:?}");
+    assert!(lines[0].contains("only for |P| <= 20"), "{lines:?}");
+    // The same excursion: no second line.
+    assert_eq!(f.step(0.01), OK);
+    assert_eq!(read(&mut f), (OK, -1));
+    assert!(f.take_messages().iter().all(|(_, m)| !m.contains("stable_equilibria")));
+    // Back within the range: a count.
+    assert_eq!(f.set_real(&[vr::BA], &[10.0 / magpipe::fmu::variables::start::P_PER_BA]), OK);
+    assert_eq!(f.step(0.01), OK);
+    let (status, k) = read(&mut f);
+    assert!(status == OK && k >= 1, "{status} {k}");
 }

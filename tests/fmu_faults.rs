@@ -141,7 +141,7 @@ fn faults() -> Vec<Fault> {
                 vec![f.setup(), f.enter_init(), f.exit_init(), f.step(0.01)]
             },
             statuses: &[OK, OK, WARNING, OK],
-            words: &["v = 30 is outside the validated range [0, 20]", "outside the validated |P| <= 20"],
+            words: &["v = 30 is outside the validated range [0, 20]"],
         },
         Fault {
             name: "statics: quasistatic rung (model = 3), inputs jump past v_cr",
@@ -168,7 +168,7 @@ fn faults() -> Vec<Fault> {
                 vec![f.set_real(&[vr::V, vr::BA, vr::ALPHA], &[v, ba, alpha]), f.step(0.01), f.step(0.01)]
             },
             statuses: &[OK, WARNING, OK],
-            words: &["outside the validated |P| <= 20", "no stable static equilibrium at v = 30", "linearised about the unstable one"],
+            words: &["outside the validated range [0, 20]", "no stable static equilibrium at v = 30", "linearised about the unstable one"],
         },
         Fault {
             name: "statics: stability outputs of the cubic model where its mass matrix fails",

@@ -302,9 +302,9 @@ fn bad_input_table() -> Vec<(String, String, String)> {
             Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 10.0)], &[]) }),
         ),
         (
-            "fmi2ExitInitializationMode(Ba = 0.1 T: P = 24 beyond the validated 20, no millitesla hint)",
+            "fmi2ExitInitializationMode(Ba = 0.5 T: P = 121 beyond the validated 100, no millitesla hint)",
             false,
-            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 0.1)], &[]) }),
+            Box::new(|c| unsafe { init_with_values(c, &[(vr::BA, 0.5)], &[]) }),
         ),
         (
             "fmi2ExitInitializationMode(Ba = 50 T: P beyond 1e4)",
@@ -681,9 +681,9 @@ fn physical_bad_inputs(regular_state: &[u8]) -> Vec<(String, String, String)> {
         ("MagPipePhysical: fmi2SetRealInputDerivatives(dBa/dt = 1e9 T/s)", true, Box::new(|f| f.set_input_derivative(vr::BA, 1e9))),
         ("MagPipePhysical: fmi2ExitInitializationMode(U = -1 m/s, an aspirating pipe)", false, Box::new(init_with(&[(vr::U, -1.0)]))),
         (
-            "MagPipePhysical: fmi2ExitInitializationMode(Ba = 0.5 T: beyond the validated 0.345 T of the default pipe)",
+            "MagPipePhysical: fmi2ExitInitializationMode(Ba = 1.8 T: beyond the validated 1.73 T of the default pipe)",
             false,
-            Box::new(init_with(&[(vr::BA, 0.5)])),
+            Box::new(init_with(&[(vr::BA, 1.8)])),
         ),
         (
             "MagPipePhysical: fmi2DoStep after fmi2SetReal(U = 30 m/s)",

@@ -87,7 +87,7 @@ fn no_message_of_the_physical_fmu_names_magpipes_variables() {
 
     // U and Ba outside the validated ranges, at initialisation and in steps; an aspirating pipe.
     let mut f = instance();
-    assert_eq!(init(&mut f, &[(vr::U, 30.0), (vr::BA, 0.5)], &[]), WARNING);
+    assert_eq!(init(&mut f, &[(vr::U, 30.0), (vr::BA, 2.0)], &[]), WARNING);
     read_everything(&mut f);
     for (u, ba) in [(35.0, 0.01), (5.0, 0.01), (-1.0, 0.01), (5.0, 0.01)] {
         assert_eq!(f.set_real(&[vr::U, vr::BA], &[u, ba]), OK);
@@ -194,12 +194,14 @@ fn no_message_of_the_physical_fmu_names_magpipes_variables() {
     let has = |words: &str| all.iter().any(|(_, _, m)| m.contains(words));
     // Numbers as the messages show them (six digits).
     let shown = |x: f64| format!("{}", magpipe::model::params::Num(format!("{x:.5e}").parse::<f64>().unwrap()));
-    let (u_max, ba_max) = (shown(20.0 * u_per_v), shown(20.0 / p_per_ba));
-    assert_eq!((u_max.as_str(), ba_max.as_str()), ("26.2137", "0.345268"));
+    let (u_max, ba_max) = (shown(20.0 * u_per_v), shown(100.0 / p_per_ba));
+    assert_eq!((u_max.as_str(), ba_max.as_str()), ("26.2137", "1.72634"));
     // What the scenes are about is said, in the pipe's units.
     for words in [
         &format!("U = 30 m/s is outside the validated range [0, {u_max}] m/s of this pipe")[..],
-        &format!("Ba = 0.5 T is outside the validated |Ba| <= {ba_max} T of this pipe"),
+        &format!("Ba = 2 T is outside the validated |Ba| <= {ba_max} T of this pipe"),
+        "stable_equilibria reads -1 (unknown) at U = 30 m/s, Ba = 2 T",
+        "the branch search is verified to find every stable equilibrium only for |Ba| <= 0.345268 T of this pipe (20 / P_per_Ba; Ba = 2 T)",
         "(Ba is in tesla: 10 mT would be Ba = 0.01)",
         "a negative U is an aspirating pipe",
         "U = 200 rejected: beyond |U| <= 131.069 m/s (100 U_per_v)",

@@ -94,8 +94,8 @@ fn the_order_of_set_calls_never_matters() {
         assert!(close && f64::from_bits(seen.eta1[4]).abs() > 1e-3, "{seen:?} against {reference:?}");
     }
     // Outside the validated ranges in every order: the same two warnings, from
-    // fmi2ExitInitializationMode, computed with the final P_per_Ba (P = 25, not 120.7).
-    let values = [(vr::V, 25.0), (vr::BA, 0.5), (vr::P_PER_BA, 50.0), (vr::ALPHA, FRAC_PI_3)];
+    // fmi2ExitInitializationMode, computed with the final P_per_Ba (P = 125, not 120.7).
+    let values = [(vr::V, 25.0), (vr::BA, 0.5), (vr::P_PER_BA, 250.0), (vr::ALPHA, FRAC_PI_3)];
     let seen = same_in_every_order(&mut f, &values);
     let exit = 6;
     assert!(seen.statuses.iter().enumerate().all(|(k, &s)| s == if k == exit { WARNING } else { OK }), "{seen:?}");
@@ -104,7 +104,7 @@ fn the_order_of_set_calls_never_matters() {
         texts,
         [
             "v = 25 is outside the validated range [0, 20]; the results are computed but not verified there",
-            "Ba = 0.5 T gives the magnetic load P = 25, outside the validated |P| <= 20 (|Ba| <= 0.4 T for P_per_Ba = 50); the results are computed but not verified there",
+            "Ba = 0.5 T gives the magnetic load P = 125, outside the validated |P| <= 100 (|Ba| <= 0.4 T for P_per_Ba = 250); the results are computed but not verified there",
         ]
     );
     // Beyond the refusal bound with the final values in every order: refused by
@@ -295,9 +295,9 @@ fn plausibility_hints_carry_the_numbers_and_the_same_words_on_every_fmu() {
         assert_eq!(warnings_of(&mut regular, &values), (OK, vec![]), "{values:?}");
         assert_eq!(warnings_of(&mut physical, &values), (OK, vec![]), "{values:?}");
     }
-    // Ba = 0.1 T is P = 24, beyond the validated 20, and tesla is right: no millitesla hint.
-    let (s, m) = warnings_of(&mut regular, &[(vr::BA, 0.1)]);
-    assert!(s == WARNING && m.len() == 1 && m[0].contains("P = 24.1358611401") && !m[0].contains("mT"), "{m:?}");
+    // Ba = 0.5 T is P = 121, beyond the validated 100, and tesla is right: no millitesla hint.
+    let (s, m) = warnings_of(&mut regular, &[(vr::BA, 0.5)]);
+    assert!(s == WARNING && m.len() == 1 && m[0].contains("P = 120.6793057005") && !m[0].contains("mT"), "{m:?}");
     // MagPipePhysical: a pipe of the default section 0.1 m long, and diameters typed in mm.
     let (s, m) = warnings_of(&mut physical, &[(vr::L, 0.1)]);
     assert!(s == WARNING && m == ["L / outer_diameter = 0.1 / 0.0157 = 6.369 is below 10: the slender-beam model is not valid for so short or thick a pipe; the results are computed but not verified"], "{m:?}");

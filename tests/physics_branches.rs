@@ -463,3 +463,57 @@ fn a_hopf_crossing_at_negative_flow_velocity_is_located() {
     assert!(!e.stable);
     assert!(e.q.iter().all(|x| x.abs() < 1e-9), "{:?}", e.q);
 }
+
+/// The branch search is closed under continuation up to `SEARCH_VERIFIED_P`: over a full turn of
+/// alpha in 2-degree steps, every equilibrium that Newton's method continues from the roots found
+/// at either neighbouring angle is among the roots found at the angle itself (S = 1..4, P = 15
+/// and 20, v = 0 and 2). With the seeds along the first mode up to 3 rad only, 14 stable
+/// equilibria were missed at S = 2, P = 20, v = 2 alone. Beyond it the count is an error.
+#[test]
+fn the_branch_search_finds_every_equilibrium_continued_from_neighbouring_angles() {
+    use magpipe::model::branches::SEARCH_VERIFIED_P;
+    use magpipe::model::statics::NewtonOptions;
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+    let n = 180;
+    let mut missed = Vec::new();
+    let mut searched = 0;
+    for s in 1..=4u32 {
+        let mut m = model(s, 3);
+        for p in [15.0, SEARCH_VERIFIED_P] {
+            for v in [0.0, 2.0] {
+                let alphas: Vec<f64> = (0..n).map(|k| 2.0 * PI * k as f64 / n as f64).collect();
+                let sets: Vec<Vec<(Vec<f64>, bool)>> = alphas
+                    .iter()
+                    .map(|&alpha| {
+                        let l = Loads::steady(v, p, alpha);
+                        let q = m.path_equilibrium(&l, &opts(), &mut DynamicSettle::default()).unwrap().q;
+                        m.equilibria(&l, &[q]).unwrap()
+                    })
+                    .collect();
+                searched += n;
+                for i in 0..n {
+                    let l = Loads::steady(v, p, alphas[i]);
+                    for j in [(i + n - 1) % n, (i + 1) % n] {
+                        for (r, _) in &sets[j] {
+                            if let Ok(sol) = m.newton_static(&l, r, NewtonOptions::default()) {
+                                if !sets[i].iter().any(|(f, _)| same(f, &sol.q)) {
+                                    missed.push(format!("S = {s}, P = {p}, v = {v}, alpha = {:.4}: {:?}", alphas[i], sol.q));
+                                }
+                            }
+                        }
+                    }
+                }
+                // Every root found is one: |K| <= 1e-10.
+                for (set, &alpha) in sets.iter().zip(&alphas) {
+                    for (q, _) in set {
+                        let k = m.static_residual(q, &Loads::steady(v, p, alpha), None).unwrap();
+                        assert!(k.amax() <= 1e-10, "a root with |K| = {:e}", k.amax());
+                    }
+                }
+            }
+        }
+        let beyond = m.stable_equilibrium_count(&Loads::steady(0.0, 1.01 * SEARCH_VERIFIED_P, 1.0), &[]);
+        assert!(matches!(beyond, Err(magpipe::model::branches::BranchError::SearchUnverified { .. })), "{beyond:?}");
+    }
+    assert!(missed.is_empty(), "{} roots missed over {searched} searches:\n{}", missed.len(), missed.join("\n"));
+}

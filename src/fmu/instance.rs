@@ -53,6 +53,8 @@ pub(super) struct Warned {
     pub range: (bool, bool),
     /// alpha beyond +-2 pi (degrees typed as radians?).
     pub degrees: bool,
+    /// stable_equilibria read as unknown beyond the branch search's verified |P|.
+    pub uncounted: bool,
 }
 
 /// One FMU instance.

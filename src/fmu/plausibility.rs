@@ -20,9 +20,12 @@ use super::variables::RealInput;
 use crate::model::params::Num;
 
 /// The largest |P| over which the model and its numerics were verified (the paper's P <= 15;
-/// statics, branches and quadrature tests up to P = 20; docs/fmu.md, "Validated ranges"). The
-/// validated range of v is the min and max of `v` in the variable list.
-pub const VALIDATED_P: f64 = 20.0;
+/// the branch rule, the critical-velocity path, the quadrature, the error estimates and the
+/// analysis trackers up to P = 100: tests/physics_strong_fields.rs, tests/analysis_tracking.rs;
+/// docs/fmu.md, "Validated ranges"). `stable_equilibria` has a range of its own
+/// ([`crate::model::branches::SEARCH_VERIFIED_P`]). The validated range of v is the min and max
+/// of `v` in the variable list.
+pub const VALIDATED_P: f64 = 100.0;
 
 /// The validated range of v: the bounds of MagPipe's input `v`.
 pub fn validated_flow() -> (f64, f64) {
@@ -31,7 +34,7 @@ pub fn validated_flow() -> (f64, f64) {
 }
 
 /// From this |Ba| (tesla) on, a field is more likely millitesla typed as tesla than meant: the
-/// validated |P| <= 20 is |Ba| <= 0.083 T for the default pipe, and lab coils give tens of mT.
+/// validated |P| <= 100 is |Ba| <= 0.41 T for the default pipe, and lab coils give tens of mT.
 pub const MILLITESLA_FROM: f64 = 1.0;
 
 /// The smallest length over outer diameter for which the slender (Euler-Bernoulli) beam of the

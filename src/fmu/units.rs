@@ -7,7 +7,7 @@
 
 use super::error::FmuError;
 use crate::analysis::{AnalysisError, Note, Tracked};
-use crate::model::branches::BranchError;
+use crate::model::branches::{BranchError, SEARCH_VERIFIED_P};
 use crate::model::params::Num;
 use crate::model::sensitivity::SensitivityError;
 use crate::model::stability::StabilityError;
@@ -245,6 +245,14 @@ impl Units {
             }
             BranchError::Settle { parameter, at, reason } => {
                 format!("the dynamics of a jump at {} failed: {reason}", self.at(parameter, *at))
+            }
+            BranchError::SearchUnverified { p } => {
+                let per_ba = self.physical.map_or(1.0, |s| s.p_per_ba.abs());
+                format!(
+                    "the branch search is verified to find every stable equilibrium only for |Ba| <= {} T of this pipe ({SEARCH_VERIFIED_P} / P_per_Ba; {})",
+                    Num(six(SEARCH_VERIFIED_P / per_ba)),
+                    self.magnetic(*p)
+                )
             }
         }
     }

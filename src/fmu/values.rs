@@ -10,8 +10,8 @@ use super::logging::{Category, Level};
 use super::validation::{check_input_alone, check_inputs, check_integer_parameter, check_real_parameter_alone};
 use super::variables::{BooleanParameter, IntegerOutput, IntegerVariable, RealOutput, RealVariable, VarType, SHAPE_POINTS};
 use crate::accuracy::ErrorEstimate;
-use crate::analysis::OutputAnalysis;
-use crate::model::branches::Instability;
+use crate::analysis::{AnalysisError, OutputAnalysis};
+use crate::model::branches::{BranchError, Instability};
 use crate::model::params::Num;
 use crate::model::Loads;
 
@@ -210,7 +210,8 @@ impl Instance {
 
     /// The Integer outputs of the branch rule: `instability` (with critical_velocity) and
     /// `stable_equilibria` (the branch search at the current inputs). On failure
-    /// [`UNKNOWN_INTEGER`] with fmi2Warning and a logged reason.
+    /// [`UNKNOWN_INTEGER`] with fmi2Warning and a logged reason; beyond the |P| where the search
+    /// is complete [`UNKNOWN_INTEGER`] with fmi2OK and a logSolver line once per excursion.
     fn integer_output(&mut self, var: IntegerOutput) -> Result<(i32, Outcome), FmuError> {
         self.initialised_sim("outputs can be read from fmi2EnterInitializationMode on")?;
         match var {
@@ -228,7 +229,20 @@ impl Instance {
                 let result = self.trackers().stable_equilibria(&loads);
                 self.log_analysis_notes();
                 match result {
-                    Ok(k) => Ok((k, Outcome::Ok)),
+                    Ok(k) => {
+                        self.warned.uncounted = false;
+                        Ok((k, Outcome::Ok))
+                    }
+                    // By design, not a failure: the value -1 says it, once per excursion.
+                    Err(e @ AnalysisError::Branch(BranchError::SearchUnverified { .. })) => {
+                        if !self.warned.uncounted {
+                            let at = self.inputs_in_own_units();
+                            let e = self.units().analysis_error(&e);
+                            self.log(Level::Ok, Category::Solver, || format!("stable_equilibria reads -1 (unknown) at {at}: {e}"));
+                            self.warned.uncounted = true;
+                        }
+                        Ok((UNKNOWN_INTEGER, Outcome::Ok))
+                    }
                     Err(e) => {
                         let at = self.inputs_in_own_units();
                         let e = self.units().analysis_error(&e);

@@ -102,4 +102,4 @@ def test_inputs_outside_the_validated_ranges_warn_once_at_the_steps_that_use_the
     text = "\n".join(warnings)
     assert len(warnings) == 2, warnings
     assert text.count("outside the validated range [0, 20]") == 1 and "aspirating" in text
-    assert "outside the validated |P| <= 20" in text and "10 mT would be Ba = 0.01" in text
+    assert "outside the validated |P| <= 100" in text and "10 mT would be Ba = 0.01" in text

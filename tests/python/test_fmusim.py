@@ -99,7 +99,7 @@ def simulate(fmusim, tmp_path, name, interface, values, stop, interval):
 
 
 def validated_p():
-    """The validated |P| of MagPipe.fmu: its declared max of Ba times P_per_Ba (0.0829 T x 241.36)."""
+    """The validated |P| of MagPipe.fmu: its declared max of Ba times P_per_Ba (0.41432 T x 241.36)."""
     md = read_model_description(str(FMUS["MagPipe.fmu"]))
     by = {x.name: x for x in md.modelVariables}
     return round(float(by["Ba"].max) * float(by["P_per_Ba"].start))
@@ -126,8 +126,10 @@ def test_the_readme_scene_runs_through_fmusim(fmusim, tmp_path, name):
 @pytest.mark.parametrize("degrees", [150, 155, 160, 205])
 def test_strong_fields_run_through_fmusim_up_to_the_validated_limit(fmusim, tmp_path, name, degrees):
     limit = validated_p()
-    assert limit == 20
-    for p in (limit, 43.0):
+    assert limit == 100
+    # 20 mT on a small silicone pipe (P = 43) and the limit run through; beyond it fmusim stops
+    # at the warning (it fails on any status above OK).
+    for p in (43.0, 0.999 * limit, 1.2 * limit):
         values = start_values(name, 10.0, p, math.radians(degrees))
         for interface in ("cs", "me"):
             if p <= limit:
@@ -137,5 +139,5 @@ def test_strong_fields_run_through_fmusim_up_to_the_validated_limit(fmusim, tmp_
             run, cmd, rows = run_fmusim(fmusim, tmp_path, name, interface, values, 20.0, 0.01)
             said = run.stdout + run.stderr
             assert run.returncode == 1 and len(rows) <= 1, f"{cmd}: exit code {run.returncode}, {len(rows)} rows\n{said}"
-            words = "is outside the validated |Ba| <=" if "Physical" in name else "outside the validated |P| <= 20"
+            words = "is outside the validated |Ba| <=" if "Physical" in name else "outside the validated |P| <= 100"
             assert words in said and "the results are computed but not verified there" in said, said

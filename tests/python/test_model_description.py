@@ -65,7 +65,7 @@ def test_variables_causality_and_units(md):
     assert (by_name["Ba"].quantity, by_name["alpha"].quantity, by_name["tip_y"].quantity) == ("MagneticFluxDensity", "Angle", "Length")
     assert (float(by_name["v"].min), float(by_name["v"].max)) == (0.0, 20.0)
     ppb = float(by_name["P_per_Ba"].start)
-    assert math.isclose(float(by_name["Ba"].max), 20.0 / ppb, rel_tol=1e-3) and float(by_name["Ba"].min) == -float(by_name["Ba"].max)
+    assert math.isclose(float(by_name["Ba"].max), 100.0 / ppb, rel_tol=1e-4) and float(by_name["Ba"].min) == -float(by_name["Ba"].max)
     assert by_name["stability_margin"].unit == "1/s"
     assert (by_name["dvcr_dBa"].unit, by_name["dvcr_dalpha"].unit) == ("1/T", "1/rad")
     assert md.defaultExperiment.tolerance is not None and float(md.defaultExperiment.tolerance) == 1e-6

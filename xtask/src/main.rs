@@ -243,6 +243,14 @@ fn venv() -> Result<PathBuf> {
 
 fn test(pytest_args: &[String]) -> Result<()> {
     run(cargo().args(["test", "--workspace"]))?;
+    // The trackers against fresh instances at strong fields (|P| up to 100, 1,284 points, about
+    // 11 min on one core): always in CI, elsewhere with MAGPIPE_LONG_TESTS=1.
+    let on = |name: &str| std::env::var_os(name).is_some_and(|v| v == "1");
+    if on("MAGPIPE_DIST") || on("MAGPIPE_LONG_TESTS") {
+        run(cargo().args(["test", "-p", "magpipe", "--test", "analysis_tracking", "--", "--ignored"]))?;
+    } else {
+        println!("xtask: the strong-field comparison of the trackers is skipped (11 min; MAGPIPE_LONG_TESTS=1 runs it, CI always does)");
+    }
     // The right-hand side's instruction budget (callgrind): where valgrind is, and always in CI.
     if Command::new("valgrind").arg("--version").output().is_ok() || std::env::var_os("MAGPIPE_DIST").is_some_and(|v| v == "1") {
         rhs_budget::run_budget()?;

@@ -12,6 +12,8 @@ mod continuation;
 mod rule;
 mod search;
 
+pub use search::SEARCH_VERIFIED_P;
+
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
@@ -73,6 +75,10 @@ pub enum BranchError {
     /// The continuation step fell below its floor (a cusp or a degenerate point).
     #[error("continuation in {parameter} stalled at {parameter} = {at}")]
     Stalled { parameter: &'static str, at: f64 },
+    /// The count of stable equilibria asked for beyond the |P| where the branch search is
+    /// complete ([`SEARCH_VERIFIED_P`]).
+    #[error("the branch search is verified to find every stable equilibrium only for |P| <= {SEARCH_VERIFIED_P} (P = {p})")]
+    SearchUnverified { p: f64 },
     /// The dynamics used for a jump failed.
     #[error("the dynamics of a jump at {parameter} = {at} failed: {reason}")]
     Settle { parameter: &'static str, at: f64, reason: String },

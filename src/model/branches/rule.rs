@@ -317,7 +317,7 @@ impl Tracer<'_> {
         let loads = self.loads(landed);
         // No stable equilibrium at all to go to (the branch search finds none): the dynamics
         // cannot come to rest, so there is nothing to integrate.
-        if !self.model.equilibria(&loads, std::slice::from_ref(&q_s))?.iter().any(|(_, stable)| *stable) {
+        if !self.model.has_stable_equilibrium(&loads, std::slice::from_ref(&q_s))? {
             return Ok(None);
         }
         let rest = settle.settle(self.model, &loads, &start).map_err(|reason| BranchError::Settle {

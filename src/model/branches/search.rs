@@ -1,5 +1,10 @@
 //! The branch search: every equilibrium at fixed loads that Newton's method, then deflated
 //! Newton, find from a set of seeds (the count of stable ones is the FMU's `stable_equilibria`).
+//!
+//! Strong fields wind the pipe: at |P| = 20 stable equilibria reach 7 rad along the first mode,
+//! hence seeds up to 9 rad there. Beyond [`SEARCH_VERIFIED_P`] the equilibria multiply (with
+//! windings of several turns) faster than any seed set keeps up with, and the search misses some
+//! that continue from neighbouring loads, so the count is not given there.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -11,12 +16,52 @@ use crate::model::{Loads, Model, ModelError};
 /// so a run that has not converged by then is counted as finding none.
 const DEFLATED_ITERATIONS: usize = 20;
 
+/// Amplitudes (rad) of the seeds along the first mode, each with both signs.
+const FIRST_MODE_AMPLITUDES: [f64; 7] = [0.5, 1.5, 3.0, 4.5, 6.0, 7.5, 9.0];
+
+/// Amplitudes (rad) of the seeds along the second mode, each with both signs.
+const SECOND_MODE_AMPLITUDES: [f64; 3] = [0.5, 1.5, 3.0];
+
+/// The largest |P| at which the branch search is verified to find every equilibrium that
+/// continues from neighbouring field angles (tests/physics_branches.rs: S = 1..4, v = 0..4,
+/// alpha in 2-degree steps); beyond it the count of stable equilibria is unknown.
+pub const SEARCH_VERIFIED_P: f64 = 20.0;
+
 impl Model {
+    /// How many of the equilibria the branch search finds at the steady `loads` are stable
+    /// (the FMU's `stable_equilibria`); an error beyond [`SEARCH_VERIFIED_P`], where the search
+    /// is not complete.
+    pub fn stable_equilibrium_count(&mut self, loads: &Loads, known: &[Vec<f64>]) -> Result<i32, BranchError> {
+        if !(loads.p.abs() <= SEARCH_VERIFIED_P) {
+            return Err(BranchError::SearchUnverified { p: loads.p });
+        }
+        Ok(self.equilibria(loads, known)?.iter().filter(|(_, stable)| *stable).count() as i32)
+    }
+
     /// The distinct equilibria at the steady `loads`, each with its stability: Newton's method
     /// (steps capped at 1 rad) from the straight pipe, the `known` ones, their mirror images,
     /// seeds along the first two modes and the mirror image of every root found, then deflated
     /// Newton (Farrell, Birkisson & Funke 2015) from the first-mode seeds that led to a known root.
     pub fn equilibria(&mut self, loads: &Loads, known: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, bool)>, BranchError> {
+        let found = self.search(loads, known, false)?;
+        let loads = Loads { v_rate: 0.0, ..*loads };
+        let mut out = Vec::with_capacity(found.len());
+        for q in found {
+            let stable = self.is_stable(&q, &loads)?;
+            out.push((q, stable));
+        }
+        Ok(out)
+    }
+
+    /// Whether [`Model::equilibria`] finds a stable equilibrium at the steady `loads`: the same
+    /// search, stopped at the first stable root.
+    pub fn has_stable_equilibrium(&mut self, loads: &Loads, known: &[Vec<f64>]) -> Result<bool, BranchError> {
+        Ok(!self.search(loads, known, true)?.is_empty())
+    }
+
+    /// The roots of the branch search in the order found; with `first_stable`, only the first
+    /// stable root (none if there is none).
+    fn search(&mut self, loads: &Loads, known: &[Vec<f64>], first_stable: bool) -> Result<Vec<Vec<f64>>, BranchError> {
         let n = self.modes();
         let loads = Loads { v_rate: 0.0, ..*loads };
         let mut seeds: Vec<Vec<f64>> = vec![vec![0.0; n]];
@@ -26,7 +71,8 @@ impl Model {
         }
         let mut first_mode_seeds = Vec::new();
         for mode in 0..n.min(2) {
-            for amp in [0.5, 1.5, 3.0] {
+            let amplitudes: &[f64] = if mode == 0 { &FIRST_MODE_AMPLITUDES } else { &SECOND_MODE_AMPLITUDES };
+            for &amp in amplitudes {
                 for sign in [1.0, -1.0] {
                     let mut s = vec![0.0; n];
                     s[mode] = sign * amp;
@@ -49,6 +95,9 @@ impl Model {
             // (Newton's method with the step capped at 1 rad: deflation with no roots)
             match self.deflated_newton(&loads, &seeds[k], &[])? {
                 Some(q) if !found.iter().any(|f| same(f, &q)) => {
+                    if first_stable && self.is_stable(&q, &loads)? {
+                        return Ok(vec![q]);
+                    }
                     let mirror: Vec<f64> = q.iter().map(|x| -x).collect();
                     if !seeds.iter().any(|s| same(s, &mirror)) {
                         seeds.push(mirror);
@@ -63,16 +112,14 @@ impl Model {
         for k in repeated.into_iter().filter(|&k| first_mode_seeds.contains(&k)) {
             if let Some(q) = self.deflated_newton(&loads, &seeds[k], &found)? {
                 if !found.iter().any(|f| same(f, &q)) {
+                    if first_stable && self.is_stable(&q, &loads)? {
+                        return Ok(vec![q]);
+                    }
                     found.push(q);
                 }
             }
         }
-        let mut out = Vec::with_capacity(found.len());
-        for q in found {
-            let stable = self.is_stable(&q, &loads)?;
-            out.push((q, stable));
-        }
-        Ok(out)
+        Ok(if first_stable { Vec::new() } else { found })
     }
 
     /// Newton's method on the deflated residual `K(q) prod_j (1/|q - r_j|^2 + 1)`, which keeps
