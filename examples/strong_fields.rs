@@ -1,9 +1,11 @@
 //! The strong-field grid: every initialisation at rest in the branch rule's equilibrium and
 //! every analysis output for |P| up to 100, alpha in 5-degree steps, S = 1..4, the paper's groups
 //! and a heavy slender lab pipe, at v below and above v_cr: `cargo run --release --example
-//! strong_fields`. Prints each failure and the counts.
+//! strong_fields`. Prints each failure and the counts (`stable_equilibria` is not counted beyond
+//! |P| = 20, by design: docs/fmu.md).
 
-use magpipe::analysis::OutputAnalysis;
+use magpipe::analysis::{AnalysisError, OutputAnalysis};
+use magpipe::model::branches::BranchError;
 use magpipe::model::{Loads, Params};
 use magpipe::simulation::{SimConfig, Simulation};
 
@@ -11,6 +13,7 @@ fn main() {
     let lab = Params { beta: 0.33, gamma: 110.0, mu: 0.01, segments: 1, ..Params::PAPER };
     let mut failures = 0;
     let mut total = 0;
+    let mut uncounted = 0;
     for (name, base) in [("paper", Params::PAPER), ("lab", lab)] {
         for s in 1..=4u32 {
             let config = SimConfig { params: Params { segments: s, ..base }, ..SimConfig::default() };
@@ -38,8 +41,11 @@ fn main() {
                         if let Err(e) = a.equilibrium(&l) {
                             why.push(format!("margin: {e}"));
                         }
-                        if let Err(e) = a.stable_equilibria(&l) {
-                            why.push(format!("census: {e}"));
+                        // Beyond SEARCH_VERIFIED_P the count is not given, by design.
+                        match a.stable_equilibria(&l) {
+                            Err(AnalysisError::Branch(BranchError::SearchUnverified { .. })) => uncounted += 1,
+                            Err(e) => why.push(format!("census: {e}")),
+                            Ok(_) => {}
                         }
                         if let Err(e) = a.critical_velocity_error(&l) {
                             why.push(format!("v_cr error: {e}"));
@@ -56,5 +62,5 @@ fn main() {
             }
         }
     }
-    println!("{failures} failures in {total} points");
+    println!("{failures} failures in {total} points; stable_equilibria not counted (|P| > 20) at {uncounted}");
 }

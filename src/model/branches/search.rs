@@ -19,6 +19,11 @@ const DEFLATED_ITERATIONS: usize = 20;
 /// Amplitudes (rad) of the seeds along the first mode, each with both signs.
 const FIRST_MODE_AMPLITUDES: [f64; 7] = [0.5, 1.5, 3.0, 4.5, 6.0, 7.5, 9.0];
 
+/// Deflated Newton runs from the first-mode seeds up to this amplitude (rad) only: the far seeds
+/// reach their roots by plain Newton (with deflation from them too, the search finds the same
+/// roots at the closure check of tests/physics_branches.rs and costs 12 % more).
+const DEFLATED_SEEDS_UP_TO: f64 = 3.0;
+
 /// Amplitudes (rad) of the seeds along the second mode, each with both signs.
 const SECOND_MODE_AMPLITUDES: [f64; 3] = [0.5, 1.5, 3.0];
 
@@ -76,7 +81,7 @@ impl Model {
                 for sign in [1.0, -1.0] {
                     let mut s = vec![0.0; n];
                     s[mode] = sign * amp;
-                    if mode == 0 {
+                    if mode == 0 && amp <= DEFLATED_SEEDS_UP_TO {
                         first_mode_seeds.push(seeds.len());
                     }
                     seeds.push(s);
