@@ -593,7 +593,9 @@ pub fn check_warm(state: &IntegratorState, dim: usize) -> Result<(), SimError> {
 fn no_equilibrium_found(e: &SimError) -> bool {
     matches!(
         e,
-        SimError::Statics(StaticsError::NoConvergence { .. }) | SimError::Branch(BranchError::Statics(StaticsError::NoConvergence { .. }))
+        SimError::Statics(StaticsError::NoConvergence { .. })
+            | SimError::Branch(BranchError::Statics(StaticsError::NoConvergence { .. }))
+            | SimError::Branch(BranchError::NoEquilibrium { .. })
     )
 }
 

@@ -246,6 +246,10 @@ impl Units {
             BranchError::Settle { parameter, at, reason } => {
                 format!("the dynamics of a jump at {} failed: {reason}", self.at(parameter, *at))
             }
+            BranchError::NoEquilibrium { v, p, alpha } => format!(
+                "no static equilibrium at {}: the unstable branch past critical_flow_speed ends at a fold and the branch search finds none",
+                self.loads(*v, *p, *alpha)
+            ),
             BranchError::SearchUnverified { p } => {
                 let per_ba = self.physical.map_or(1.0, |s| s.p_per_ba.abs());
                 format!(

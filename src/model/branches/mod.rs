@@ -75,6 +75,10 @@ pub enum BranchError {
     /// The continuation step fell below its floor (a cusp or a degenerate point).
     #[error("continuation in {parameter} stalled at {parameter} = {at}")]
     Stalled { parameter: &'static str, at: f64 },
+    /// No equilibrium at all at the loads: past v_cr the unstable branch ends at a fold and the
+    /// branch search finds none.
+    #[error("no static equilibrium at v = {v}, P = {p}, alpha = {alpha}: the unstable branch past critical_velocity ends at a fold and the branch search finds none")]
+    NoEquilibrium { v: f64, p: f64, alpha: f64 },
     /// The count of stable equilibria asked for beyond the |P| where the branch search is
     /// complete ([`SEARCH_VERIFIED_P`]).
     #[error("the branch search is verified to find every stable equilibrium only for |P| <= {SEARCH_VERIFIED_P} (P = {p})")]

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 use super::continuation::{Point, Tracer, WalkEnd};
 use super::{BranchError, FlowPath, Instability, Knot, Parameter, PathCritical, PathEquilibrium, PathEvent, PathOptions, Settle};
 use crate::model::stability::StabilityReport;
-use crate::model::statics::{NewtonOptions, StaticsError};
+use crate::model::statics::NewtonOptions;
 use crate::model::{Loads, Model, ModelError};
 
 impl Model {
@@ -220,13 +220,7 @@ impl Model {
         if continued {
             return Ok(x);
         }
-        self.least_unstable_equilibrium(to, &[q.to_vec()])?.ok_or(BranchError::Statics(StaticsError::NoConvergence {
-            v: to.v,
-            p: to.p,
-            alpha: to.alpha,
-            residual: f64::NAN,
-            iterations: 0,
-        }))
+        self.least_unstable_equilibrium(to, &[q.to_vec()])?.ok_or(BranchError::NoEquilibrium { v: to.v, p: to.p, alpha: to.alpha })
     }
 
     /// Among the equilibria the branch search finds at `loads` (seeded with `known`), the one
