@@ -12,6 +12,7 @@
 pub(crate) mod abi;
 pub mod accuracy;
 pub mod analysis;
+pub mod controller;
 pub mod fmi2;
 pub mod fmi3;
 pub mod fmu;

@@ -95,7 +95,8 @@ pub struct StateSpaceRows {
     pub d: Vec<Vec<f64>>,
 }
 
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+/// The rows of a matrix, for JSON export.
+pub fn matrix_rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
@@ -108,11 +109,32 @@ impl StateSpace {
             alpha: self.loads.alpha,
             q_s: self.q_s.clone(),
             y_s: self.y_s.clone(),
-            a: rows(&self.a),
-            b: rows(&self.b),
+            a: matrix_rows(&self.a),
+            b: matrix_rows(&self.b),
             e: self.e.iter().copied().collect(),
-            c: rows(&self.c),
-            d: rows(&self.d),
+            c: matrix_rows(&self.c),
+            d: matrix_rows(&self.d),
         }
+    }
+}
+
+impl StateSpace {
+    /// The model in seconds and in an FMU's units (`cargo xtask linearise`, docs/control.md): the
+    /// states become (q - q_s, dq/dt) with dq/dt = p / T0, so `A = [[0, I], [A21 / T0^2, A22 / T0]]`,
+    /// the rows of p in B are scaled by `input_scale[j] / T0^2` (per unit of input j: 1 for v, P_per_Ba
+    /// for Ba, 1 for alpha), E by `input_scale[0] / T0`, and the rows of C and y_s by `output_scale`
+    /// (y_s keeps its dimensionless values: an FMU's offset, as tip_x = L (1 + zeta1), is its own).
+    pub fn in_seconds(&self, t0: f64, input_scale: [f64; 3], output_scale: [f64; 3]) -> StateSpace {
+        let n = self.q_s.len();
+        let a = DMatrix::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+            (true, _) => self.a[(i, j)],
+            (false, true) => self.a[(i, j)] / (t0 * t0),
+            (false, false) => self.a[(i, j)] / t0,
+        });
+        let b = DMatrix::from_fn(2 * n, 3, |i, j| if i < n { 0.0 } else { self.b[(i, j)] * input_scale[j] / (t0 * t0) });
+        let e = DVector::from_fn(2 * n, |i, _| if i < n { 0.0 } else { self.e[i] * input_scale[0] / t0 });
+        let c = DMatrix::from_fn(3, 2 * n, |i, j| self.c[(i, j)] * output_scale[i]);
+        let d = DMatrix::from_fn(3, 3, |i, j| self.d[(i, j)] * output_scale[i] * input_scale[j]);
+        StateSpace { loads: self.loads, q_s: self.q_s.clone(), y_s: self.y_s.clone(), a, b, e, c, d }
     }
 }

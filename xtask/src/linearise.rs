@@ -30,20 +30,22 @@ use std::fs;
 use std::path::PathBuf;
 
 use magpipe::fmu::variables::{start, PipeParameter, PipeParameters};
+use magpipe::controller::design::{TipTrackerDesign, Weights};
 use magpipe::model::branches::PathOptions;
-use magpipe::model::control::StateSpace;
+use magpipe::model::control::{matrix_rows, StateSpace};
 use magpipe::model::params::DerivedScales;
 use magpipe::model::{Discretisation, Fidelity, Loads, Model, Params};
 use magpipe::simulation::DynamicSettle;
 use serde_json::{json, Map, Value};
 
 const USAGE: &str = "usage: cargo xtask linearise --v V --Ba BA --alpha ALPHA [--S S] [--N N] [--beta B] [--gamma G] [--mu MU] \
-[--P-per-Ba K] [--T0 T0] [--out FILE.json]
+[--P-per-Ba K] [--T0 T0] [--tip-tracker H [--coil-tau TAU]] [--out FILE.json]
        cargo xtask linearise --physical --U U --Ba BA --alpha ALPHA [--S S] [--N N] [--L L] [--outer_diameter D] \
 [--inner_diameter D] [--matrix_youngs_modulus E0] [--particle_volume_fraction PSI] [--matrix_density RHO] [--particle_density RHO] \
 [--composite_remanence BR] [--kelvin_voigt_coefficient A] [--fluid_density RHO] [--gravity G] [--out FILE.json]
 (defaults: the FMU's start values; U in m/s, Ba in T, alpha in rad, the pipe's properties in SI units; without --out the JSON \
-goes to stdout)";
+goes to stdout; --tip-tracker H adds the tip tracker's gains designed by the library for the sample time H s, \
+with a coil lag of TAU s: src/controller/)";
 
 /// Options of one linearisation (FMU names and units).
 #[derive(Debug, Clone)]
@@ -61,6 +63,8 @@ struct Options {
     t0: f64,
     /// MagPipePhysical's pipe (`--physical`).
     physical: Option<PipeParameters>,
+    /// The tip tracker's sample time and coil lag (s), to design it too.
+    tip_tracker: Option<(f64, f64)>,
     out: Option<PathBuf>,
 }
 
@@ -78,6 +82,7 @@ fn parse(args: &[String]) -> Result<Options, String> {
         p_per_ba: start::P_PER_BA,
         t0: start::T0,
         physical: physical.then(PipeParameters::default),
+        tip_tracker: None,
         out: None,
     };
     let flow_flag = if physical { "--U" } else { "--v" };
@@ -103,6 +108,8 @@ fn parse(args: &[String]) -> Result<Options, String> {
             "--P-per-Ba" | "--P_per_Ba" if !physical => o.p_per_ba = num()?,
             "--T0" if !physical => o.t0 = num()?,
             "--out" => o.out = Some(PathBuf::from(value)),
+            "--tip-tracker" if !physical => o.tip_tracker = Some((num()?, o.tip_tracker.map_or(0.0, |t| t.1))),
+            "--coil-tau" if !physical => o.tip_tracker = Some((o.tip_tracker.map_or(f64::NAN, |t| t.0), num()?)),
             "--beta" | "--gamma" | "--mu" | "--P-per-Ba" | "--P_per_Ba" | "--T0" => {
                 return Err(format!("{flag}: with --physical the groups follow from the pipe's properties\n{USAGE}"))
             }
@@ -132,11 +139,6 @@ fn scales_of(pipe: &PipeParameters) -> Result<DerivedScales, String> {
         return Err(format!("this pipe gives U per v = {}: it must convey fluid (inner_diameter, fluid_density > 0)", d.u_per_v));
     }
     Ok(d)
-}
-
-/// Row-major rows of an r x c matrix given by a closure.
-fn rows(r: usize, c: usize, f: impl Fn(usize, usize) -> f64) -> Vec<Vec<f64>> {
-    (0..r).map(|i| (0..c).map(|j| f(i, j)).collect()).collect()
 }
 
 /// The core's dimensionless model about the branch rule's equilibrium of steady (v, P, alpha),
@@ -181,15 +183,17 @@ fn linearise_json(o: &Options) -> Result<String, String> {
     let length = o.physical.map_or(1.0, |p| p.length);
     let output_scale = [length, length, 1.0];
     // A: q rows keep the identity (dq/dt = w); w rows scale A21 by 1/T0^2 and A22 by 1/T0.
-    let a = rows(2 * n, 2 * n, |i, j| match (i < n, j < n) {
-        (true, _) => ss.a[(i, j)],
-        (false, true) => ss.a[(i, j)] / (t0 * t0),
-        (false, false) => ss.a[(i, j)] / t0,
-    });
-    let b = rows(2 * n, 3, |i, j| if i < n { 0.0 } else { ss.b[(i, j)] * input_scale[j] / (t0 * t0) });
-    let e: Vec<f64> = (0..2 * n).map(|i| if i < n { 0.0 } else { ss.e[i] * input_scale[0] / t0 }).collect();
-    let c = rows(3, 2 * n, |i, j| ss.c[(i, j)] * output_scale[i]);
-    let d = rows(3, 3, |i, j| ss.d[(i, j)] * output_scale[i] * input_scale[j]);
+    let fmu = ss.in_seconds(t0, input_scale, output_scale);
+    let tip_tracker = match o.tip_tracker {
+        None => Value::Null,
+        Some((h, coil_tau)) => {
+            let design = TipTrackerDesign::new(&fmu, [o.ba, o.alpha], h, coil_tau, &Weights::DEFAULT).map_err(|e| format!("the tip tracker: {e}"))?;
+            json!({ "h": h, "coil_tau": coil_tau, "K": matrix_rows(&design.k), "L": matrix_rows(&design.l),
+                    "closed_loop_radius": design.closed_loop_radius, "estimator_radius": design.estimator_radius })
+        }
+    };
+    let fmu = fmu.to_rows();
+    let (a, b, e, c, d) = (fmu.a, fmu.b, fmu.e, fmu.c, fmu.d);
     let states: Vec<String> = (1..=n).map(|i| format!("q{i} - q{i}_s")).chain((1..=n).map(|i| format!("dq{i}/dt"))).collect();
     let state_units: Vec<&str> = (0..2 * n).map(|i| if i < n { "1" } else { "1/s" }).collect();
     let max_real = core.eigenvalues.first().map_or(f64::NAN, |z| z.0);
@@ -261,6 +265,7 @@ fn linearise_json(o: &Options) -> Result<String, String> {
         "stability_margin_per_tau": max_real,
         "stable": max_real <= 0.0,
         "dimensionless": ss.to_rows(),
+        "tip_tracker": tip_tracker,
     });
     serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())
 }
