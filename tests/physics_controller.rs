@@ -114,3 +114,45 @@ fn an_unreachable_set_point_holds_the_command_at_its_limit_and_the_integral_does
     eprintln!("recovers in {ts} s");
     assert!(ts <= 2.5, "recovers in {ts} s");
 }
+
+/// Flutter suppression: above the open-loop v_cr = 7.36 of the same field the equilibrium is
+/// unstable (the loop open, a kick of 0.05 rad in q1 grows into flutter); the tracker designed at
+/// that unstable equilibrium, its tip as the set point, brings the pipe back to it, at 15 % and
+/// 30 % above v_cr (`cargo run --release --example flutter_suppression_margin`: up to 1.30 v_cr
+/// with this kick, 1.5 v_cr with 1e-3).
+#[test]
+fn the_tracker_holds_the_unstable_equilibrium_30_percent_above_the_open_loop_critical_velocity() {
+    let (ba, alpha) = (OP.1, OP.2);
+    let p = P_PER_BA * ba;
+    let v_cr = magpipe::analysis::OutputAnalysis::new(&SimConfig::default()).unwrap().critical(&Loads::steady(0.0, p, alpha)).unwrap().critical_velocity;
+    assert!((v_cr - 7.36).abs() < 0.01, "v_cr = {v_cr}");
+    for f in [1.15, 1.30] {
+        let v = f * v_cr;
+        let mut model = Model::new(Params::PAPER, Discretisation::for_modes(3), Fidelity::Exact).unwrap();
+        let loads = Loads::steady(v, p, alpha);
+        let eq = model.path_equilibrium(&loads, &PathOptions::default(), &mut DynamicSettle::default()).unwrap();
+        assert!(!eq.stable, "unstable above v_cr");
+        let ss = model.state_space(&eq.q, &loads).unwrap().in_seconds(T0, [1.0, P_PER_BA, 1.0], [1.0, 1.0, 1.0]);
+        let target = ss.y_s[1];
+        let mut ctrl = TipTracker::new(TipTrackerDesign::new(&ss, [ba, alpha], H, 0.0, &Weights::DEFAULT).unwrap(), LIMITS);
+        let mut closed = Simulation::new(SimConfig::default()).unwrap();
+        closed.set_loads(v, p, alpha, false).unwrap();
+        closed.start_at_equilibrium().unwrap();
+        let mut q = closed.q().to_vec();
+        q[0] += 0.05;
+        closed.set_coordinates(&q, &vec![0.0; q.len()]).unwrap();
+        let mut open = closed.clone();
+        let mut open_peak: f64 = 0.0;
+        for _ in 0..1000 {
+            let tip = closed.tip().unwrap();
+            let u = ctrl.update([tip.zeta1, tip.eta1, tip.theta1], target);
+            closed.set_loads(v, P_PER_BA * u[0], u[1], true).unwrap();
+            closed.advance(H / T0).unwrap();
+            open.advance(H / T0).unwrap();
+            open_peak = open_peak.max((open.tip().unwrap().eta1 - target).abs());
+        }
+        let closed_dev = (closed.tip().unwrap().eta1 - target).abs();
+        assert!(open_peak > 0.1, "{f} v_cr: the open loop flutters (peak {open_peak})");
+        assert!(closed_dev < 1e-6, "{f} v_cr: the closed loop is {closed_dev} from the equilibrium after 10 s");
+    }
+}
