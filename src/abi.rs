@@ -15,8 +15,8 @@ pub const DISCARD: i32 = 2;
 pub const ERROR: i32 = 3;
 
 /// What an instance pointer points to. `repr(C)` puts `magic` at offset 0, so the check of a
-/// foreign pointer reads its first 8 bytes only (with Rust's layout `magic` sat after the
-/// instance, 2.7 KB past the pointer: found by tests/fmu_fuzz_calls.rs under AddressSanitizer).
+/// foreign pointer reads its first 8 bytes only (tests/fmu_fuzz_calls.rs passes foreign
+/// pointers, under AddressSanitizer too).
 #[repr(C)]
 struct Component {
     magic: u64,

@@ -550,8 +550,8 @@ struct LinearCache {
 
 /// Largest |q_i| (rad) a state may hold. Beyond it the pipe has wound round hundreds of times,
 /// the quadrature (about 3.5 nodes per mode) no longer resolves sin th, and sin and cos fall
-/// into their slow argument reduction: a restored state with q1 = -9.8e8 made one step of
-/// 0.01 T0 run 5 s within its work limit (found by cargo fuzz).
+/// into their slow argument reduction: a restored state with q1 = -9.8e8 makes one step of
+/// 0.01 T0 run 5 s within its work limit.
 pub const MAX_COORDINATE: f64 = 1e4;
 
 /// `InvalidState` unless every |q_i| <= [`MAX_COORDINATE`] (NaN included).

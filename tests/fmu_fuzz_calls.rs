@@ -207,9 +207,8 @@ fn crafted_states_with_extreme_values_are_refused_or_safe() {
     edit("N = 4 with 3-mode y", &|s| s.params.modes = 4);
     edit("phase Error", &|s| s.phase = Phase::Error);
     edit("phase Instantiated with a simulation", &|s| s.phase = Phase::Instantiated);
-    // Refused by fmi2DeSerializeFMUstate itself (before the fix, the first eight were accepted
-    // and refused only by a later fmi2SetFMUstate; the coordinates beyond MAX_COORDINATE since
-    // cargo fuzz found that they make a work-limited step take seconds).
+    // Refused by fmi2DeSerializeFMUstate itself, not only by a later fmi2SetFMUstate (the
+    // coordinates beyond MAX_COORDINATE would make a work-limited step take seconds).
     let refused = [
         "instability = 7",
         "stable_equilibria = -1",

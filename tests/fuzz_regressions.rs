@@ -149,10 +149,9 @@ fn trivial_inputs_keep_every_invariant() {
     }
 }
 
-/// Found by `deserialize_state` (fuzz/regressions/deserialize_state/timeout-c786b8b0...): a
-/// checksummed state with T0 = 2.9e-92 s was accepted although modelDescription.xml declares
-/// min = 1e-9 for T0, and a 0.01 s step from it (some 3e89 time units) ran past libFuzzer's
-/// 60 s timeout. T0 below its min is now refused by fmi2SetReal and fmi2DeSerializeFMUstate.
+/// A checksummed state with T0 = 2.9e-92 s (fuzz/regressions/deserialize_state/timeout-c786b8b0...),
+/// below the declared min = 1e-9 of T0, from which a 0.01 s step would be some 3e89 time units:
+/// refused by fmi2DeSerializeFMUstate, as T0 below its min is by fmi2SetReal.
 #[test]
 fn t0_below_its_declared_min_is_refused() {
     let bytes = fs::read(dir("regressions", "deserialize_state").join("timeout-c786b8b0ed3a0e9119d2e909a13b66cc742d812f")).unwrap();

@@ -450,9 +450,8 @@ fn linear_rung_reference_follows_the_inputs_through_the_fold_and_restores_bit_id
 }
 
 /// An aspirating pipe (v < 0): the branch rule walks v from 0 down to the target, so a Hopf
-/// crossing on the way is bracketed from above. The bracket used to be taken as increasing
-/// (a panic of `clamp`, found by tests/fmu_fuzz_calls.rs through MagPipePhysical.fmu with a
-/// random pipe and U = -8.3 m/s; MagPipe.fmu with these groups and v gave the same panic).
+/// crossing on the way is bracketed from above, and the bracket must not be taken as
+/// increasing (the groups of a random pipe of tests/fmu_fuzz_calls.rs at U = -8.3 m/s).
 #[test]
 fn a_hopf_crossing_at_negative_flow_velocity_is_located() {
     let params = Params { beta: 0.318_642_173_025_231_1, gamma: 4.755_381_849_102_481_5, mu: 5.235_923_346_293_818e-4, ..Params::PAPER };

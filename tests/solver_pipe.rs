@@ -187,8 +187,8 @@ fn energy_is_conserved_without_damping_and_flow() {
 #[test]
 fn tight_radau_at_a_static_equilibrium_stays_cheap() {
     // Scene (a) (v = 5 below v_cr) for 50 tau at rtol 1e-12, atol 1e-14: once at rest, the
-    // Newton increments are round-off; the step must not collapse (regression: before the
-    // tolerance transformation, each 0.5-tau call took ~3.6x the steps of the previous one).
+    // Newton increments are round-off; the step must not collapse (without Radau's tolerance
+    // transformation each 0.5-tau call would take about 3.6x the steps of the previous one).
     let mut s = sim(3, Method::Radau5 { rtol: 1e-12, atol: 1e-14 }, Params::PAPER);
     s.set_loads(5.0, 10.0, ALPHA, false).unwrap();
     let mut late = 0;

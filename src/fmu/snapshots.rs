@@ -115,7 +115,7 @@ impl Instance {
         }
         if let Some(sim) = &s.sim {
             // The checks of `Simulation::restore`, made here so that reading a buffer back
-            // refuses it instead of a later restore (found by tests/fmu_fuzz_calls.rs).
+            // refuses it instead of a later restore.
             // With target_accuracy the state's N is the one chosen at initialisation.
             let modes = if s.params.target_accuracy > 0.0 { sim.y.len() / 2 } else { usize::try_from(s.params.modes).unwrap_or(0) };
             if !(1..=crate::accuracy::MAX_CHOSEN_MODES.max(crate::fmu::variables::ME_MODES)).contains(&modes)

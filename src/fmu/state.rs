@@ -31,12 +31,8 @@ use crate::simulation::SimState;
 
 /// The first bytes of every serialized MagPipe state.
 pub const MAGIC: [u8; 8] = *b"MAGPIPE\0";
-/// The current format version (2: coil_time_constant and the Model Exchange phases; 3:
-/// max_rhs_per_step; 4: buckling_side, the branch rule's analysis cache and quasistatic flag; 5: the linear rung's
-/// reference equilibrium; 6: the input rates apart from the inputs; 7: the warm integrator
-/// (last step with its continuous output, Radau's Newton memory) and the rates of P and
-/// alpha in the loads; 8: model = auto's state in the simulation state and model_tolerance).
-/// States of another model description are refused by their GUID, which is a hash of it.
+/// The format version of the header; a state of another version is refused. States of another
+/// model description are refused by their GUID, which is a hash of it.
 pub const VERSION: u32 = 8;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 28;
