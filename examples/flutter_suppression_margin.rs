@@ -29,7 +29,8 @@ fn main() {
         let ss = model.state_space(&eq.q, &loads).unwrap().in_seconds(T0, [1.0, P_PER_BA, 1.0], [1.0, 1.0, 1.0]);
         let target = ss.y_s[1];
         let design = TipTrackerDesign::new(&ss, [ba, alpha], h, 0.0, &Weights::DEFAULT).unwrap();
-        let mut ctrl = TipTracker::new(design, Limits { lower: [0.0, -std::f64::consts::FRAC_PI_2], upper: [0.08, std::f64::consts::FRAC_PI_2] });
+        let mut ctrl =
+            TipTracker::new(design, Limits { lower: [0.0, -std::f64::consts::FRAC_PI_2], upper: [0.08, std::f64::consts::FRAC_PI_2] });
         let mut closed = Simulation::new(SimConfig::default()).unwrap();
         closed.set_loads(v, p, alpha, false).unwrap();
         closed.start_at_equilibrium().unwrap();

@@ -28,9 +28,12 @@ fn tracker() -> TipTracker {
     TipTracker::new(design, LIMITS)
 }
 
-/// eta1 and the command at every sample of `t_end` seconds under `reference(t)`, the flow
-/// `flow(t)`, from rest at the operating point's equilibrium.
-fn closed_loop(ctrl: &mut TipTracker, t_end: f64, reference: impl Fn(f64) -> f64, flow: impl Fn(f64) -> f64) -> Vec<(f64, f64, [f64; 2])> {
+/// One sample of a closed-loop run: the time, eta1, the command and the tracker's integral.
+type Sample = (f64, f64, [f64; 2], f64);
+
+/// Every sample of `t_end` seconds under `reference(t)` and the flow `flow(t)`, from rest at the
+/// operating point's equilibrium.
+fn closed_loop(ctrl: &mut TipTracker, t_end: f64, reference: impl Fn(f64) -> f64, flow: impl Fn(f64) -> f64) -> Vec<Sample> {
     let (v, ba, alpha) = OP;
     let mut sim = Simulation::new(SimConfig::default()).unwrap();
     sim.set_loads(v, P_PER_BA * ba, alpha, false).unwrap();
@@ -42,13 +45,13 @@ fn closed_loop(ctrl: &mut TipTracker, t_end: f64, reference: impl Fn(f64) -> f64
         let u = ctrl.update([tip.zeta1, tip.eta1, tip.theta1], reference(t));
         sim.set_loads(flow(t), P_PER_BA * u[0], u[1], true).unwrap();
         sim.advance(H / T0).unwrap();
-        rows.push((t, tip.eta1, u));
+        rows.push((t, tip.eta1, u, ctrl.z));
     }
     rows
 }
 
 /// The first time after `t0` from which |eta1 - target| stays within `band` up to `t1`.
-fn settling(rows: &[(f64, f64, [f64; 2])], t0: f64, t1: f64, target: f64, band: f64) -> Option<f64> {
+fn settling(rows: &[Sample], t0: f64, t1: f64, target: f64, band: f64) -> Option<f64> {
     let seg: Vec<_> = rows.iter().filter(|r| r.0 >= t0 && r.0 < t1).collect();
     let last_out = seg.iter().rposition(|r| (r.1 - target).abs() > band);
     match last_out {
@@ -83,31 +86,18 @@ fn an_unreachable_set_point_holds_the_command_at_its_limit_and_the_integral_does
     let mut ctrl = tracker();
     // eta1 = 1.2 is beyond any tip (|eta1| <= 1): for 4 s, then back to 0.15.
     let reference = |t: f64| if (1.0..5.0).contains(&t) { 1.2 } else { 0.15 };
-    let mut z_at = Vec::new();
-    let rows = {
-        let mut rows = Vec::new();
-        let (v, ba, alpha) = OP;
-        let mut sim = Simulation::new(SimConfig::default()).unwrap();
-        sim.set_loads(v, P_PER_BA * ba, alpha, false).unwrap();
-        sim.start_at_equilibrium().unwrap();
-        for k in 0..1000 {
-            let t = k as f64 * H;
-            let tip = sim.tip().unwrap();
-            let u = ctrl.update([tip.zeta1, tip.eta1, tip.theta1], reference(t));
-            sim.set_loads(v, P_PER_BA * u[0], u[1], true).unwrap();
-            sim.advance(H / T0).unwrap();
-            rows.push((t, tip.eta1, u));
-            z_at.push(ctrl.z);
-        }
-        rows
-    };
+    let rows = closed_loop(&mut ctrl, 10.0, reference, |_| OP.0);
     // Held at a limit for most of the unreachable phase.
-    let held = rows.iter().filter(|r| (2.0..5.0).contains(&r.0)).filter(|r| (0..2).any(|j| r.2[j] == LIMITS.lower[j] || r.2[j] == LIMITS.upper[j])).count();
+    let held = rows
+        .iter()
+        .filter(|r| (2.0..5.0).contains(&r.0))
+        .filter(|r| (0..2).any(|j| r.2[j] == LIMITS.lower[j] || r.2[j] == LIMITS.upper[j]))
+        .count();
     assert!(held >= 290, "{held} of 300 samples at a limit");
     // Without anti-windup the integral would grow by about h (1.2 - eta1) a sample (over 2 in
     // 4 s); with it, it moves only while the commands are free.
-    let grown = (z_at[499] - z_at[100]).abs();
-    eprintln!("held {held} of 300 samples; the integral moved by {grown}; recovery below");
+    let grown = (rows[499].3 - rows[100].3).abs();
+    eprintln!("held {held} of 300 samples; the integral moved by {grown}");
     assert!(grown < 0.2, "the integral moved by {grown} while the command was held");
     // Back to 0.15 within 2.5 s of the set point's return.
     let ts = settling(&rows, 5.0, 10.0, 0.15, 0.005).expect("recovers");
@@ -124,7 +114,11 @@ fn an_unreachable_set_point_holds_the_command_at_its_limit_and_the_integral_does
 fn the_tracker_holds_the_unstable_equilibrium_30_percent_above_the_open_loop_critical_velocity() {
     let (ba, alpha) = (OP.1, OP.2);
     let p = P_PER_BA * ba;
-    let v_cr = magpipe::analysis::OutputAnalysis::new(&SimConfig::default()).unwrap().critical(&Loads::steady(0.0, p, alpha)).unwrap().critical_velocity;
+    let v_cr = magpipe::analysis::OutputAnalysis::new(&SimConfig::default())
+        .unwrap()
+        .critical(&Loads::steady(0.0, p, alpha))
+        .unwrap()
+        .critical_velocity;
     assert!((v_cr - 7.36).abs() < 0.01, "v_cr = {v_cr}");
     for f in [1.15, 1.30] {
         let v = f * v_cr;

@@ -12,12 +12,12 @@
 //! point, and a root it reaches that is not a member (the fold crossed back, the pair born
 //! again) starts the full search at once. That catches every birth at a fold the census has
 //! seen before (hysteresis loops); a birth never seen is found by the search that runs at least
-//! every [`CENSUS_TRUST`]. Beyond [`SEARCH_VERIFIED_P`] there is no count (the search itself
+//! every [`CENSUS_TRUST`]. Beyond [`crate::model::branches::SEARCH_VERIFIED_P`] there is no count (the search itself
 //! is not complete there).
 
 use super::cache::{LoadKey, CENSUS_TRUST};
 use super::{AnalysisError, Tracker};
-use crate::model::branches::{BranchError, SEARCH_VERIFIED_P};
+use crate::model::branches::check_countable;
 use crate::model::statics::NewtonOptions;
 use crate::model::Loads;
 
@@ -64,9 +64,7 @@ const MAX_GHOSTS: usize = 8;
 impl Tracker {
     /// How many stable equilibria the branch search finds at `key`.
     pub(super) fn stable_equilibria(&mut self, key: LoadKey) -> Result<i32, AnalysisError> {
-        if !(key.1.abs() <= SEARCH_VERIFIED_P) {
-            return Err(BranchError::SearchUnverified { p: key.1 }.into());
-        }
+        check_countable(key.1)?;
         let eq = self.equilibrium(key)?;
         let followed = Member { q: eq.q, stable: eq.stable, det_positive: true };
         if let Some(c) = self.census.as_ref().filter(|c| c.key == key) {

@@ -117,7 +117,13 @@ impl TipTrackerDesign {
     /// time `h` and coil lag `coil_tau` (s, 0 for none).
     pub fn new(ss: &StateSpace, u_s: [f64; 2], h: f64, coil_tau: f64, w: &Weights) -> Result<TipTrackerDesign, DesignError> {
         positive("sample_time", h)?;
-        for (name, value) in [("weight_eta1", w.eta1), ("weight_integral", w.integral), ("weight_Ba", w.ba), ("weight_alpha", w.alpha), ("weight_states", w.states)] {
+        for (name, value) in [
+            ("weight_eta1", w.eta1),
+            ("weight_integral", w.integral),
+            ("weight_Ba", w.ba),
+            ("weight_alpha", w.alpha),
+            ("weight_states", w.states),
+        ] {
             positive(name, value)?;
         }
         if !(coil_tau.is_finite() && coil_tau >= 0.0) {

@@ -41,7 +41,12 @@ const MAX_DOUBLINGS: usize = 100;
 
 /// The stabilising solution X of the DARE and the gain `K = (R + B^T X B)^-1 B^T X A`
 /// (`u = -K x` minimises `sum x^T Q x + u^T R u` for `x+ = A x + B u`).
-pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), RiccatiError> {
+pub fn solve_dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), RiccatiError> {
     let (n, m) = (a.nrows(), b.ncols());
     if a.ncols() != n || b.nrows() != n || q.shape() != (n, n) || r.shape() != (m, m) {
         return Err(RiccatiError::Dimensions { a: a.shape(), b: b.shape(), q: q.shape(), r: r.shape() });
@@ -82,7 +87,7 @@ pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     let btx = b.transpose() * &hk;
     let k = (r + &btx * b).lu().solve(&(&btx * a)).ok_or(RiccatiError::NoConvergence { iterations: MAX_DOUBLINGS })?;
     let modulus = (a - b * &k).complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
-    if !(modulus < 1.0) {
+    if modulus.is_nan() || modulus >= 1.0 {
         return Err(RiccatiError::NotStabilising { modulus });
     }
     Ok((hk, k))
@@ -97,7 +102,13 @@ mod tests {
     #[test]
     fn the_scalar_equation_has_its_closed_form() {
         for (a, b, q, r) in [(1.2, 1.0, 1.0, 1.0), (0.5, 2.0, 3.0, 0.1), (-3.0, 0.5, 0.01, 10.0), (1.0, 1.0, 1.0, 1.0)] {
-            let (x, k) = solve_dare(&DMatrix::from_element(1, 1, a), &DMatrix::from_element(1, 1, b), &DMatrix::from_element(1, 1, q), &DMatrix::from_element(1, 1, r)).unwrap();
+            let (x, k) = solve_dare(
+                &DMatrix::from_element(1, 1, a),
+                &DMatrix::from_element(1, 1, b),
+                &DMatrix::from_element(1, 1, q),
+                &DMatrix::from_element(1, 1, r),
+            )
+            .unwrap();
             let g = b * b / r;
             let c = a * a - 1.0 + g * q;
             let want = (c + (c * c + 4.0 * g * q).sqrt()) / (2.0 * g);
@@ -128,7 +139,8 @@ mod tests {
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let e = solve_dare(&a, &b, &DMatrix::identity(2, 2), &DMatrix::identity(1, 1)).unwrap_err();
         assert!(matches!(e, RiccatiError::NoConvergence { .. } | RiccatiError::NotStabilising { .. }), "{e}");
-        let bad_r = solve_dare(&a, &DMatrix::from_row_slice(2, 1, &[1.0, 1.0]), &DMatrix::identity(2, 2), &DMatrix::from_element(1, 1, -1.0));
+        let bad_r =
+            solve_dare(&a, &DMatrix::from_row_slice(2, 1, &[1.0, 1.0]), &DMatrix::identity(2, 2), &DMatrix::from_element(1, 1, -1.0));
         assert_eq!(bad_r.unwrap_err(), RiccatiError::InputWeight);
         let nan = solve_dare(&DMatrix::from_element(2, 2, f64::NAN), &b, &DMatrix::identity(2, 2), &DMatrix::identity(1, 1));
         assert_eq!(nan.unwrap_err(), RiccatiError::NonFinite);

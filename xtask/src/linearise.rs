@@ -29,8 +29,8 @@
 use std::fs;
 use std::path::PathBuf;
 
-use magpipe::fmu::variables::{start, PipeParameter, PipeParameters};
 use magpipe::controller::design::{TipTrackerDesign, Weights};
+use magpipe::fmu::variables::{start, PipeParameter, PipeParameters};
 use magpipe::model::branches::PathOptions;
 use magpipe::model::control::{matrix_rows, StateSpace};
 use magpipe::model::params::DerivedScales;
@@ -187,7 +187,8 @@ fn linearise_json(o: &Options) -> Result<String, String> {
     let tip_tracker = match o.tip_tracker {
         None => Value::Null,
         Some((h, coil_tau)) => {
-            let design = TipTrackerDesign::new(&fmu, [o.ba, o.alpha], h, coil_tau, &Weights::DEFAULT).map_err(|e| format!("the tip tracker: {e}"))?;
+            let design = TipTrackerDesign::new(&fmu, [o.ba, o.alpha], h, coil_tau, &Weights::DEFAULT)
+                .map_err(|e| format!("the tip tracker: {e}"))?;
             json!({ "h": h, "coil_tau": coil_tau, "K": matrix_rows(&design.k), "L": matrix_rows(&design.l),
                     "closed_loop_radius": design.closed_loop_radius, "estimator_radius": design.estimator_radius })
         }

@@ -12,7 +12,7 @@ mod continuation;
 mod rule;
 mod search;
 
-pub use search::SEARCH_VERIFIED_P;
+pub use search::{check_countable, SEARCH_VERIFIED_P};
 
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;

@@ -32,14 +32,20 @@ const SECOND_MODE_AMPLITUDES: [f64; 3] = [0.5, 1.5, 3.0];
 /// alpha in 2-degree steps); beyond it the count of stable equilibria is unknown.
 pub const SEARCH_VERIFIED_P: f64 = 20.0;
 
+/// Whether the stable equilibria at the magnetic load `p` are counted (|P| <= [`SEARCH_VERIFIED_P`]).
+pub fn check_countable(p: f64) -> Result<(), BranchError> {
+    if p.abs() > SEARCH_VERIFIED_P || p.is_nan() {
+        return Err(BranchError::SearchUnverified { p });
+    }
+    Ok(())
+}
+
 impl Model {
     /// How many of the equilibria the branch search finds at the steady `loads` are stable
     /// (the FMU's `stable_equilibria`); an error beyond [`SEARCH_VERIFIED_P`], where the search
     /// is not complete.
     pub fn stable_equilibrium_count(&mut self, loads: &Loads, known: &[Vec<f64>]) -> Result<i32, BranchError> {
-        if !(loads.p.abs() <= SEARCH_VERIFIED_P) {
-            return Err(BranchError::SearchUnverified { p: loads.p });
-        }
+        check_countable(loads.p)?;
         Ok(self.equilibria(loads, known)?.iter().filter(|(_, stable)| *stable).count() as i32)
     }
 
