@@ -158,3 +158,60 @@ impl TipTrackerDesign {
         Ok(TipTrackerDesign { h, ad, bd, c, k, l, u_s, y_s: DVector::from_column_slice(&ss.y_s), closed_loop_radius, estimator_radius })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Loads;
+
+    /// A two-mode-like toy in the FMU's layout (states (q, dq/dt), inputs (v, Ba, alpha),
+    /// outputs (zeta1, eta1, theta1)): a damped oscillator driven by Ba and alpha.
+    fn toy(b_field: f64) -> StateSpace {
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, -0.1]);
+        let b = DMatrix::from_row_slice(2, 3, &[0.0, 0.0, 0.0, 0.5, b_field, b_field]);
+        let c = DMatrix::from_row_slice(3, 2, &[0.1, 0.0, 1.0, 0.0, 0.5, 0.0]);
+        StateSpace {
+            loads: Loads::steady(1.0, 1.0, 0.5),
+            q_s: vec![0.1],
+            y_s: vec![0.0, 0.2, 0.1],
+            a,
+            b,
+            e: DVector::zeros(2),
+            c,
+            d: DMatrix::zeros(3, 3),
+        }
+    }
+
+    #[test]
+    fn bad_settings_and_an_unstabilisable_model_are_errors_with_their_names() {
+        let ss = toy(1.0);
+        let ok = TipTrackerDesign::new(&ss, [0.0, 0.5], 0.01, 0.0, &Weights::DEFAULT).unwrap();
+        assert!(ok.closed_loop_radius < 1.0 && ok.estimator_radius < 1.0);
+        let e = TipTrackerDesign::new(&ss, [0.0, 0.5], f64::NAN, 0.0, &Weights::DEFAULT).unwrap_err();
+        assert!(matches!(e, DesignError::Setting { name: "sample_time", .. }), "{e}");
+        let e = TipTrackerDesign::new(&ss, [0.0, 0.5], 0.01, 0.0, &Weights { ba: -1.0, ..Weights::DEFAULT }).unwrap_err();
+        assert_eq!(e.to_string(), "weight_Ba = -1 must be finite and positive");
+        let e = TipTrackerDesign::new(&ss, [0.0, 0.5], 0.01, -0.2, &Weights::DEFAULT).unwrap_err();
+        assert!(matches!(e, DesignError::Setting { name: "coil_time_constant", .. }), "{e}");
+        // The field does not reach the pipe: the integrator of the tip error is not stabilisable.
+        let e = TipTrackerDesign::new(&toy(0.0), [0.0, 0.5], 0.01, 0.0, &Weights::DEFAULT).unwrap_err();
+        assert!(matches!(e, DesignError::Control(_)), "{e}");
+    }
+
+    /// The zero-order hold of `x' = -x + u` over h is `(e^-h, 1 - e^-h)`; the coil lag adds a
+    /// state that follows the command with its time constant.
+    #[test]
+    fn the_zero_order_hold_and_the_coil_lag_have_their_closed_forms() {
+        let (ad, bd) = zero_order_hold(&DMatrix::from_element(1, 1, -1.0), &DMatrix::from_element(1, 1, 1.0), 0.3);
+        assert!((ad[(0, 0)] - (-0.3f64).exp()).abs() < 1e-15 && (bd[(0, 0)] - (1.0 - (-0.3f64).exp())).abs() < 1e-15);
+        let (a, b, c) = with_actuator_lag(
+            &DMatrix::from_element(1, 1, -1.0),
+            &DMatrix::from_element(1, 1, 2.0),
+            &DMatrix::from_element(1, 1, 1.0),
+            0.5,
+        );
+        assert_eq!(a, DMatrix::from_row_slice(2, 2, &[-1.0, 2.0, 0.0, -2.0]));
+        assert_eq!(b, DMatrix::from_row_slice(2, 1, &[0.0, 2.0]));
+        assert_eq!(c, DMatrix::from_row_slice(1, 2, &[1.0, 0.0]));
+    }
+}
