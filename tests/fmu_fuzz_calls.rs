@@ -362,6 +362,19 @@ fn bad_input_table() -> Vec<(String, String, String)> {
         ("fmi2SetInteger(output modes_used)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MODES_USED, 1, &5) })),
         ("fmi2SetInteger(output stable_equilibria)", false, Box::new(|c| unsafe { fmi2SetInteger(c, &vr::STABLE_EQUILIBRIA, 1, &1) })),
         (
+            "fmi2GetInteger(stable_equilibria) at P = 40, beyond the complete branch search",
+            true,
+            Box::new(|c| unsafe {
+                let solver = CString::new("logSolver").unwrap();
+                assert_eq!(fmi2SetDebugLogging(c, 1, 1, &solver.as_ptr()), OK);
+                assert_eq!(fmi2SetReal(c, &vr::BA, 1, &(40.0 / magpipe::fmu::variables::start::P_PER_BA)), OK);
+                let mut k = 0;
+                let status = fmi2GetInteger(c, &vr::STABLE_EQUILIBRIA, 1, &mut k);
+                assert_eq!(k, -1, "stable_equilibria reads -1 (unknown)");
+                status
+            }),
+        ),
+        (
             "fmi2SetInteger(magnetisation_segments = 17)",
             false,
             Box::new(|c| unsafe { fmi2SetInteger(c, &vr::MAGNETISATION_SEGMENTS, 1, &17) }),
@@ -1071,6 +1084,7 @@ fn docs_bad_input_table_matches_the_fmu() {
         "fmi2ExitInitializationMode(Ba = 50 set before P_per_Ba = 0.2: P = 10)",
         "fmi2ExitInitializationMode(initial_state = 1 past v_cr: the README's scene)",
         "fmi3ExitInitializationMode(initial_state = 1 past v_cr: the README's scene)",
+        "fmi2GetInteger(stable_equilibria) at P = 40, beyond the complete branch search",
     ];
     for (input, status, _) in &rows {
         assert_ne!(status, "invalid", "{input}");
