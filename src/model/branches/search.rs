@@ -1,7 +1,7 @@
 //! The branch search: every equilibrium at fixed loads that Newton's method, then deflated
 //! Newton, find from a set of seeds (the count of stable ones is the FMU's `stable_equilibria`).
 //!
-//! Strong fields wind the pipe: at |P| = 20 stable equilibria reach 7 rad along the first mode,
+//! Strong fields wind the pipe: at |P| = 20 stable equilibria reach 7.5 rad along the first mode (S = 2),
 //! hence seeds up to 9 rad there. Beyond [`SEARCH_VERIFIED_P`] the equilibria multiply (with
 //! windings of several turns) faster than any seed set keeps up with, and the search misses some
 //! that continue from neighbouring loads, so the count is not given there.
