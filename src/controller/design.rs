@@ -103,9 +103,10 @@ pub struct TipTrackerDesign {
     pub estimator_radius: f64,
 }
 
-fn positive(name: &'static str, value: f64) -> Result<f64, DesignError> {
+/// `value` finite and positive, or the error naming the setting.
+fn positive(name: &'static str, value: f64) -> Result<(), DesignError> {
     if value.is_finite() && value > 0.0 {
-        Ok(value)
+        Ok(())
     } else {
         Err(DesignError::Setting { name, value, requirement: "positive" })
     }
@@ -151,7 +152,8 @@ impl TipTrackerDesign {
         let v = DMatrix::identity(3, 3) * 1e-8;
         let (pf, _) = solve_dare(&ad.transpose(), &c.transpose(), &wn, &v).map_err(DesignError::Estimator)?;
         let s = &c * &pf * c.transpose() + &v;
-        let l = (&ad * &pf * c.transpose()) * s.try_inverse().ok_or(DesignError::Estimator(RiccatiError::InputWeight))?;
+        // C P C^T + V is positive definite with V (the dual problem's input weight).
+        let l = s.cholesky().ok_or(DesignError::Estimator(RiccatiError::InputWeight))?.solve(&(&c * &pf * ad.transpose())).transpose();
         let radius = |m: DMatrix<f64>| m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
         let closed_loop_radius = radius(&aa - &ba * &k);
         let estimator_radius = radius(&ad - &l * &c);
